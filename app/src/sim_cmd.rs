@@ -1,0 +1,290 @@
+//! `foldsformer sim ...`: run pick-and-places and write images; benchmarks.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::Subcommand;
+use foldsformer_sim::{
+    Camera, ClothShape, ClothSpec, Frame, PickPlace, PickPlaceConfig, PixelAction, Renderer, Sim,
+    SimConfig, keypoints, pick_and_place,
+};
+use serde::Serialize;
+
+/// Depth PNGs store depth in units of 0.1 mm: value = round(depth_m * 10000).
+pub const DEPTH_PNG_UNITS_PER_M: f32 = 10_000.0;
+
+#[derive(Debug, Subcommand)]
+pub enum SimCommand {
+    /// Lays a cloth flat, runs pixel pick-and-places on it, and writes
+    /// depth.png (16-bit, 0.1 mm units), rgb.png, mask.png and summary.json.
+    Fold {
+        /// The cloth: square:N, rect:NXxNY (particles per side), tshirt or shorts.
+        #[arg(long, default_value = "square:55")]
+        cloth: ClothShape,
+        /// Rotation of the cloth about the vertical axis (deg).
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        rotate_deg: f32,
+        /// A pick-and-place in pixels of the 224 x 224 view, PICK_U,PICK_V:PLACE_U,PLACE_V; repeat for more.
+        #[arg(long = "action")]
+        actions: Vec<PixelAction>,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Image width and height (px).
+        #[arg(long, default_value_t = 224)]
+        resolution: u32,
+    },
+    /// Times the simulator and the renderer; one line per figure.
+    Bench {
+        /// Print each figure as a JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Runs per figure (at least 5).
+        #[arg(long, default_value_t = 7)]
+        runs: usize,
+    },
+}
+
+pub fn run(command: SimCommand) -> Result<()> {
+    match command {
+        SimCommand::Fold {
+            cloth,
+            rotate_deg,
+            actions,
+            out,
+            resolution,
+        } => fold(cloth, rotate_deg, &actions, &out, resolution),
+        SimCommand::Bench { json, runs } => bench(json, runs),
+    }
+}
+
+#[derive(Serialize)]
+struct ActionSummary {
+    pick_px: [f32; 2],
+    place_px: [f32; 2],
+    pick_m: [f32; 2],
+    place_m: [f32; 2],
+    grasped: Option<usize>,
+    frames: u32,
+    settled: bool,
+    wall_ms: f64,
+}
+
+#[derive(Serialize)]
+struct FoldSummary<'a> {
+    program_version: &'static str,
+    cloth: &'a ClothSpec,
+    particles: usize,
+    camera: Camera,
+    sim_config: &'a SimConfig,
+    pick_place_config: PickPlaceConfig,
+    depth_png_units_per_m: f32,
+    actions: Vec<ActionSummary>,
+    mask_area_px: usize,
+}
+
+fn fold(
+    shape: ClothShape,
+    rotate_deg: f32,
+    actions: &[PixelAction],
+    out: &Path,
+    resolution: u32,
+) -> Result<()> {
+    let config = SimConfig::default();
+    let spec = ClothSpec::new(shape).rotated(rotate_deg);
+    let camera = Camera::new(resolution)?;
+    let mut sim = Sim::new(config.clone(), &spec)?;
+    let mut renderer = Renderer::new(camera);
+    let pick_cfg = PickPlaceConfig::default();
+    let mut frame = renderer.render(sim.cloth());
+    let mut done = Vec::new();
+    for (k, a) in actions.iter().enumerate() {
+        let action = PickPlace::from_pixels(&camera, &frame.depth_m, a.pick(), a.place())
+            .with_context(|| {
+                format!(
+                    "action {} ({},{}:{},{})",
+                    k + 1,
+                    a.pick_px[0],
+                    a.pick_px[1],
+                    a.place_px[0],
+                    a.place_px[1]
+                )
+            })?;
+        let t = Instant::now();
+        let report = pick_and_place(&mut sim, &action, &pick_cfg)?;
+        let wall_ms = t.elapsed().as_secs_f64() * 1000.0;
+        match report.grasped {
+            Some(p) => println!(
+                "action {}: grasped particle {p}, {} frames, {wall_ms:.1} ms",
+                k + 1,
+                report.frames
+            ),
+            None => println!(
+                "action {}: nothing within reach of the pick point; nothing moved",
+                k + 1
+            ),
+        }
+        done.push(ActionSummary {
+            pick_px: a.pick_px,
+            place_px: a.place_px,
+            pick_m: action.pick_m,
+            place_m: action.place_m,
+            grasped: report.grasped,
+            frames: report.frames,
+            settled: report.settled,
+            wall_ms,
+        });
+        frame = renderer.render(sim.cloth());
+    }
+    fs::create_dir_all(out)
+        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
+    write_images(&frame, out)?;
+    let summary = FoldSummary {
+        program_version: env!("CARGO_PKG_VERSION"),
+        cloth: &spec,
+        particles: sim.cloth().len(),
+        camera,
+        sim_config: &config,
+        pick_place_config: pick_cfg,
+        depth_png_units_per_m: DEPTH_PNG_UNITS_PER_M,
+        actions: done,
+        mask_area_px: frame.mask_area_px(),
+    };
+    let path = out.join("summary.json");
+    fs::write(&path, serde_json::to_string_pretty(&summary)?)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    println!(
+        "wrote {}/{{depth.png,rgb.png,mask.png,summary.json}}",
+        out.display()
+    );
+    Ok(())
+}
+
+fn write_images(frame: &Frame, out: &Path) -> Result<()> {
+    let w = frame.width_px;
+    let depth: Vec<u16> = frame
+        .depth_m
+        .iter()
+        .map(|d| (d * DEPTH_PNG_UNITS_PER_M).round().clamp(0.0, 65535.0) as u16)
+        .collect();
+    let depth = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, w, depth)
+        .context("depth image size")?;
+    let rgb = image::RgbImage::from_raw(w, w, frame.rgb.clone()).context("rgb image size")?;
+    let mask = image::GrayImage::from_raw(
+        w,
+        w,
+        frame
+            .mask
+            .iter()
+            .map(|&m| if m { 255 } else { 0 })
+            .collect(),
+    )
+    .context("mask image size")?;
+    for (name, result) in [
+        ("depth.png", depth.save(out.join("depth.png"))),
+        ("rgb.png", rgb.save(out.join("rgb.png"))),
+        ("mask.png", mask.save(out.join("mask.png"))),
+    ] {
+        result.with_context(|| format!("cannot write {}", out.join(name).display()))?;
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct BenchLine {
+    bench: &'static str,
+    median_ms: f64,
+    min_ms: f64,
+    max_ms: f64,
+    runs: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    frames: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    substeps: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ms_per_frame: Option<f64>,
+    threads: usize,
+}
+
+fn stats(mut ms: Vec<f64>) -> (f64, f64, f64) {
+    ms.sort_by(f64::total_cmp);
+    let median = ms[ms.len() / 2];
+    (median, ms[0], ms[ms.len() - 1])
+}
+
+fn bench(json: bool, runs: usize) -> Result<()> {
+    if runs < 5 {
+        bail!(
+            "--runs must be at least 5 (got {runs}): medians of fewer runs are too noisy on this machine"
+        );
+    }
+    let print = |line: BenchLine| -> Result<()> {
+        if json {
+            println!("{}", serde_json::to_string(&line)?);
+        } else {
+            println!(
+                "{:<22} median {:>8.2} ms  (min {:.2}, max {:.2}, {} runs{})",
+                line.bench,
+                line.median_ms,
+                line.min_ms,
+                line.max_ms,
+                line.runs,
+                line.frames
+                    .map(|f| format!(", {f} frames"))
+                    .unwrap_or_default()
+            );
+        }
+        Ok(())
+    };
+    // A full reference pick-and-place of a 55 x 55 square, corner 0 onto the opposite corner 3.
+    let spec = ClothSpec::square(55);
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..runs {
+        let mut sim = Sim::new(SimConfig::default(), &spec)?;
+        let kp = keypoints::grid_keypoints(sim.cloth()).context("grid keypoints")?;
+        let action = PickPlace::new(kp[0].xy(), kp[3].xy());
+        let t = Instant::now();
+        pick_and_place(&mut sim, &action, &PickPlaceConfig::default())?;
+        times.push(t.elapsed().as_secs_f64() * 1000.0);
+        last = Some(sim);
+    }
+    let sim = last.context("no run")?;
+    let st = sim.stats();
+    let (median, min, max) = stats(times);
+    print(BenchLine {
+        bench: "pick_and_place_55",
+        median_ms: median,
+        min_ms: min,
+        max_ms: max,
+        runs,
+        frames: Some(st.frames),
+        substeps: Some(st.substeps),
+        ms_per_frame: Some(median / st.frames as f64),
+        threads: 1,
+    })?;
+    // Rendering the folded cloth at 224 x 224.
+    let mut renderer = Renderer::new(Camera::default());
+    let mut frame = renderer.render(sim.cloth());
+    let mut times = Vec::new();
+    for _ in 0..runs.max(50) {
+        let t = Instant::now();
+        renderer.render_into(sim.cloth(), &mut frame);
+        times.push(t.elapsed().as_secs_f64() * 1000.0);
+    }
+    let (median, min, max) = stats(times);
+    print(BenchLine {
+        bench: "render_224",
+        median_ms: median,
+        min_ms: min,
+        max_ms: max,
+        runs: runs.max(50),
+        frames: None,
+        substeps: None,
+        ms_per_frame: None,
+        threads: 1,
+    })?;
+    Ok(())
+}
