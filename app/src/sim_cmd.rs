@@ -7,8 +7,8 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use foldsformer_sim::{
-    Camera, ClothShape, ClothSpec, Frame, PickPlace, PickPlaceConfig, PixelAction, Renderer, Sim,
-    SimConfig, keypoints, pick_and_place,
+    Camera, ClothShape, ClothSpec, Frame, PickPlace, PickPlaceConfig, PixelAction, Renderer, Sim, SimConfig, keypoints,
+    pick_and_place,
 };
 use serde::Serialize;
 
@@ -49,13 +49,9 @@ pub enum SimCommand {
 
 pub fn run(command: SimCommand) -> Result<()> {
     match command {
-        SimCommand::Fold {
-            cloth,
-            rotate_deg,
-            actions,
-            out,
-            resolution,
-        } => fold(cloth, rotate_deg, &actions, &out, resolution),
+        SimCommand::Fold { cloth, rotate_deg, actions, out, resolution } => {
+            fold(cloth, rotate_deg, &actions, &out, resolution)
+        }
         SimCommand::Bench { json, runs } => bench(json, runs),
     }
 }
@@ -85,13 +81,7 @@ struct FoldSummary<'a> {
     mask_area_px: usize,
 }
 
-fn fold(
-    shape: ClothShape,
-    rotate_deg: f32,
-    actions: &[PixelAction],
-    out: &Path,
-    resolution: u32,
-) -> Result<()> {
+fn fold(shape: ClothShape, rotate_deg: f32, actions: &[PixelAction], out: &Path, resolution: u32) -> Result<()> {
     let config = SimConfig::default();
     let spec = ClothSpec::new(shape).rotated(rotate_deg);
     let camera = Camera::new(resolution)?;
@@ -101,30 +91,15 @@ fn fold(
     let mut frame = renderer.render(sim.cloth());
     let mut done = Vec::new();
     for (k, a) in actions.iter().enumerate() {
-        let action = PickPlace::from_pixels(&camera, &frame.depth_m, a.pick(), a.place())
-            .with_context(|| {
-                format!(
-                    "action {} ({},{}:{},{})",
-                    k + 1,
-                    a.pick_px[0],
-                    a.pick_px[1],
-                    a.place_px[0],
-                    a.place_px[1]
-                )
-            })?;
+        let action = PickPlace::from_pixels(&camera, &frame.depth_m, a.pick(), a.place()).with_context(|| {
+            format!("action {} ({},{}:{},{})", k + 1, a.pick_px[0], a.pick_px[1], a.place_px[0], a.place_px[1])
+        })?;
         let t = Instant::now();
         let report = pick_and_place(&mut sim, &action, &pick_cfg)?;
         let wall_ms = t.elapsed().as_secs_f64() * 1000.0;
         match report.grasped {
-            Some(p) => println!(
-                "action {}: grasped particle {p}, {} frames, {wall_ms:.1} ms",
-                k + 1,
-                report.frames
-            ),
-            None => println!(
-                "action {}: nothing within reach of the pick point; nothing moved",
-                k + 1
-            ),
+            Some(p) => println!("action {}: grasped particle {p}, {} frames, {wall_ms:.1} ms", k + 1, report.frames),
+            None => println!("action {}: nothing within reach of the pick point; nothing moved", k + 1),
         }
         done.push(ActionSummary {
             pick_px: a.pick_px,
@@ -138,8 +113,7 @@ fn fold(
         });
         frame = renderer.render(sim.cloth());
     }
-    fs::create_dir_all(out)
-        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
+    fs::create_dir_all(out).with_context(|| format!("cannot create the output folder {}", out.display()))?;
     write_images(&frame, out)?;
     let summary = FoldSummary {
         program_version: env!("CARGO_PKG_VERSION"),
@@ -155,33 +129,18 @@ fn fold(
     let path = out.join("summary.json");
     fs::write(&path, serde_json::to_string_pretty(&summary)?)
         .with_context(|| format!("cannot write {}", path.display()))?;
-    println!(
-        "wrote {}/{{depth.png,rgb.png,mask.png,summary.json}}",
-        out.display()
-    );
+    println!("wrote {}/{{depth.png,rgb.png,mask.png,summary.json}}", out.display());
     Ok(())
 }
 
 fn write_images(frame: &Frame, out: &Path) -> Result<()> {
     let w = frame.width_px;
-    let depth: Vec<u16> = frame
-        .depth_m
-        .iter()
-        .map(|d| (d * DEPTH_PNG_UNITS_PER_M).round().clamp(0.0, 65535.0) as u16)
-        .collect();
-    let depth = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, w, depth)
-        .context("depth image size")?;
+    let depth: Vec<u16> =
+        frame.depth_m.iter().map(|d| (d * DEPTH_PNG_UNITS_PER_M).round().clamp(0.0, 65535.0) as u16).collect();
+    let depth = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, w, depth).context("depth image size")?;
     let rgb = image::RgbImage::from_raw(w, w, frame.rgb.clone()).context("rgb image size")?;
-    let mask = image::GrayImage::from_raw(
-        w,
-        w,
-        frame
-            .mask
-            .iter()
-            .map(|&m| if m { 255 } else { 0 })
-            .collect(),
-    )
-    .context("mask image size")?;
+    let mask = image::GrayImage::from_raw(w, w, frame.mask.iter().map(|&m| if m { 255 } else { 0 }).collect())
+        .context("mask image size")?;
     for (name, result) in [
         ("depth.png", depth.save(out.join("depth.png"))),
         ("rgb.png", rgb.save(out.join("rgb.png"))),
@@ -216,9 +175,7 @@ fn stats(mut ms: Vec<f64>) -> (f64, f64, f64) {
 
 fn bench(json: bool, runs: usize) -> Result<()> {
     if runs < 5 {
-        bail!(
-            "--runs must be at least 5 (got {runs}): medians of fewer runs are too noisy on this machine"
-        );
+        bail!("--runs must be at least 5 (got {runs}): medians of fewer runs are too noisy on this machine");
     }
     let print = |line: BenchLine| -> Result<()> {
         if json {
@@ -231,9 +188,7 @@ fn bench(json: bool, runs: usize) -> Result<()> {
                 line.min_ms,
                 line.max_ms,
                 line.runs,
-                line.frames
-                    .map(|f| format!(", {f} frames"))
-                    .unwrap_or_default()
+                line.frames.map(|f| format!(", {f} frames")).unwrap_or_default()
             );
         }
         Ok(())

@@ -4,14 +4,11 @@
 //! `cargo run --release -p foldsformer-sim --example fold_trace -- OUT_DIR`
 
 use foldsformer_sim::{
-    Camera, ClothSpec, PickPlace, PickPlaceConfig, Renderer, Sim, SimConfig, keypoints,
-    pick_and_place_with,
+    Camera, ClothSpec, PickPlace, PickPlaceConfig, Renderer, Sim, SimConfig, keypoints, pick_and_place_with,
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let out = std::env::args()
-        .nth(1)
-        .unwrap_or_else(|| "fold_trace".to_string());
+    let out = std::env::args().nth(1).unwrap_or_else(|| "fold_trace".to_string());
     std::fs::create_dir_all(&out)?;
     let config: SimConfig = match std::env::var("SIM_CONFIG") {
         Ok(json) => serde_json::from_str(&json)?,
@@ -19,57 +16,41 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let mut sim = Sim::new(config, &ClothSpec::square(55))?;
     let kp = keypoints::grid_keypoints(sim.cloth()).ok_or("grid")?;
-    let action = PickPlace::new(kp[0].xy(), kp[3].xy());
+    let to: usize = std::env::var("FOLD_TO").ok().and_then(|v| v.parse().ok()).unwrap_or(3);
+    let action = PickPlace::new(kp[0].xy(), kp[to].xy());
     let mut renderer = Renderer::new(Camera::default());
     let mut f = 0;
-    let report = pick_and_place_with(
-        &mut sim,
-        &action,
-        &PickPlaceConfig::default(),
-        |sim, picker| {
-            f += 1;
-            if f % 10 == 0 {
-                let stretch = sim
-                    .cloth()
-                    .constraints()
-                    .iter()
-                    .filter(|c| c.kind == foldsformer_sim::topology::ConstraintKind::Stretch)
-                    .map(|c| {
-                        (sim.cloth().positions[c.i as usize] - sim.cloth().positions[c.j as usize])
-                            .norm()
-                            / c.rest_m
-                    })
-                    .fold(0.0f32, f32::max);
-                let zmax = sim
-                    .cloth()
-                    .positions
-                    .iter()
-                    .map(|p| p.z)
-                    .fold(0.0f32, f32::max);
-                println!(
-                    "frame {f:4} picker {:+.3} {:+.3} {:.3} holding {} asleep {:5} max_stretch {stretch:.3} zmax {zmax:.4}",
-                    picker.picker_m.x,
-                    picker.picker_m.y,
-                    picker.picker_m.z,
-                    picker.holding,
-                    sim.sleeping()
-                );
-            }
-            if f % 40 == 0 {
-                let frame = renderer.render(sim.cloth());
-                let _ = image::RgbImage::from_raw(224, 224, frame.rgb)
-                    .map(|im| im.save(format!("{out}/f{f:04}.png")));
-            }
-        },
-    )?;
+    let report = pick_and_place_with(&mut sim, &action, &PickPlaceConfig::default(), |sim, picker| {
+        f += 1;
+        if f % 10 == 0 || (f > 90 && f < 130) {
+            let stretch = sim
+                .cloth()
+                .constraints()
+                .iter()
+                .filter(|c| c.kind == foldsformer_sim::topology::ConstraintKind::Stretch)
+                .map(|c| (sim.cloth().positions[c.i as usize] - sim.cloth().positions[c.j as usize]).norm() / c.rest_m)
+                .fold(0.0f32, f32::max);
+            let zmax = sim.cloth().positions.iter().map(|p| p.z).fold(0.0f32, f32::max);
+            println!(
+                "frame {f:4} corner {:+.4} {:+.4} {:.4} picker {:+.3} {:+.3} {:.3} holding {} asleep {:5} max_stretch {stretch:.3} zmax {zmax:.4}",
+                sim.cloth().positions[0].x,
+                sim.cloth().positions[0].y,
+                sim.cloth().positions[0].z,
+                picker.picker_m.x,
+                picker.picker_m.y,
+                picker.picker_m.z,
+                picker.holding,
+                sim.sleeping()
+            );
+        }
+        if f % 40 == 0 {
+            let frame = renderer.render(sim.cloth());
+            let _ = image::RgbImage::from_raw(224, 224, frame.rgb).map(|im| im.save(format!("{out}/f{f:04}.png")));
+        }
+    })?;
     println!("{report:?} {:?}", sim.stats());
     // Height of each particle, by grid cell, as a 55 x 55 image (x8), 0..30 mm.
-    let z: Vec<u8> = sim
-        .cloth()
-        .positions
-        .iter()
-        .map(|p| ((p.z / 0.03).clamp(0.0, 1.0) * 255.0) as u8)
-        .collect();
+    let z: Vec<u8> = sim.cloth().positions.iter().map(|p| ((p.z / 0.03).clamp(0.0, 1.0) * 255.0) as u8).collect();
     if let Some(im) = image::GrayImage::from_raw(55, 55, z) {
         image::imageops::resize(&im, 440, 440, image::imageops::FilterType::Nearest)
             .save(format!("{out}/height.png"))?;
@@ -86,20 +67,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|(k, (a, b))| ((a - b).norm() * 100.0, k))
             .collect();
         moved.sort_by(|a, b| b.0.total_cmp(&a.0));
-        println!(
-            "fast (>0.02 m/s): {}",
-            moved.iter().filter(|m| m.0 > 0.02).count()
-        );
+        println!("fast (>0.02 m/s): {}", moved.iter().filter(|m| m.0 > 0.02).count());
         for &(speed, k) in moved.iter().take(6) {
             let p = sim.cloth().positions[k];
-            println!(
-                "  speed {speed:.4} m/s particle ({}, {}) at {:.4} {:.4} {:.4}",
-                k % 55,
-                k / 55,
-                p.x,
-                p.y,
-                p.z
-            );
+            println!("  speed {speed:.4} m/s particle ({}, {}) at {:.4} {:.4} {:.4}", k % 55, k / 55, p.x, p.y, p.z);
         }
     }
     let frame = renderer.render(sim.cloth());

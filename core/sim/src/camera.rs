@@ -24,11 +24,7 @@ pub struct Camera {
 
 impl Default for Camera {
     fn default() -> Self {
-        Self {
-            width_px: 224,
-            height_m: 0.65,
-            fov_deg: 45.0,
-        }
+        Self { width_px: 224, height_m: 0.65, fov_deg: 45.0 }
     }
 }
 
@@ -42,10 +38,7 @@ impl Camera {
                 why: "the image must be 8 to 4096 pixels wide",
             });
         }
-        Ok(Self {
-            width_px,
-            ..Self::default()
-        })
+        Ok(Self { width_px, ..Self::default() })
     }
 
     /// Focal length (px): `W / (2 tan(fov / 2))`; 270.39 at 224 px.
@@ -83,11 +76,7 @@ impl Camera {
     /// The world point seen at continuous pixel `uv` at `depth_m` along the axis.
     pub fn world_from_pixel(&self, uv: Vector2<f32>, depth_m: f32) -> Vector3<f32> {
         let (f, c) = (self.focal_px(), self.center_px());
-        Vector3::new(
-            (uv.x - c) * depth_m / f,
-            (uv.y - c) * depth_m / f,
-            self.height_m - depth_m,
-        )
+        Vector3::new((uv.x - c) * depth_m / f, (uv.y - c) * depth_m / f, self.height_m - depth_m)
     }
 
     /// The pixel index that contains continuous coordinates `uv`, if inside the image.
@@ -99,28 +88,16 @@ impl Camera {
 
     /// Back-projects pixel `uv` through a depth image of this camera: the
     /// point on whatever the pixel sees (cloth or table).
-    pub fn world_from_pixel_depth(
-        &self,
-        uv: Vector2<f32>,
-        depth_m: &[f32],
-    ) -> Result<Vector3<f32>, SimError> {
+    pub fn world_from_pixel_depth(&self, uv: Vector2<f32>, depth_m: &[f32]) -> Result<Vector3<f32>, SimError> {
         finite("pixel u", uv.x as f64)?;
         finite("pixel v", uv.y as f64)?;
         if depth_m.len() != self.pixels() {
-            return Err(SimError::ImageSize {
-                what: "depth image",
-                got: depth_m.len(),
-                expected: self.pixels(),
-            });
+            return Err(SimError::ImageSize { what: "depth image", got: depth_m.len(), expected: self.pixels() });
         }
         let (u, v) = self.pixel_index(uv).ok_or_else(|| SimError::Parse {
             what: "a pixel",
             input: format!("{},{}", uv.x, uv.y),
-            why: format!(
-                "it lies outside the {0} x {0} image; use 0..{1}",
-                self.width_px,
-                self.width_px - 1
-            ),
+            why: format!("it lies outside the {0} x {0} image; use 0..{1}", self.width_px, self.width_px - 1),
         })?;
         let d = depth_m[(v * self.width_px + u) as usize];
         Ok(self.world_from_pixel(uv, d))

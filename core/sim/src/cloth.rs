@@ -71,9 +71,7 @@ impl FromStr for ClothShape {
             why: format!("{why}; use square:N, rect:NXxNY (particles per side), tshirt or shorts"),
         };
         let count = |t: &str| -> Result<usize, SimError> {
-            t.trim()
-                .parse::<usize>()
-                .map_err(|_| err(&format!("{t:?} is not a whole number of particles")))
+            t.trim().parse::<usize>().map_err(|_| err(&format!("{t:?} is not a whole number of particles")))
         };
         let shape = match s.trim().split_once(':') {
             Some(("square", n)) => {
@@ -81,22 +79,13 @@ impl FromStr for ClothShape {
                 ClothShape::Square { n }
             }
             Some(("rect", dims)) => {
-                let (a, b) = dims
-                    .split_once('x')
-                    .ok_or_else(|| err("a rectangle needs two sides, as rect:55x44"))?;
-                ClothShape::Rect {
-                    nx: count(a)?,
-                    ny: count(b)?,
-                }
+                let (a, b) = dims.split_once('x').ok_or_else(|| err("a rectangle needs two sides, as rect:55x44"))?;
+                ClothShape::Rect { nx: count(a)?, ny: count(b)? }
             }
             Some((kind, _)) => return Err(err(&format!("unknown cloth kind {kind:?}"))),
             None => match s.trim() {
-                "tshirt" => ClothShape::Garment {
-                    garment: Garment::TShirt,
-                },
-                "shorts" => ClothShape::Garment {
-                    garment: Garment::Shorts,
-                },
+                "tshirt" => ClothShape::Garment { garment: Garment::TShirt },
+                "shorts" => ClothShape::Garment { garment: Garment::Shorts },
                 _ => return Err(err("unknown cloth")),
             },
         };
@@ -112,11 +101,7 @@ impl ClothShape {
                 return Err(SimError::GridTooSmall { nx, ny });
             }
             if nx > MAX_GRID_SIDE || ny > MAX_GRID_SIDE {
-                return Err(SimError::GridTooLarge {
-                    nx,
-                    ny,
-                    max: MAX_GRID_SIDE,
-                });
+                return Err(SimError::GridTooLarge { nx, ny, max: MAX_GRID_SIDE });
             }
         }
         Ok(())
@@ -139,12 +124,7 @@ pub struct ClothSpec {
 impl ClothSpec {
     /// A cloth of this shape at the default spacing, centred, not rotated.
     pub fn new(shape: ClothShape) -> Self {
-        Self {
-            shape,
-            spacing_m: DEFAULT_SPACING_M,
-            rotate_deg: 0.0,
-            center_xy_m: [0.0, 0.0],
-        }
+        Self { shape, spacing_m: DEFAULT_SPACING_M, rotate_deg: 0.0, center_xy_m: [0.0, 0.0] }
     }
 
     /// The same, rotated by `deg` about the vertical.
@@ -223,11 +203,7 @@ impl Cloth {
                 let outline = garment.outline();
                 let mesh = outline.sample(s)?;
                 let constraints = topology::mesh_constraints(&mesh.rest_xy, &mesh.triangles);
-                let named = garment
-                    .named_points()
-                    .into_iter()
-                    .map(|(name, p)| (name.to_string(), p))
-                    .collect();
+                let named = garment.named_points().into_iter().map(|(name, p)| (name.to_string(), p)).collect();
                 (None, mesh.rest_xy, mesh.triangles, constraints, named)
             }
         };
@@ -313,34 +289,21 @@ impl Cloth {
             let q = rotation * r + center;
             *p = Vector3::new(q.x, q.y, rest_height_m);
         }
-        self.velocities
-            .iter_mut()
-            .for_each(|v| *v = Vector3::zeros());
+        self.velocities.iter_mut().for_each(|v| *v = Vector3::zeros());
     }
 
     /// Replaces the particle state, for example with one read from an archive.
     pub fn set_state(&mut self, positions: &[Vector3<f32>]) -> Result<(), SimError> {
         if positions.len() != self.len() {
-            return Err(SimError::ParticleCount {
-                a: positions.len(),
-                b: self.len(),
-            });
+            return Err(SimError::ParticleCount { a: positions.len(), b: self.len() });
         }
         self.positions.copy_from_slice(positions);
-        self.velocities
-            .iter_mut()
-            .for_each(|v| *v = Vector3::zeros());
+        self.velocities.iter_mut().for_each(|v| *v = Vector3::zeros());
         Ok(())
     }
 }
 
-type Parts = (
-    Option<GridDims>,
-    Vec<Vector2<f32>>,
-    Vec<[u32; 3]>,
-    Vec<DistanceConstraint>,
-    Vec<(String, Vector2<f32>)>,
-);
+type Parts = (Option<GridDims>, Vec<Vector2<f32>>, Vec<[u32; 3]>, Vec<DistanceConstraint>, Vec<(String, Vector2<f32>)>);
 
 fn grid_parts(nx: usize, ny: usize, s: f32) -> Parts {
     let dims = GridDims { nx, ny };

@@ -23,10 +23,7 @@ impl PairList {
             return true;
         }
         let limit = (skin_m / 2.0) * (skin_m / 2.0);
-        positions
-            .iter()
-            .zip(&self.built_at)
-            .any(|(p, q)| (p - q).norm_squared() > limit)
+        positions.iter().zip(&self.built_at).any(|(p, q)| (p - q).norm_squared() > limit)
     }
 
     /// Finds every pair closer than `contact_m + skin_m`, leaving out pairs
@@ -87,8 +84,7 @@ impl PairList {
         for cy in 0..gy {
             for cx in 0..gx {
                 let c = cy * gx + cx;
-                let own =
-                    &self.sorted[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
+                let own = &self.sorted[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
                 for (k, &i) in own.iter().enumerate() {
                     for &j in &own[k + 1..] {
                         push_pair(&mut self.pairs, positions, rest_xy, i, j, reach2, rest2);
@@ -100,8 +96,7 @@ impl PairList {
                         continue;
                     }
                     let d = ny as usize * gx + nx as usize;
-                    let other =
-                        &self.sorted[self.cell_start[d] as usize..self.cell_start[d + 1] as usize];
+                    let other = &self.sorted[self.cell_start[d] as usize..self.cell_start[d + 1] as usize];
                     for &i in own {
                         for &j in other {
                             push_pair(&mut self.pairs, positions, rest_xy, i, j, reach2, rest2);
@@ -146,16 +141,10 @@ mod tests {
         for layer in 0..2 {
             for y in 0..6 {
                 for x in 0..6 {
-                    let p = Vector3::new(
-                        x as f32 * s + layer as f32 * 0.002,
-                        y as f32 * s,
-                        0.005 + layer as f32 * 0.009,
-                    );
+                    let p =
+                        Vector3::new(x as f32 * s + layer as f32 * 0.002, y as f32 * s, 0.005 + layer as f32 * 0.009);
                     positions.push(p);
-                    rest.push(Vector2::new(
-                        x as f32 * s,
-                        y as f32 * s + layer as f32 * 1.0,
-                    ));
+                    rest.push(Vector2::new(x as f32 * s, y as f32 * s + layer as f32 * 1.0));
                 }
             }
         }

@@ -32,7 +32,7 @@ pub struct SimConfig {
     pub cloth_friction: f32,
     /// XPBD compliance of stretch constraints (m/N; 0 is inextensible). Default 0.
     pub stretch_compliance_m_per_n: f32,
-    /// XPBD compliance of shear (diagonal) constraints (m/N). Default 1e-4.
+    /// XPBD compliance of shear (diagonal) constraints (m/N). Default 1.0.
     pub shear_compliance_m_per_n: f32,
     /// XPBD compliance of bend (two-apart) constraints (m/N). Default 2.0.
     pub bend_compliance_m_per_n: f32,
@@ -77,7 +77,7 @@ impl Default for SimConfig {
             table_friction: 0.75,
             cloth_friction: 1.0,
             stretch_compliance_m_per_n: 0.0,
-            shear_compliance_m_per_n: 1e-4,
+            shear_compliance_m_per_n: 1.0,
             bend_compliance_m_per_n: 2.0,
             damping_per_s: 1.0,
             max_speed_mps: 2.0,
@@ -106,10 +106,7 @@ impl SimConfig {
             ("contact_distance_m", self.contact_distance_m),
             ("max_speed_mps", self.max_speed_mps),
             ("collision_skin_m", self.collision_skin_m),
-            (
-                "self_collision_rest_filter_m",
-                self.self_collision_rest_filter_m,
-            ),
+            ("self_collision_rest_filter_m", self.self_collision_rest_filter_m),
         ];
         for (field, value) in positive {
             if !(value.is_finite() && value > 0.0) {
@@ -124,10 +121,7 @@ impl SimConfig {
             ("gravity_mps2", self.gravity_mps2),
             ("table_friction", self.table_friction),
             ("cloth_friction", self.cloth_friction),
-            (
-                "stretch_compliance_m_per_n",
-                self.stretch_compliance_m_per_n,
-            ),
+            ("stretch_compliance_m_per_n", self.stretch_compliance_m_per_n),
             ("shear_compliance_m_per_n", self.shear_compliance_m_per_n),
             ("bend_compliance_m_per_n", self.bend_compliance_m_per_n),
             ("damping_per_s", self.damping_per_s),

@@ -89,19 +89,11 @@ pub enum SimError {
 
 /// Checks that `value` is finite.
 pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64, SimError> {
-    if value.is_finite() {
-        Ok(value)
-    } else {
-        Err(SimError::NotFinite { what, value })
-    }
+    if value.is_finite() { Ok(value) } else { Err(SimError::NotFinite { what, value }) }
 }
 
 /// Checks that `value` is finite and greater than zero.
 pub(crate) fn positive(what: &'static str, value: f64) -> Result<f64, SimError> {
     let value = finite(what, value)?;
-    if value > 0.0 {
-        Ok(value)
-    } else {
-        Err(SimError::NotPositive { what, value })
-    }
+    if value > 0.0 { Ok(value) } else { Err(SimError::NotPositive { what, value }) }
 }

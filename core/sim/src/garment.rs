@@ -61,15 +61,8 @@ const TSHIRT_CM: [(f32, f32); 15] = [
 ];
 
 /// Shorts outline (cm), clockwise on screen, starting at the waist's left end.
-const SHORTS_CM: [(f32, f32); 7] = [
-    (-14.0, -12.8),
-    (14.0, -12.8),
-    (16.0, 12.8),
-    (2.0, 12.8),
-    (0.0, 2.0),
-    (-2.0, 12.8),
-    (-16.0, 12.8),
-];
+const SHORTS_CM: [(f32, f32); 7] =
+    [(-14.0, -12.8), (14.0, -12.8), (16.0, 12.8), (2.0, 12.8), (0.0, 2.0), (-2.0, 12.8), (-16.0, 12.8)];
 
 impl Garment {
     /// The garment's outline, in metres, in the cloth's own frame.
@@ -78,12 +71,7 @@ impl Garment {
             Garment::TShirt => &TSHIRT_CM[..],
             Garment::Shorts => &SHORTS_CM[..],
         };
-        Outline {
-            points: cm
-                .iter()
-                .map(|&(x, y)| Vector2::new(x * CM, y * CM))
-                .collect(),
-        }
+        Outline { points: cm.iter().map(|&(x, y)| Vector2::new(x * CM, y * CM)).collect() }
     }
 
     /// The garment's keypoints: names and where they lie in the cloth's own
@@ -141,27 +129,19 @@ impl Outline {
     pub fn new(points: Vec<Vector2<f32>>) -> Result<Self, SimError> {
         let bad = |why: String| SimError::InvalidOutline { why };
         if points.len() < 3 {
-            return Err(bad(format!(
-                "{} points given; an outline needs at least 3",
-                points.len()
-            )));
+            return Err(bad(format!("{} points given; an outline needs at least 3", points.len())));
         }
         for (k, p) in points.iter().enumerate() {
             if !(p.x.is_finite() && p.y.is_finite()) {
-                return Err(bad(format!(
-                    "point {k} is ({}, {}): points must be finite",
-                    p.x, p.y
-                )));
+                return Err(bad(format!("point {k} is ({}, {}): points must be finite", p.x, p.y)));
             }
         }
         let outline = Self { points };
+        if let Some((a, b)) = outline.first_crossing() {
+            return Err(bad(format!("edges {a} and {b} cross: the outline must not intersect itself")));
+        }
         if outline.area_m2().abs() < 1e-8 {
             return Err(bad("the outline encloses no area".to_string()));
-        }
-        if let Some((a, b)) = outline.first_crossing() {
-            return Err(bad(format!(
-                "edges {a} and {b} cross: the outline must not intersect itself"
-            )));
         }
         Ok(outline)
     }
@@ -206,11 +186,7 @@ impl Outline {
                 let (q1, q2) = seg(b);
                 if adjacent {
                     // Adjacent edges may only share their common point: reject folding back.
-                    let (u, v) = if b == a + 1 {
-                        (p1 - p2, q2 - q1)
-                    } else {
-                        (p2 - p1, q1 - q2)
-                    };
+                    let (u, v) = if b == a + 1 { (p1 - p2, q2 - q1) } else { (p2 - p1, q1 - q2) };
                     let cross = u.x * v.y - u.y * v.x;
                     if cross.abs() < 1e-12 && u.dot(&v) > 0.0 {
                         return Some((a, b));
@@ -239,40 +215,22 @@ impl Outline {
         let ky = ((hi.y - lo.y) / (2.0 * s)).ceil() as i64;
         if kx > 200 || ky > 200 {
             return Err(SimError::InvalidOutline {
-                why: format!(
-                    "the outline spans {} x {} m, too large for spacing {s} m",
-                    hi.x - lo.x,
-                    hi.y - lo.y
-                ),
+                why: format!("the outline spans {} x {} m, too large for spacing {s} m", hi.x - lo.x, hi.y - lo.y),
             });
         }
         let (w, h) = ((2 * kx + 1) as usize, (2 * ky + 1) as usize);
-        let at = |x: usize, y: usize| {
-            center + Vector2::new((x as i64 - kx) as f32 * s, (y as i64 - ky) as f32 * s)
-        };
-        let inside: Vec<bool> = (0..w * h)
-            .map(|k| self.contains(at(k % w, k / w)))
-            .collect();
+        let at = |x: usize, y: usize| center + Vector2::new((x as i64 - kx) as f32 * s, (y as i64 - ky) as f32 * s);
+        let inside: Vec<bool> = (0..w * h).map(|k| self.contains(at(k % w, k / w))).collect();
         let mut triangles_lattice = Vec::new();
         for y in 0..h - 1 {
             for x in 0..w - 1 {
-                let (a, b, c, d) = (
-                    y * w + x,
-                    y * w + x + 1,
-                    (y + 1) * w + x,
-                    (y + 1) * w + x + 1,
-                );
-                let tris: [[usize; 3]; 2] = if (x + y) % 2 == 0 {
-                    [[a, b, d], [a, d, c]]
-                } else {
-                    [[a, b, c], [b, d, c]]
-                };
+                let (a, b, c, d) = (y * w + x, y * w + x + 1, (y + 1) * w + x, (y + 1) * w + x + 1);
+                let tris: [[usize; 3]; 2] =
+                    if (x + y) % 2 == 0 { [[a, b, d], [a, d, c]] } else { [[a, b, c], [b, d, c]] };
                 let all = [a, b, c, d].iter().all(|&k| inside[k]);
                 for t in tris {
                     let corners_in = t.iter().all(|&k| inside[k]);
-                    let centroid =
-                        (at(t[0] % w, t[0] / w) + at(t[1] % w, t[1] / w) + at(t[2] % w, t[2] / w))
-                            / 3.0;
+                    let centroid = (at(t[0] % w, t[0] / w) + at(t[1] % w, t[1] / w) + at(t[2] % w, t[2] / w)) / 3.0;
                     if corners_in && (all || self.contains(centroid)) {
                         triangles_lattice.push(t);
                     }
@@ -283,10 +241,7 @@ impl Outline {
                     let ins: Vec<usize> = corners.iter().copied().filter(|&k| inside[k]).collect();
                     if ins.len() == 3 {
                         let t = [ins[0], ins[1], ins[2]];
-                        let centroid = (at(t[0] % w, t[0] / w)
-                            + at(t[1] % w, t[1] / w)
-                            + at(t[2] % w, t[2] / w))
-                            / 3.0;
+                        let centroid = (at(t[0] % w, t[0] / w) + at(t[1] % w, t[1] / w) + at(t[2] % w, t[2] / w)) / 3.0;
                         let already = triangles_lattice.iter().any(|u: &[usize; 3]| {
                             let mut u = *u;
                             let mut v = t;
@@ -317,20 +272,14 @@ impl Outline {
         }
         if triangles_lattice.is_empty() {
             return Err(SimError::InvalidOutline {
-                why: format!(
-                    "no particle fits inside the outline at spacing {s} m: make it larger"
-                ),
+                why: format!("no particle fits inside the outline at spacing {s} m: make it larger"),
             });
         }
         let triangles = triangles_lattice
             .iter()
             .map(|t| {
                 let mut t = [index[t[0]], index[t[1]], index[t[2]]];
-                let (p, q, r) = (
-                    rest_xy[t[0] as usize],
-                    rest_xy[t[1] as usize],
-                    rest_xy[t[2] as usize],
-                );
+                let (p, q, r) = (rest_xy[t[0] as usize], rest_xy[t[1] as usize], rest_xy[t[2] as usize]);
                 let cross = (q - p).x * (r - p).y - (q - p).y * (r - p).x;
                 if cross < 0.0 {
                     t.swap(1, 2);
@@ -356,12 +305,7 @@ fn segments_cross(p1: Vector2<f32>, p2: Vector2<f32>, q1: Vector2<f32>, q2: Vect
     let on_segment = |a: Vector2<f32>, b: Vector2<f32>, c: Vector2<f32>| {
         c.x >= a.x.min(b.x) && c.x <= a.x.max(b.x) && c.y >= a.y.min(b.y) && c.y <= a.y.max(b.y)
     };
-    let (o1, o2, o3, o4) = (
-        orient(p1, p2, q1),
-        orient(p1, p2, q2),
-        orient(q1, q2, p1),
-        orient(q1, q2, p2),
-    );
+    let (o1, o2, o3, o4) = (orient(p1, p2, q1), orient(p1, p2, q2), orient(q1, q2, p1), orient(q1, q2, p2));
     if o1 != o2 && o3 != o4 && o1 * o2 <= 0 && o3 * o4 <= 0 && (o1 != 0 || o2 != 0) {
         return true;
     }
@@ -396,20 +340,14 @@ mod tests {
                 .triangles
                 .iter()
                 .map(|t| {
-                    let (p, q, r) = (
-                        mesh.rest_xy[t[0] as usize],
-                        mesh.rest_xy[t[1] as usize],
-                        mesh.rest_xy[t[2] as usize],
-                    );
+                    let (p, q, r) =
+                        (mesh.rest_xy[t[0] as usize], mesh.rest_xy[t[1] as usize], mesh.rest_xy[t[2] as usize]);
                     ((q - p).x * (r - p).y - (q - p).y * (r - p).x) / 2.0
                 })
                 .sum();
             let analytic = outline.area_m2().abs();
             assert!(area > 0.0, "triangles are counter-clockwise");
-            assert!(
-                (area - analytic).abs() / analytic < 0.08,
-                "{g}: mesh {area} vs outline {analytic}"
-            );
+            assert!((area - analytic).abs() / analytic < 0.08, "{g}: mesh {area} vs outline {analytic}");
         }
     }
 
@@ -418,16 +356,12 @@ mod tests {
         let p = |x: f32, y: f32| Vector2::new(x, y);
         assert!(Outline::new(vec![]).is_err());
         assert!(Outline::new(vec![p(0.0, 0.0), p(1.0, 0.0)]).is_err());
-        assert!(
-            Outline::new(vec![p(0.0, 0.0), p(1.0, 0.0), p(2.0, 0.0)]).is_err(),
-            "no area"
-        );
+        assert!(Outline::new(vec![p(0.0, 0.0), p(1.0, 0.0), p(2.0, 0.0)]).is_err(), "no area");
         assert!(Outline::new(vec![p(0.0, 0.0), p(f32::NAN, 0.0), p(0.0, 1.0)]).is_err());
         let bowtie = vec![p(0.0, 0.0), p(0.1, 0.1), p(0.1, 0.0), p(0.0, 0.1)];
         let err = Outline::new(bowtie).expect_err("self-intersecting");
         assert!(err.to_string().contains("cross"), "{err}");
-        let square =
-            Outline::new(vec![p(0.0, 0.0), p(0.1, 0.0), p(0.1, 0.1), p(0.0, 0.1)]).expect("square");
+        let square = Outline::new(vec![p(0.0, 0.0), p(0.1, 0.0), p(0.1, 0.1), p(0.0, 0.1)]).expect("square");
         assert!(square.sample(0.0).is_err());
         assert!(square.sample(f32::NAN).is_err());
         assert!(square.sample(1.0).is_err(), "nothing fits");

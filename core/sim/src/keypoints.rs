@@ -74,17 +74,10 @@ pub fn garment_keypoints(cloth: &Cloth) -> Vec<NamedKeypoint> {
                 .rest_xy()
                 .iter()
                 .enumerate()
-                .min_by(|a, b| {
-                    (a.1 - p)
-                        .norm_squared()
-                        .total_cmp(&(b.1 - p).norm_squared())
-                })
+                .min_by(|a, b| (a.1 - p).norm_squared().total_cmp(&(b.1 - p).norm_squared()))
                 .map(|(k, _)| k)
                 .unwrap_or(0);
-            NamedKeypoint {
-                name: name.clone(),
-                particle,
-            }
+            NamedKeypoint { name: name.clone(), particle }
         })
         .collect()
 }

@@ -34,8 +34,7 @@ pub use config::SimConfig;
 pub use error::SimError;
 pub use garment::{Garment, Outline};
 pub use picker::{
-    PickPlace, PickPlaceConfig, PickPlaceReport, PickerFrame, PixelAction, pick_and_place,
-    pick_and_place_with,
+    PickPlace, PickPlaceConfig, PickPlaceReport, PickerFrame, PixelAction, pick_and_place, pick_and_place_with,
 };
 pub use render::{Frame, Renderer};
 pub use sim::{FrameReport, Grasp, Sim, SimStats};

@@ -11,10 +11,7 @@ use crate::render::Frame;
 /// over all particles, with no alignment.
 pub fn mean_particle_distance_mm(a: &[Vector3<f32>], b: &[Vector3<f32>]) -> Result<f64, SimError> {
     if a.len() != b.len() || a.is_empty() {
-        return Err(SimError::ParticleCount {
-            a: a.len(),
-            b: b.len(),
-        });
+        return Err(SimError::ParticleCount { a: a.len(), b: b.len() });
     }
     let sum: f64 = a.iter().zip(b).map(|(p, q)| (p - q).norm() as f64).sum();
     Ok(1000.0 * sum / a.len() as f64)
@@ -23,22 +20,14 @@ pub fn mean_particle_distance_mm(a: &[Vector3<f32>], b: &[Vector3<f32>]) -> Resu
 /// Intersection over union of two masks of the same size; two empty masks give 1.
 pub fn iou(a: &[bool], b: &[bool]) -> Result<f64, SimError> {
     if a.len() != b.len() {
-        return Err(SimError::ImageSize {
-            what: "second mask",
-            got: b.len(),
-            expected: a.len(),
-        });
+        return Err(SimError::ImageSize { what: "second mask", got: b.len(), expected: a.len() });
     }
     let (mut inter, mut union) = (0usize, 0usize);
     for (&x, &y) in a.iter().zip(b) {
         inter += (x && y) as usize;
         union += (x || y) as usize;
     }
-    Ok(if union == 0 {
-        1.0
-    } else {
-        inter as f64 / union as f64
-    })
+    Ok(if union == 0 { 1.0 } else { inter as f64 / union as f64 })
 }
 
 /// Thresholds of the Canny detector behind the wrinkle ratio.
@@ -53,10 +42,7 @@ pub struct WrinkleConfig {
 
 impl Default for WrinkleConfig {
     fn default() -> Self {
-        Self {
-            low_threshold: 12.0,
-            high_threshold: 30.0,
-        }
+        Self { low_threshold: 12.0, high_threshold: 30.0 }
     }
 }
 
@@ -78,9 +64,5 @@ pub fn wrinkle_ratio(frame: &Frame, cfg: &WrinkleConfig) -> f64 {
             on += (*px > 0) as usize;
         }
     }
-    if area == 0 {
-        0.0
-    } else {
-        on as f64 / area as f64
-    }
+    if area == 0 { 0.0 } else { on as f64 / area as f64 }
 }

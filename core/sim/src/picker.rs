@@ -111,10 +111,7 @@ pub struct PickPlace {
 impl PickPlace {
     /// An action in world coordinates.
     pub fn new(pick: Vector2<f32>, place: Vector2<f32>) -> Self {
-        Self {
-            pick_m: [pick.x, pick.y],
-            place_m: [place.x, place.y],
-        }
+        Self { pick_m: [pick.x, pick.y], place_m: [place.x, place.y] }
     }
 
     /// An action given in pixels, back-projected through the depth image
@@ -173,11 +170,7 @@ pub struct PickerFrame {
 }
 
 /// Runs one pick-and-place.
-pub fn pick_and_place(
-    sim: &mut Sim,
-    action: &PickPlace,
-    cfg: &PickPlaceConfig,
-) -> Result<PickPlaceReport, SimError> {
+pub fn pick_and_place(sim: &mut Sim, action: &PickPlace, cfg: &PickPlaceConfig) -> Result<PickPlaceReport, SimError> {
     pick_and_place_with(sim, action, cfg, |_, _| {})
 }
 
@@ -193,49 +186,28 @@ pub fn pick_and_place_with(
     let pick = Vector3::new(action.pick_m[0], action.pick_m[1], cfg.grasp_height_m);
     let place = Vector3::new(action.place_m[0], action.place_m[1], cfg.grasp_height_m);
     let Some(particle) = nearest_within(sim, pick, cfg.grasp_reach_m) else {
-        return Ok(PickPlaceReport {
-            grasped: None,
-            frames: 0,
-            settle_frames: 0,
-            settled: true,
-            released_at_m: None,
-        });
+        return Ok(PickPlaceReport { grasped: None, frames: 0, settle_frames: 0, settled: true, released_at_m: None });
     };
     let offset = sim.cloth().positions[particle] - pick;
     let lift = Vector3::new(0.0, 0.0, cfg.lift_height_m - cfg.grasp_height_m);
     let path = [pick, pick + lift, place + lift, place];
     let step = cfg.speed_mps * sim.config().frame_dt_s;
     let mut frames = 0u32;
-    let mut at = pick;
+    let mut held = sim.cloth().positions[particle];
     for target in follow(&path, step) {
-        let grasp = Grasp {
-            particle,
-            from_m: at + offset,
-            to_m: target + offset,
-        };
-        sim.step_frame(Some(grasp));
-        at = target;
+        let mut to = target + offset;
+        to.z = to.z.max(resting_height(sim, particle, to));
+        sim.step_frame(Some(Grasp { particle, from_m: held, to_m: to }));
+        held = to;
         frames += 1;
-        on_frame(
-            sim,
-            PickerFrame {
-                picker_m: at,
-                holding: true,
-            },
-        );
+        on_frame(sim, PickerFrame { picker_m: target, holding: true });
     }
     let released = sim.cloth().positions[particle];
     // Release, rise, then settle.
     for target in follow(&[place, place + lift], step) {
         sim.step_frame(None);
         frames += 1;
-        on_frame(
-            sim,
-            PickerFrame {
-                picker_m: target,
-                holding: false,
-            },
-        );
+        on_frame(sim, PickerFrame { picker_m: target, holding: false });
     }
     let allowed = (cfg.settle_moving_fraction * sim.cloth().len() as f32).floor() as usize;
     let settled = |sim: &Sim| sim.moving_faster_than(cfg.settle_speed_mps) <= allowed;
@@ -244,13 +216,7 @@ pub fn pick_and_place_with(
         sim.step_frame(None);
         settle_frames += 1;
         frames += 1;
-        on_frame(
-            sim,
-            PickerFrame {
-                picker_m: place + lift,
-                holding: false,
-            },
-        );
+        on_frame(sim, PickerFrame { picker_m: place + lift, holding: false });
     }
     Ok(PickPlaceReport {
         grasped: Some(particle),
@@ -259,6 +225,32 @@ pub fn pick_and_place_with(
         settled: settled(sim),
         released_at_m: Some([released.x, released.y, released.z]),
     })
+}
+
+/// The lowest height at which the held particle, at `to`'s (x, y), rests on
+/// the cloth beneath it instead of pushing into it: the held particle does
+/// not plough through the layers below as the picker descends (a real
+/// gripper presses on them too). Particles close enough to the held one
+/// along the cloth to hang from it do not count.
+fn resting_height(sim: &Sim, held: usize, to: Vector3<f32>) -> f32 {
+    let cfg = sim.config();
+    let d = cfg.contact_distance_m;
+    let cloth = sim.cloth();
+    let rest = cloth.rest_xy();
+    let mut z = cfg.rest_height_m;
+    for (k, p) in cloth.positions.iter().enumerate() {
+        if k == held {
+            continue;
+        }
+        let h2 = (p.xy() - to.xy()).norm_squared();
+        // Cloth hanging from the held particle is no support: a particle
+        // within reach of it along the cloth may simply hang below it.
+        let along = (rest[k] - rest[held]).norm();
+        if h2 < d * d && along > (to.z - p.z).abs() + 2.0 * d {
+            z = z.max(p.z + (d * d - h2).sqrt());
+        }
+    }
+    z
 }
 
 /// The particle nearest `center` within `reach` (lowest index on ties).
@@ -324,33 +316,17 @@ impl std::str::FromStr for PixelAction {
         let err = |why: &str| SimError::Parse {
             what: "an action",
             input: s.to_string(),
-            why: format!(
-                "{why}; write PICK_U,PICK_V:PLACE_U,PLACE_V in pixels, for example 30,30:190,190"
-            ),
+            why: format!("{why}; write PICK_U,PICK_V:PLACE_U,PLACE_V in pixels, for example 30,30:190,190"),
         };
-        let (a, b) = s
-            .split_once(':')
-            .ok_or_else(|| err("no ':' between pick and place"))?;
+        let (a, b) = s.split_once(':').ok_or_else(|| err("no ':' between pick and place"))?;
         let point = |t: &str| -> Result<[f32; 2], SimError> {
-            let (u, v) = t
-                .split_once(',')
-                .ok_or_else(|| err(&format!("{t:?} is not U,V")))?;
+            let (u, v) = t.split_once(',').ok_or_else(|| err(&format!("{t:?} is not U,V")))?;
             let num = |x: &str| -> Result<f32, SimError> {
-                let x: f32 = x
-                    .trim()
-                    .parse()
-                    .map_err(|_| err(&format!("{x:?} is not a number")))?;
-                if x.is_finite() {
-                    Ok(x)
-                } else {
-                    Err(err(&format!("{x} is not a finite number")))
-                }
+                let x: f32 = x.trim().parse().map_err(|_| err(&format!("{x:?} is not a number")))?;
+                if x.is_finite() { Ok(x) } else { Err(err(&format!("{x} is not a finite number"))) }
             };
             Ok([num(u)?, num(v)?])
         };
-        Ok(Self {
-            pick_px: point(a)?,
-            place_px: point(b)?,
-        })
+        Ok(Self { pick_px: point(a)?, place_px: point(b)? })
     }
 }

@@ -54,13 +54,7 @@ pub struct Renderer {
 impl Renderer {
     /// A renderer for `camera`.
     pub fn new(camera: Camera) -> Self {
-        Self {
-            camera,
-            projected: Vec::new(),
-            normals: Vec::new(),
-            shade_px: Vec::new(),
-            height_px: Vec::new(),
-        }
+        Self { camera, projected: Vec::new(), normals: Vec::new(), shade_px: Vec::new(), height_px: Vec::new() }
     }
 
     /// The camera.
@@ -105,11 +99,7 @@ impl Renderer {
         }));
         self.vertex_normals(cloth);
         let light = Vector3::new(-0.35, -0.45, 0.82).normalize();
-        let shade: Vec<f32> = self
-            .normals
-            .iter()
-            .map(|nrm| 0.3 + 0.7 * nrm.dot(&light).abs())
-            .collect();
+        let shade: Vec<f32> = self.normals.iter().map(|nrm| 0.3 + 0.7 * nrm.dot(&light).abs()).collect();
 
         let inv_d_buf = &mut frame.depth_m; // holds 1/depth while rasterising
         let table_inv = 1.0 / cam.height_m;
@@ -131,11 +121,7 @@ impl Renderer {
                 continue;
             }
             let (sa, sb, sc) = (shade[a], shade[b], shade[cc]);
-            let (za, zb, zc) = (
-                cloth.positions[a].z,
-                cloth.positions[b].z,
-                cloth.positions[cc].z,
-            );
+            let (za, zb, zc) = (cloth.positions[a].z, cloth.positions[b].z, cloth.positions[cc].z);
             let mut v = vmin;
             while v <= vmax {
                 let mut u = umin;
@@ -174,11 +160,7 @@ impl Renderer {
         let mean = if count > 0 { sum / count as f32 } else { 0.5 };
         frame.grey.clear();
         frame.grey.extend((0..n).map(|k| {
-            let s = if frame.mask[k] {
-                self.shade_px[k]
-            } else {
-                mean
-            };
+            let s = if frame.mask[k] { self.shade_px[k] } else { mean };
             (s.clamp(0.0, 1.0) * 255.0).round() as u8
         }));
         frame.rgb.clear();
@@ -187,15 +169,11 @@ impl Renderer {
             let px = if frame.mask[k] {
                 let t = (self.height_px[k] / COLOUR_SPAN_M).clamp(0.0, 1.0);
                 let s = self.shade_px[k];
-                [0, 1, 2].map(|ch| {
-                    (CLOTH_LOW_RGB[ch] + t * (CLOTH_HIGH_RGB[ch] - CLOTH_LOW_RGB[ch])) * s
-                })
+                [0, 1, 2].map(|ch| (CLOTH_LOW_RGB[ch] + t * (CLOTH_HIGH_RGB[ch] - CLOTH_LOW_RGB[ch])) * s)
             } else {
                 TABLE_RGB
             };
-            frame
-                .rgb
-                .extend(px.iter().map(|&x| x.clamp(0.0, 255.0) as u8));
+            frame.rgb.extend(px.iter().map(|&x| x.clamp(0.0, 255.0) as u8));
         }
     }
 

@@ -119,12 +119,7 @@ impl Sim {
         let packed: Vec<Packed> = cloth
             .constraints()
             .iter()
-            .map(|c| Packed {
-                i: c.i,
-                j: c.j,
-                rest_m: c.rest_m,
-                compliance: compliance(c.kind),
-            })
+            .map(|c| Packed { i: c.i, j: c.j, rest_m: c.rest_m, compliance: compliance(c.kind) })
             .collect();
         let mut adj_start = vec![0u32; n + 1];
         for c in &packed {
@@ -378,9 +373,7 @@ impl Sim {
                 let err = len - c.rest_m;
                 let (mut wi, mut wj) = (wake.w[i], wake.w[j]);
                 let ci = wake.active[idx - 1] as usize;
-                if (wi == 0.0 || wj == 0.0)
-                    && (err - self.sleep_err[ci]).abs() > cfg.wake_violation_m
-                {
+                if (wi == 0.0 || wj == 0.0) && (err - self.sleep_err[ci]).abs() > cfg.wake_violation_m {
                     if wake.asleep[i] {
                         wi = wake.wake(i, x, prev, v);
                     }
@@ -445,8 +438,7 @@ impl Sim {
                     v[i] = Vector3::zeros();
                     // Remember how far each of its constraints is from rest
                     // now: only a change from this wakes it.
-                    for &c in &self.adj[self.adj_start[i] as usize..self.adj_start[i + 1] as usize]
-                    {
+                    for &c in &self.adj[self.adj_start[i] as usize..self.adj_start[i + 1] as usize] {
                         let c = c as usize;
                         let p = self.packed[c];
                         self.sleep_err[c] = (x[p.i as usize] - x[p.j as usize]).norm() - p.rest_m;
@@ -458,10 +450,7 @@ impl Sim {
             }
             awake += 1;
         }
-        FrameReport {
-            max_speed_mps: max2.sqrt(),
-            awake,
-        }
+        FrameReport { max_speed_mps: max2.sqrt(), awake }
     }
 }
 
@@ -479,13 +468,7 @@ struct Waker<'a> {
 
 impl Waker<'_> {
     /// Wakes particle `i`; returns its inverse mass.
-    fn wake(
-        &mut self,
-        i: usize,
-        x: &[Vector3<f32>],
-        prev: &mut [Vector3<f32>],
-        v: &mut [Vector3<f32>],
-    ) -> f32 {
+    fn wake(&mut self, i: usize, x: &[Vector3<f32>], prev: &mut [Vector3<f32>], v: &mut [Vector3<f32>]) -> f32 {
         self.asleep[i] = false;
         self.slow_frames[i] = 0;
         self.w[i] = self.inv_mass[i];
@@ -511,11 +494,7 @@ fn tether_lengths(cloth: &Cloth, g: usize) -> Vec<f32> {
     }
     let n = cloth.len();
     let mut adj: Vec<Vec<(usize, f32)>> = vec![Vec::new(); n];
-    for c in cloth
-        .constraints()
-        .iter()
-        .filter(|c| c.kind == ConstraintKind::Stretch)
-    {
+    for c in cloth.constraints().iter().filter(|c| c.kind == ConstraintKind::Stretch) {
         let (i, j) = (c.i as usize, c.j as usize);
         adj[i].push((j, c.rest_m));
         adj[j].push((i, c.rest_m));
@@ -538,14 +517,5 @@ fn tether_lengths(cloth: &Cloth, g: usize) -> Vec<f32> {
             }
         }
     }
-    dist.iter()
-        .zip(rest)
-        .map(|(&d, p)| {
-            if d.is_finite() {
-                d
-            } else {
-                (p - rest[g]).norm()
-            }
-        })
-        .collect()
+    dist.iter().zip(rest).map(|(&d, p)| if d.is_finite() { d } else { (p - rest[g]).norm() }).collect()
 }

@@ -40,12 +40,7 @@ pub fn grid_constraints(dims: GridDims, spacing_m: f32) -> Vec<DistanceConstrain
     let diagonal = spacing_m * std::f32::consts::SQRT_2;
     let mut out = Vec::with_capacity(6 * nx * ny);
     let mut push = |a: usize, b: usize, rest_m: f32, kind| {
-        out.push(DistanceConstraint {
-            i: a as u32,
-            j: b as u32,
-            rest_m,
-            kind,
-        });
+        out.push(DistanceConstraint { i: a as u32, j: b as u32, rest_m, kind });
     };
     for y in 0..ny {
         for x in 0..nx {
@@ -58,28 +53,13 @@ pub fn grid_constraints(dims: GridDims, spacing_m: f32) -> Vec<DistanceConstrain
             }
             if x + 1 < nx && y + 1 < ny {
                 push(p, dims.index(x + 1, y + 1), diagonal, ConstraintKind::Shear);
-                push(
-                    dims.index(x + 1, y),
-                    dims.index(x, y + 1),
-                    diagonal,
-                    ConstraintKind::Shear,
-                );
+                push(dims.index(x + 1, y), dims.index(x, y + 1), diagonal, ConstraintKind::Shear);
             }
             if x + 2 < nx {
-                push(
-                    p,
-                    dims.index(x + 2, y),
-                    2.0 * spacing_m,
-                    ConstraintKind::Bend,
-                );
+                push(p, dims.index(x + 2, y), 2.0 * spacing_m, ConstraintKind::Bend);
             }
             if y + 2 < ny {
-                push(
-                    p,
-                    dims.index(x, y + 2),
-                    2.0 * spacing_m,
-                    ConstraintKind::Bend,
-                );
+                push(p, dims.index(x, y + 2), 2.0 * spacing_m, ConstraintKind::Bend);
             }
         }
     }
@@ -88,10 +68,7 @@ pub fn grid_constraints(dims: GridDims, spacing_m: f32) -> Vec<DistanceConstrain
 
 /// Mesh springs: stretch along every triangle edge, bend across every
 /// interior edge (between the two vertices opposite it).
-pub fn mesh_constraints(
-    rest_xy: &[Vector2<f32>],
-    triangles: &[[u32; 3]],
-) -> Vec<DistanceConstraint> {
+pub fn mesh_constraints(rest_xy: &[Vector2<f32>], triangles: &[[u32; 3]]) -> Vec<DistanceConstraint> {
     // Edge -> opposite vertices, in a BTreeMap so that the order is deterministic.
     let mut edges: BTreeMap<(u32, u32), Vec<u32>> = BTreeMap::new();
     for t in triangles {
@@ -103,19 +80,9 @@ pub fn mesh_constraints(
     let dist = |a: u32, b: u32| (rest_xy[a as usize] - rest_xy[b as usize]).norm();
     let mut out = Vec::with_capacity(edges.len() * 2);
     for (&(a, b), opposite) in &edges {
-        out.push(DistanceConstraint {
-            i: a,
-            j: b,
-            rest_m: dist(a, b),
-            kind: ConstraintKind::Stretch,
-        });
+        out.push(DistanceConstraint { i: a, j: b, rest_m: dist(a, b), kind: ConstraintKind::Stretch });
         if let [c, d] = opposite[..] {
-            out.push(DistanceConstraint {
-                i: c,
-                j: d,
-                rest_m: dist(c, d),
-                kind: ConstraintKind::Bend,
-            });
+            out.push(DistanceConstraint { i: c, j: d, rest_m: dist(c, d), kind: ConstraintKind::Bend });
         }
     }
     out
