@@ -21,7 +21,6 @@ fn a_thousand_random_pick_and_places_keep_the_cloth_sane() {
         let (nx, ny) = if paper { (rng.random_range(50..60), rng.random_range(40..60)) } else { (rng.random_range(2..16), rng.random_range(2..16)) };
         let spec = ClothSpec::rect(nx, ny).rotated(rng.random_range(-180.0..180.0));
         let mut s = sim(&spec);
-        let start = s.cloth().positions.clone();
         for _ in 0..if paper { 2 } else { 5 } {
             let before = s.cloth().positions.clone();
             let anchor = before[rng.random_range(0..before.len())].xy();
@@ -46,10 +45,11 @@ fn a_thousand_random_pick_and_places_keep_the_cloth_sane() {
                 }
                 Some(g) => assert!((before[g].xy() - pick).norm() < cfg.grasp_reach_m),
             }
-            for (p, q) in pos.iter().zip(&start) {
+            for (p, q) in pos.iter().zip(&before) {
                 assert!(p.iter().all(|c| c.is_finite()), "NaN after episode {done}");
                 assert!(p.z > 0.0, "a particle went below the table: {p:?}");
-                let flung = (p.xy() - q.xy()).norm() - (place - pick).norm();
+                // Beyond what the picker itself travelled this action.
+                let flung = (p - q).norm() - (place - pick).norm();
                 assert!(flung < 1.0, "a particle was flung {flung} m");
             }
             done += 1;
