@@ -85,7 +85,7 @@ impl Default for SimConfig {
             sleep_frames: 4,
             wake_violation_m: 0.0002,
             collision_skin_m: 0.004,
-            self_collision_rest_filter_m: 0.01125,
+            self_collision_rest_filter_m: 0.016,
             grasp_tethers: true,
         }
     }
