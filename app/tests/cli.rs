@@ -17,8 +17,18 @@ fn tmp(name: &str) -> std::path::PathBuf {
 fn sim_fold_writes_images_and_summary() {
     let out = tmp("fold");
     let o = foldsformer(&[
-        "sim", "fold", "--cloth", "square:40", "--rotate-deg", "30", "--action", "112,60:112,160", "--action", "5,5:100,100",
-        "--out", out.to_str().unwrap(),
+        "sim",
+        "fold",
+        "--cloth",
+        "square:40",
+        "--rotate-deg",
+        "30",
+        "--action",
+        "112,60:112,160",
+        "--action",
+        "5,5:100,100",
+        "--out",
+        out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let depth = image::open(out.join("depth.png")).unwrap();
@@ -44,7 +54,16 @@ fn sim_fold_writes_images_and_summary() {
 fn garments_fold_too() {
     for cloth in ["tshirt", "shorts", "rect:30x20"] {
         let out = tmp(cloth.replace(':', "_").as_str());
-        let o = foldsformer(&["sim", "fold", "--cloth", cloth, "--action", "112,112:120,100", "--out", out.to_str().unwrap()]);
+        let o = foldsformer(&[
+            "sim",
+            "fold",
+            "--cloth",
+            cloth,
+            "--action",
+            "112,112:120,100",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         assert!(o.status.success(), "{cloth}: {}", String::from_utf8_lossy(&o.stderr));
         assert!(out.join("summary.json").exists());
     }

@@ -15,7 +15,16 @@ fn core_crates_depend_on_no_ui_cli_or_io_crate() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let meta: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let forbidden_in_core = ["egui", "eframe", "egui_kittest", "clap", "indicatif", "anyhow", "foldsformer"];
-    let forbidden_in_sim = ["candle-core", "candle-nn", "rerun", "mcap", "foxglove", "foldsformer-policy", "foldsformer-record", "foldsformer-lab"];
+    let forbidden_in_sim = [
+        "candle-core",
+        "candle-nn",
+        "rerun",
+        "mcap",
+        "foxglove",
+        "foldsformer-policy",
+        "foldsformer-record",
+        "foldsformer-lab",
+    ];
     let mut core_seen = 0;
     for pkg in meta["packages"].as_array().unwrap() {
         let name = pkg["name"].as_str().unwrap();

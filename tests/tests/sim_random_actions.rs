@@ -18,7 +18,11 @@ fn a_thousand_random_pick_and_places_keep_the_cloth_sane() {
     while done < 1000 {
         // Mostly small cloths; every 25th episode a paper-size one.
         let paper = done % 25 == 0;
-        let (nx, ny) = if paper { (rng.random_range(50..60), rng.random_range(40..60)) } else { (rng.random_range(2..16), rng.random_range(2..16)) };
+        let (nx, ny) = if paper {
+            (rng.random_range(50..60), rng.random_range(40..60))
+        } else {
+            (rng.random_range(2..16), rng.random_range(2..16))
+        };
         let spec = ClothSpec::rect(nx, ny).rotated(rng.random_range(-180.0..180.0));
         let mut s = sim(&spec);
         for _ in 0..if paper { 2 } else { 5 } {

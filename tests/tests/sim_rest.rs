@@ -5,7 +5,8 @@ use foldsformer_tests::{fold_to, keypoint, sim};
 
 #[test]
 fn flat_cloth_left_alone_for_ten_seconds_moves_less_than_half_a_millimetre() {
-    for spec in [ClothSpec::square(55), ClothSpec::rect(50, 40).rotated(30.0), ClothSpec::new("tshirt".parse().unwrap())]
+    for spec in
+        [ClothSpec::square(55), ClothSpec::rect(50, 40).rotated(30.0), ClothSpec::new("tshirt".parse().unwrap())]
     {
         let mut s = sim(&spec);
         let start = s.cloth().positions.clone();

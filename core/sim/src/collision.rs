@@ -12,6 +12,10 @@ pub struct PairList {
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
     sorted: Vec<u32>,
+    fill: Vec<u32>,
+    /// Positions and rest positions in cell order, for cache-friendly scans.
+    sorted_pos: Vec<Vector3<f32>>,
+    sorted_rest: Vec<Vector2<f32>>,
     /// How many times the list was rebuilt (for benchmarks).
     pub rebuilds: u64,
 }
@@ -72,60 +76,54 @@ impl PairList {
         }
         self.sorted.clear();
         self.sorted.resize(n, 0);
-        let mut fill = self.cell_start.clone();
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.cell_start);
         for (i, &c) in self.cell_of.iter().enumerate() {
-            self.sorted[fill[c as usize] as usize] = i as u32;
-            fill[c as usize] += 1;
+            self.sorted[self.fill[c as usize] as usize] = i as u32;
+            self.fill[c as usize] += 1;
         }
+        self.sorted_pos.clear();
+        self.sorted_pos.extend(self.sorted.iter().map(|&i| positions[i as usize]));
+        self.sorted_rest.clear();
+        self.sorted_rest.extend(self.sorted.iter().map(|&i| rest_xy[i as usize]));
         let reach2 = cell * cell;
         let rest2 = rest_filter_m * rest_filter_m;
+        let (pos, rest, ids) = (&self.sorted_pos, &self.sorted_rest, &self.sorted);
+        let pairs = &mut self.pairs;
+        let mut scan = |a: std::ops::Range<usize>, b: std::ops::Range<usize>, same: bool| {
+            for k in a.clone() {
+                let (pk, rk) = (pos[k], rest[k]);
+                let from = if same { k + 1 } else { b.start };
+                for m in from..b.end {
+                    if (pos[m] - pk).norm_squared() < reach2 && (rest[m] - rk).norm_squared() >= rest2 {
+                        let (i, j) = (ids[k], ids[m]);
+                        pairs.push((i.min(j), i.max(j)));
+                    }
+                }
+            }
+        };
         // Half stencil: each pair of cells is visited once.
         const STENCIL: [(isize, isize); 4] = [(1, 0), (-1, 1), (0, 1), (1, 1)];
+        let cs = &self.cell_start;
         for cy in 0..gy {
             for cx in 0..gx {
                 let c = cy * gx + cx;
-                let own = &self.sorted[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
-                for (k, &i) in own.iter().enumerate() {
-                    for &j in &own[k + 1..] {
-                        push_pair(&mut self.pairs, positions, rest_xy, i, j, reach2, rest2);
-                    }
+                let own = cs[c] as usize..cs[c + 1] as usize;
+                if own.is_empty() {
+                    continue;
                 }
+                scan(own.clone(), own.clone(), true);
                 for (dx, dy) in STENCIL {
                     let (nx, ny) = (cx as isize + dx, cy as isize + dy);
                     if nx < 0 || ny < 0 || nx >= gx as isize || ny >= gy as isize {
                         continue;
                     }
                     let d = ny as usize * gx + nx as usize;
-                    let other = &self.sorted[self.cell_start[d] as usize..self.cell_start[d + 1] as usize];
-                    for &i in own {
-                        for &j in other {
-                            push_pair(&mut self.pairs, positions, rest_xy, i, j, reach2, rest2);
-                        }
-                    }
+                    scan(own.clone(), cs[d] as usize..cs[d + 1] as usize, false);
                 }
             }
         }
     }
-}
-
-#[inline]
-fn push_pair(
-    pairs: &mut Vec<(u32, u32)>,
-    positions: &[Vector3<f32>],
-    rest_xy: &[Vector2<f32>],
-    i: u32,
-    j: u32,
-    reach2: f32,
-    rest2: f32,
-) {
-    let (a, b) = (i as usize, j as usize);
-    if (positions[a] - positions[b]).norm_squared() >= reach2 {
-        return;
-    }
-    if (rest_xy[a] - rest_xy[b]).norm_squared() < rest2 {
-        return;
-    }
-    pairs.push((i.min(j), i.max(j)));
 }
 
 #[cfg(test)]

@@ -48,7 +48,7 @@ pub struct SimConfig {
     /// violated by more than this (m). Default 0.0002.
     pub wake_violation_m: f32,
     /// Extra search distance of the self-collision pair list; pairs are
-    /// found again when a particle has moved half of it (m). Default 0.004.
+    /// found again when a particle has moved half of it (m). Default 0.006.
     pub collision_skin_m: f32,
     /// Self-collision ignores pairs closer than this in the rest pose (m).
     /// Default 0.016. SoftGym uses the contact distance (11.25 mm); we also
@@ -84,8 +84,8 @@ impl Default for SimConfig {
             sleep_speed_mps: 0.02,
             sleep_frames: 4,
             wake_violation_m: 0.0002,
-            collision_skin_m: 0.004,
-            self_collision_rest_filter_m: 0.016,
+            collision_skin_m: 0.006,
+            self_collision_rest_filter_m: 0.018,
             grasp_tethers: true,
         }
     }
