@@ -1,7 +1,9 @@
-//! Traces one diagonal fold of a 55 x 55 square frame by frame: awake
-//! particles, fastest particle, stretch; writes PNG snapshots of the view.
+//! Traces one fold of a 55 x 55 square frame by frame (corner 0 onto corner
+//! FOLD_TO, default 3): the corner, the picker, sleeping particles, the
+//! worst stretch; writes PNG snapshots, a height map and the particles
+//! still moving at the end. SIM_CONFIG may hold a JSON `SimConfig` override.
 //!
-//! `cargo run --release -p foldsformer-sim --example fold_trace -- OUT_DIR`
+//! `SIM_CONFIG='{"substeps":16}' FOLD_TO=1 cargo run --release -p foldsformer-sim --example fold_trace -- OUT_DIR`
 
 use foldsformer_sim::{
     Camera, ClothSpec, PickPlace, PickPlaceConfig, Renderer, Sim, SimConfig, keypoints, pick_and_place_with,
@@ -79,6 +81,3 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     Ok(())
 }
-
-#[allow(dead_code)]
-fn unused() {}

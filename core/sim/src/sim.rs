@@ -1,10 +1,10 @@
 //! `Sim`: a cloth and the small-steps XPBD solver that moves it.
 //!
 //! Each 10 ms frame runs `substeps` substeps of: integrate (gravity,
-//! damping, speed limit), one Gauss-Seidel pass over the distance
-//! constraints (XPBD, compliance per kind), one pass over the self-collision
-//! pairs (with cloth-on-cloth friction), table contact (with friction), and
-//! velocities from positions. Friction removes tangential motion up to
+//! damping, speed limit), tethers to a held particle, one pass over the
+//! self-collision pairs (with cloth-on-cloth friction), one Gauss-Seidel
+//! pass over the distance constraints (XPBD, compliance per kind), table
+//! contact (with friction), and velocities from positions. Friction removes tangential motion up to
 //! `mu x penetration` per substep, which is `mu g` of deceleration whatever
 //! the substep count.
 //!
