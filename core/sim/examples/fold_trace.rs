@@ -45,6 +45,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 sim.sleeping()
             );
         }
+        if std::env::var("DEBUG_FRAME").ok().and_then(|v| v.parse::<usize>().ok()) == Some(f) {
+            let c = sim.cloth();
+            let p0 = c.positions[0];
+            for (k, p) in c.positions.iter().enumerate() {
+                let d = (p - p0).norm();
+                let rest = (c.rest_xy()[k] - c.rest_xy()[0]).norm();
+                if k != 0 && d < 0.0125 {
+                    println!("  near corner: ({}, {}) dist {:.4} rest {:.4} z {:.4}", k % 55, k / 55, d, rest, p.z);
+                }
+            }
+            for con in c.constraints().iter().filter(|con| con.i == 0 || con.j == 0) {
+                let l = (c.positions[con.i as usize] - c.positions[con.j as usize]).norm();
+                println!("  constraint {:?} {}-{} len {:.4} rest {:.4}", con.kind, con.i, con.j, l, con.rest_m);
+            }
+        }
         if f % 40 == 0 {
             let frame = renderer.render(sim.cloth());
             let _ = image::RgbImage::from_raw(224, 224, frame.rgb).map(|im| im.save(format!("{out}/f{f:04}.png")));

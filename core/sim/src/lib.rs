@@ -26,6 +26,7 @@ pub mod metrics;
 pub mod picker;
 pub mod render;
 pub mod sim;
+mod solver;
 pub mod topology;
 
 pub use camera::Camera;
