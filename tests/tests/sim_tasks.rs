@@ -54,8 +54,13 @@ fn all_corners_inward() {
     let mut s = sim(&spec);
     let corners: Vec<_> = (0..4).map(|k| keypoint(&s, k)).collect();
     let centre = keypoint(&s, 8).xy();
-    for c in &corners {
-        fold_to(&mut s, *c, toward(c.xy(), centre, 0.9));
+    for (k, c) in corners.iter().enumerate() {
+        let report = fold_to(&mut s, *c, toward(c.xy(), centre, 0.9));
+        eprintln!("{report:?}");
+        if let Ok(dir) = std::env::var("SNAPSHOT_DIR") {
+            let frame = foldsformer_sim::Renderer::new(foldsformer_sim::Camera::default()).render(s.cloth());
+            image::RgbImage::from_raw(224, 224, frame.rgb).unwrap().save(format!("{dir}/all_corners_{k}.png")).unwrap();
+        }
     }
     let ratio = area_ratio(flat_area_px(&spec), s.cloth());
     let dists: Vec<f32> = (0..4).map(|k| (keypoint(&s, k).xy() - centre).norm()).collect();

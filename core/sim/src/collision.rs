@@ -1,21 +1,36 @@
 //! Self-collision: a pair list found through a uniform grid over the table,
 //! kept while no particle has moved more than half its skin (a Verlet list).
+//!
+//! Pairs of two sleeping particles are not searched: neither moves, so they
+//! cannot start to collide until one of them wakes, and `add_woken` then
+//! searches the woken particle's neighbourhood at once. A cloth at rest
+//! therefore costs nothing here, and a fold costs in proportion to the part
+//! that moves.
 
 use nalgebra::{Vector2, Vector3};
 
 /// Candidate particle pairs for self-collision and the grid that finds them.
 #[derive(Debug, Clone, Default)]
 pub struct PairList {
-    /// Pairs `(i, j)`, `i < j`, closer than contact distance + skin when found.
+    /// Pairs `(i, j)` closer than contact distance + skin when found, with
+    /// at least one of the two awake then.
     pub pairs: Vec<(u32, u32)>,
     built_at: Vec<Vector3<f32>>,
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
-    sorted: Vec<u32>,
     fill: Vec<u32>,
-    /// Positions and rest positions in cell order, for cache-friendly scans.
+    /// Particle ids, positions, rest positions and sleep flags in cell order.
+    sorted: Vec<u32>,
     sorted_pos: Vec<Vector3<f32>>,
     sorted_rest: Vec<Vector2<f32>>,
+    sorted_asleep: Vec<bool>,
+    cell_asleep: Vec<bool>,
+    lo: Vector2<f32>,
+    cell_m: f32,
+    gx: usize,
+    gy: usize,
+    reach2: f32,
+    rest2: f32,
     /// How many times the list was rebuilt (for benchmarks).
     pub rebuilds: u64,
 }
@@ -30,12 +45,14 @@ impl PairList {
         positions.iter().zip(&self.built_at).any(|(p, q)| (p - q).norm_squared() > limit)
     }
 
-    /// Finds every pair closer than `contact_m + skin_m`, leaving out pairs
-    /// closer than `rest_filter_m` in the rest pose (neighbours at rest).
+    /// Finds every pair closer than `contact_m + skin_m` of which at least
+    /// one particle is awake, leaving out pairs closer than `rest_filter_m`
+    /// in the rest pose (neighbours at rest).
     pub fn rebuild(
         &mut self,
         positions: &[Vector3<f32>],
         rest_xy: &[Vector2<f32>],
+        asleep: &[bool],
         contact_m: f32,
         skin_m: f32,
         rest_filter_m: f32,
@@ -48,26 +65,25 @@ impl PairList {
         if n == 0 {
             return;
         }
-        let cell = contact_m + skin_m;
+        let reach = contact_m + skin_m;
+        self.reach2 = reach * reach;
+        self.rest2 = rest_filter_m * rest_filter_m;
+        self.cell_m = reach;
         let (mut lo, mut hi) = (positions[0].xy(), positions[0].xy());
         for p in positions {
             lo = lo.inf(&p.xy());
             hi = hi.sup(&p.xy());
         }
-        let gx = (((hi.x - lo.x) / cell) as usize + 1).min(4096);
-        let gy = (((hi.y - lo.y) / cell) as usize + 1).min(4096);
-        let cell_xy = |p: &Vector3<f32>| {
-            let cx = (((p.x - lo.x) / cell) as usize).min(gx - 1);
-            let cy = (((p.y - lo.y) / cell) as usize).min(gy - 1);
-            (cx, cy)
-        };
+        self.lo = lo;
+        self.gx = (((hi.x - lo.x) / self.cell_m) as usize + 1).min(4096);
+        self.gy = (((hi.y - lo.y) / self.cell_m) as usize + 1).min(4096);
+        let (gx, gy) = (self.gx, self.gy);
         // Counting sort of the particles by cell.
         self.cell_of.clear();
         self.cell_start.clear();
         self.cell_start.resize(gx * gy + 1, 0);
         for p in positions {
-            let (cx, cy) = cell_xy(p);
-            let c = (cy * gx + cx) as u32;
+            let c = self.cell(p) as u32;
             self.cell_of.push(c);
             self.cell_start[c as usize + 1] += 1;
         }
@@ -86,25 +102,36 @@ impl PairList {
         self.sorted_pos.extend(self.sorted.iter().map(|&i| positions[i as usize]));
         self.sorted_rest.clear();
         self.sorted_rest.extend(self.sorted.iter().map(|&i| rest_xy[i as usize]));
-        let reach2 = cell * cell;
-        let rest2 = rest_filter_m * rest_filter_m;
-        let (pos, rest, ids) = (&self.sorted_pos, &self.sorted_rest, &self.sorted);
+        self.sorted_asleep.clear();
+        self.sorted_asleep.extend(self.sorted.iter().map(|&i| asleep[i as usize]));
+        // Cells whose particles all sleep: two of them need no scan.
+        self.cell_asleep.clear();
+        self.cell_asleep.extend((0..gx * gy).map(|c| {
+            self.sorted_asleep[self.cell_start[c] as usize..self.cell_start[c + 1] as usize].iter().all(|&a| a)
+        }));
+        let (reach2, rest2) = (self.reach2, self.rest2);
+        let (pos, rest, ids, sleeping) = (&self.sorted_pos, &self.sorted_rest, &self.sorted, &self.sorted_asleep);
         let pairs = &mut self.pairs;
         let mut scan = |a: std::ops::Range<usize>, b: std::ops::Range<usize>, same: bool| {
-            for k in a.clone() {
-                let (pk, rk) = (pos[k], rest[k]);
+            for k in a {
+                let (pk, rk, sk) = (pos[k], rest[k], sleeping[k]);
                 let from = if same { k + 1 } else { b.start };
                 for m in from..b.end {
-                    if (pos[m] - pk).norm_squared() < reach2 && (rest[m] - rk).norm_squared() >= rest2 {
-                        let (i, j) = (ids[k], ids[m]);
-                        pairs.push((i.min(j), i.max(j)));
+                    // Evaluated without short-circuits: most candidates are
+                    // neighbours within reach that the rest filter drops, a
+                    // branch the processor cannot predict.
+                    let awake = !(sk & sleeping[m]);
+                    let near = (pos[m] - pk).norm_squared() < reach2;
+                    let apart_at_rest = (rest[m] - rk).norm_squared() >= rest2;
+                    if awake & near & apart_at_rest {
+                        pairs.push((ids[k], ids[m]));
                     }
                 }
             }
         };
         // Half stencil: each pair of cells is visited once.
         const STENCIL: [(isize, isize); 4] = [(1, 0), (-1, 1), (0, 1), (1, 1)];
-        let cs = &self.cell_start;
+        let (cs, cell_asleep) = (&self.cell_start, &self.cell_asleep);
         for cy in 0..gy {
             for cx in 0..gx {
                 let c = cy * gx + cx;
@@ -112,17 +139,58 @@ impl PairList {
                 if own.is_empty() {
                     continue;
                 }
-                scan(own.clone(), own.clone(), true);
+                if !cell_asleep[c] {
+                    scan(own.clone(), own.clone(), true);
+                }
                 for (dx, dy) in STENCIL {
                     let (nx, ny) = (cx as isize + dx, cy as isize + dy);
                     if nx < 0 || ny < 0 || nx >= gx as isize || ny >= gy as isize {
                         continue;
                     }
                     let d = ny as usize * gx + nx as usize;
-                    scan(own.clone(), cs[d] as usize..cs[d + 1] as usize, false);
+                    if !(cell_asleep[c] && cell_asleep[d]) {
+                        scan(own.clone(), cs[d] as usize..cs[d + 1] as usize, false);
+                    }
                 }
             }
         }
+    }
+
+    /// Adds the pairs of particles just woken with particles still asleep
+    /// (their pairs with awake particles are in the list already: found from
+    /// the awake side at the build, or when that one woke).
+    pub fn add_woken(&mut self, woken: &[u32], positions: &[Vector3<f32>], rest_xy: &[Vector2<f32>], asleep: &[bool]) {
+        if self.built_at.len() != positions.len() {
+            return; // no list yet: the next build finds everything
+        }
+        // A particle that fell asleep after the build may have moved up to
+        // half the skin from where the grid has it: search two cells out.
+        for &i in woken {
+            let (pi, ri) = (positions[i as usize], rest_xy[i as usize]);
+            let c = self.cell(&pi);
+            let (cx, cy) = ((c % self.gx) as isize, (c / self.gx) as isize);
+            for ny in (cy - 2).max(0)..=(cy + 2).min(self.gy as isize - 1) {
+                for nx in (cx - 2).max(0)..=(cx + 2).min(self.gx as isize - 1) {
+                    let d = ny as usize * self.gx + nx as usize;
+                    for k in self.cell_start[d] as usize..self.cell_start[d + 1] as usize {
+                        let j = self.sorted[k];
+                        if j != i
+                            && asleep[j as usize]
+                            && (positions[j as usize] - pi).norm_squared() < self.reach2
+                            && (rest_xy[j as usize] - ri).norm_squared() >= self.rest2
+                        {
+                            self.pairs.push((i, j));
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn cell(&self, p: &Vector3<f32>) -> usize {
+        let cx = (((p.x - self.lo.x) / self.cell_m).max(0.0) as usize).min(self.gx - 1);
+        let cy = (((p.y - self.lo.y) / self.cell_m).max(0.0) as usize).min(self.gy - 1);
+        cy * self.gx + cx
     }
 }
 
@@ -147,8 +215,8 @@ mod tests {
             }
         }
         let mut list = PairList::default();
-        list.rebuild(&positions, &rest, 0.01125, 0.003, 0.01125);
-        let mut got = list.pairs.clone();
+        list.rebuild(&positions, &rest, &vec![false; positions.len()], 0.01125, 0.003, 0.01125);
+        let mut got: Vec<(u32, u32)> = list.pairs.iter().map(|&(i, j)| (i.min(j), i.max(j))).collect();
         got.sort_unstable();
         let mut want = Vec::new();
         for i in 0..positions.len() {

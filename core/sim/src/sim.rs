@@ -189,6 +189,9 @@ impl Sim {
         }
         self.frame_start.copy_from_slice(&self.cloth.positions);
         self.sleep.begin_frame(&self.packed, held);
+        if !cfg.self_collision {
+            self.sleep.woken.clear();
+        }
 
         // Take the state out of the cloth so that the kernels can borrow it freely.
         let mut x = std::mem::take(&mut self.cloth.positions);
@@ -205,18 +208,24 @@ impl Sim {
                 }
             }
             if cfg.self_collision {
+                let rest = self.cloth.rest_xy();
                 if self.pairs.is_stale(&x, cfg.collision_skin_m) {
-                    let rest = self.cloth.rest_xy();
                     self.pairs.rebuild(
                         &x,
                         rest,
+                        &self.sleep.asleep,
                         cfg.contact_distance_m,
                         cfg.collision_skin_m,
                         cfg.self_collision_rest_filter_m,
                     );
+                    self.sleep.woken.clear();
                 }
+                self.pairs.add_woken(&self.sleep.woken, &x, rest, &self.sleep.asleep);
+                self.sleep.woken.clear();
                 solver::pairs(&self.pairs.pairs, contact, &mut self.sleep, &mut x, prev, &mut v);
                 self.stats.pair_checks += self.pairs.pairs.len() as u64;
+                self.pairs.add_woken(&self.sleep.woken, &x, rest, &self.sleep.asleep);
+                self.sleep.woken.clear();
             }
             let solved = solver::constraints(
                 &self.packed,

@@ -33,6 +33,8 @@ pub(crate) struct Sleep {
     /// Constraint ids touching each particle (CSR: `adj_start[i]..adj_start[i + 1]`).
     pub adj_start: Vec<u32>,
     pub adj: Vec<u32>,
+    /// Particles woken since the pair list last heard of it.
+    pub woken: Vec<u32>,
 }
 
 impl Sleep {
@@ -64,6 +66,7 @@ impl Sleep {
             sleep_err: vec![0.0; packed.len()],
             adj_start,
             adj,
+            woken: Vec::new(),
         }
     }
 
@@ -75,6 +78,9 @@ impl Sleep {
     /// Effective masses and the active constraint list for a new frame.
     pub fn begin_frame(&mut self, packed: &[Packed], held: Option<usize>) {
         if let Some(g) = held {
+            if self.asleep[g] {
+                self.woken.push(g as u32);
+            }
             self.asleep[g] = false;
             self.slow_frames[g] = 0;
         }
@@ -99,6 +105,7 @@ impl Sleep {
         self.asleep[i] = false;
         self.slow_frames[i] = 0;
         self.w[i] = self.inv_mass[i];
+        self.woken.push(i as u32);
         prev[i] = x[i];
         v[i] = Vector3::zeros();
         for &c in &self.adj[self.adj_start[i] as usize..self.adj_start[i + 1] as usize] {
@@ -307,9 +314,19 @@ pub(crate) fn table_and_velocities(
     }
 }
 
+/// How many independent sweeps the constraint order interleaves.
+const SWEEPS: usize = 4;
+
 /// The solver's view of the cloth's constraints, with each kind's compliance.
+///
+/// The topology lists constraints row by row. Gauss-Seidel in that order is
+/// one long chain of dependent updates (each reads the particle the last one
+/// moved), which runs at the latency of a square root and two divisions per
+/// constraint. We cut the list into `SWEEPS` runs of consecutive rows and
+/// interleave them: each run still sweeps its rows in order, and the
+/// processor overlaps the runs, which touch different particles.
 pub(crate) fn pack(cloth: &Cloth, stretch: f32, shear: f32, bend: f32) -> Vec<Packed> {
-    cloth
+    let rows: Vec<Packed> = cloth
         .constraints()
         .iter()
         .map(|c| Packed {
@@ -322,7 +339,10 @@ pub(crate) fn pack(cloth: &Cloth, stretch: f32, shear: f32, bend: f32) -> Vec<Pa
                 ConstraintKind::Bend => bend,
             },
         })
-        .collect()
+        .collect();
+    let run = rows.len().div_ceil(SWEEPS);
+    let rows = &rows;
+    (0..run).flat_map(|k| (0..SWEEPS).filter_map(move |r| rows.get(r * run + k).copied())).collect()
 }
 
 /// Rest distance along the cloth from particle `g` to every particle (m):
