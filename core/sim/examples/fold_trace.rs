@@ -1,7 +1,8 @@
-//! Traces one fold of a 55 x 55 square frame by frame (corner 0 onto corner
+//! Traces one fold of a SIDE x SIDE square (default 55) frame by frame (corner 0 onto corner
 //! FOLD_TO, default 3): the corner, the picker, sleeping particles, the
 //! worst stretch; writes PNG snapshots, a height map and the particles
-//! still moving at the end. SIM_CONFIG may hold a JSON `SimConfig` override.
+//! still moving at the end. SIM_CONFIG may hold a JSON `SimConfig` override;
+//! QUIET=1 skips the per-frame tracing (for timing).
 //!
 //! `SIM_CONFIG='{"substeps":16}' FOLD_TO=1 cargo run --release -p foldsformer-sim --example fold_trace -- OUT_DIR`
 
@@ -16,14 +17,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Ok(json) => serde_json::from_str(&json)?,
         Err(_) => SimConfig::default(),
     };
-    let mut sim = Sim::new(config, &ClothSpec::square(55))?;
+    let side: usize = std::env::var("SIDE").ok().and_then(|v| v.parse().ok()).unwrap_or(55);
+    let mut sim = Sim::new(config, &ClothSpec::square(side))?;
     let kp = keypoints::grid_keypoints(sim.cloth()).ok_or("grid")?;
     let to: usize = std::env::var("FOLD_TO").ok().and_then(|v| v.parse().ok()).unwrap_or(3);
     let action = PickPlace::new(kp[0].xy(), kp[to].xy());
     let mut renderer = Renderer::new(Camera::default());
     let mut f = 0;
+    let quiet = std::env::var("QUIET").is_ok();
+    let started = std::time::Instant::now();
     let report = pick_and_place_with(&mut sim, &action, &PickPlaceConfig::default(), |sim, picker| {
         f += 1;
+        if quiet {
+            return;
+        }
         if f % 10 == 0 || (f > 90 && f < 130) {
             let stretch = sim
                 .cloth()
@@ -52,7 +59,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let d = (p - p0).norm();
                 let rest = (c.rest_xy()[k] - c.rest_xy()[0]).norm();
                 if k != 0 && d < 0.0125 {
-                    println!("  near corner: ({}, {}) dist {:.4} rest {:.4} z {:.4}", k % 55, k / 55, d, rest, p.z);
+                    println!("  near corner: ({}, {}) dist {:.4} rest {:.4} z {:.4}", k % side, k / side, d, rest, p.z);
                 }
             }
             for con in c.constraints().iter().filter(|con| con.i == 0 || con.j == 0) {
@@ -65,11 +72,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let _ = image::RgbImage::from_raw(224, 224, frame.rgb).map(|im| im.save(format!("{out}/f{f:04}.png")));
         }
     })?;
+    println!("wall {:.1} ms (with tracing)", started.elapsed().as_secs_f64() * 1000.0);
     println!("{report:?} {:?}", sim.stats());
+    let mut worst: Vec<(f32, u32, u32)> = sim
+        .cloth()
+        .constraints()
+        .iter()
+        .filter(|c| c.kind == foldsformer_sim::topology::ConstraintKind::Stretch)
+        .map(|c| {
+            ((sim.cloth().positions[c.i as usize] - sim.cloth().positions[c.j as usize]).norm() / c.rest_m, c.i, c.j)
+        })
+        .collect();
+    worst.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for &(r, i, j) in worst.iter().take(8) {
+        let (pi, pj) = (sim.cloth().positions[i as usize], sim.cloth().positions[j as usize]);
+        println!(
+            "  stretch {r:.3} ({}, {}) z {:.4} - ({}, {}) z {:.4}",
+            i as usize % side,
+            i as usize / side,
+            pi.z,
+            j as usize % side,
+            j as usize / side,
+            pj.z
+        );
+    }
     // Height of each particle, by grid cell, as a 55 x 55 image (x8), 0..30 mm.
     let z: Vec<u8> = sim.cloth().positions.iter().map(|p| ((p.z / 0.03).clamp(0.0, 1.0) * 255.0) as u8).collect();
-    if let Some(im) = image::GrayImage::from_raw(55, 55, z) {
-        image::imageops::resize(&im, 440, 440, image::imageops::FilterType::Nearest)
+    if let Some(im) = image::GrayImage::from_raw(side as u32, side as u32, z) {
+        image::imageops::resize(&im, 8 * side as u32, 8 * side as u32, image::imageops::FilterType::Nearest)
             .save(format!("{out}/height.png"))?;
     }
     for _ in 0..3 {
@@ -87,7 +117,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("fast (>0.02 m/s): {}", moved.iter().filter(|m| m.0 > 0.02).count());
         for &(speed, k) in moved.iter().take(6) {
             let p = sim.cloth().positions[k];
-            println!("  speed {speed:.4} m/s particle ({}, {}) at {:.4} {:.4} {:.4}", k % 55, k / 55, p.x, p.y, p.z);
+            println!(
+                "  speed {speed:.4} m/s particle ({}, {}) at {:.4} {:.4} {:.4}",
+                k % side,
+                k / side,
+                p.x,
+                p.y,
+                p.z
+            );
         }
     }
     let frame = renderer.render(sim.cloth());

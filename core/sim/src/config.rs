@@ -34,7 +34,7 @@ pub struct SimConfig {
     pub stretch_compliance_m_per_n: f32,
     /// XPBD compliance of shear (diagonal) constraints (m/N). Default 1.0.
     pub shear_compliance_m_per_n: f32,
-    /// XPBD compliance of bend (two-apart) constraints (m/N). Default 2.0.
+    /// XPBD compliance of bend (two-apart) constraints (m/N). Default 10.0.
     pub bend_compliance_m_per_n: f32,
     /// Linear velocity damping (1/s): velocities lose this fraction per second. Default 1.0.
     pub damping_per_s: f32,
@@ -51,17 +51,24 @@ pub struct SimConfig {
     /// found again when a particle has moved half of it (m). Default 0.006.
     pub collision_skin_m: f32,
     /// Self-collision ignores pairs closer than this in the rest pose (m).
-    /// Default 0.016. SoftGym uses the contact distance (11.25 mm); we also
-    /// leave out the pairs up to 16 mm apart at rest: all of them are either
-    /// joined by a bend constraint (12.5 mm), which resists their approach
-    /// itself, or knight's-move neighbours (14 mm), which cannot meet without
-    /// 20 % in-plane compression. A flat layer then has no pairs at all.
+    /// Default 0.019. SoftGym uses the contact distance (11.25 mm); we also
+    /// leave out the pairs up to 19 mm apart at rest: each is joined by a
+    /// bend constraint (12.5 mm), which resists the approach itself, or
+    /// cannot meet without 20 % (knight's move, 14 mm), 36 % (two diagonals,
+    /// 17.7 mm) or 40 % (three along a row, 18.75 mm) in-plane compression.
+    /// A flat layer then has no pairs at all, and a fold's hinge can be as
+    /// tight as the layer thickness allows.
     pub self_collision_rest_filter_m: f32,
     /// While a particle is held, no particle may be farther from it than
     /// along the cloth at rest (long-range attachments, Kim et al. 2012).
     /// They stand in for the many iterations Flex spends keeping a cloth
     /// hanging from one particle from stretching. Default true.
     pub grasp_tethers: bool,
+    /// Slack of those tethers, as a fraction of each rest distance. Default
+    /// 0.05: a cloth lifted 5 cm at a corner need not drag its far side in
+    /// (inextensible, it would have to by h^2 / 2L, 4 mm at 30 cm); only gross
+    /// stretch near the grasp is stopped.
+    pub tether_slack: f32,
 }
 
 impl Default for SimConfig {
@@ -78,15 +85,16 @@ impl Default for SimConfig {
             cloth_friction: 1.0,
             stretch_compliance_m_per_n: 0.0,
             shear_compliance_m_per_n: 1.0,
-            bend_compliance_m_per_n: 2.0,
+            bend_compliance_m_per_n: 10.0,
             damping_per_s: 1.0,
             max_speed_mps: 2.0,
             sleep_speed_mps: 0.02,
             sleep_frames: 4,
             wake_violation_m: 0.0002,
             collision_skin_m: 0.006,
-            self_collision_rest_filter_m: 0.018,
+            self_collision_rest_filter_m: 0.019,
             grasp_tethers: true,
+            tether_slack: 0.05,
         }
     }
 }
@@ -127,6 +135,7 @@ impl SimConfig {
             ("damping_per_s", self.damping_per_s),
             ("sleep_speed_mps", self.sleep_speed_mps),
             ("wake_violation_m", self.wake_violation_m),
+            ("tether_slack", self.tether_slack),
         ];
         for (field, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {

@@ -185,6 +185,7 @@ impl Sim {
             Contact { distance_m: cfg.contact_distance_m, friction: cfg.cloth_friction, wake_m: cfg.wake_violation_m };
         if let Some(g) = held.filter(|&g| cfg.grasp_tethers && self.tether_from != Some(g)) {
             self.tether_m = solver::tether_lengths(&self.cloth, g);
+            self.tether_m.iter_mut().for_each(|l| *l *= 1.0 + cfg.tether_slack);
             self.tether_from = Some(g);
         }
         self.frame_start.copy_from_slice(&self.cloth.positions);

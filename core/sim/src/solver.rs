@@ -212,8 +212,8 @@ pub(crate) fn constraints(
         if wsum == 0.0 {
             continue;
         }
-        let dl = -err / (wsum + c.compliance * inv_h2);
-        let corr = d * (dl / len);
+        // One division: the multiplier's change over the length.
+        let corr = d * (-err / ((wsum + c.compliance * inv_h2) * len));
         x[i] += corr * wi;
         x[j] -= corr * wj;
     }
