@@ -1,5 +1,13 @@
 //! The `foldsformer` command line: a thin layer over the library crates.
 
+/// Prints one line to standard output; a closed pipe (`| head`) ends the
+/// program quietly instead of panicking.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        crate::write_line(format_args!($($arg)*))?
+    };
+}
+
 mod sim_cmd;
 
 use clap::{Parser, Subcommand};
@@ -21,13 +29,28 @@ enum Command {
     },
 }
 
+/// Writes a line to standard output.
+fn write_line(line: std::fmt::Arguments<'_>) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    out.write_fmt(line).and_then(|()| out.write_all(b"\n")).map_err(anyhow::Error::from)
+}
+
+fn is_broken_pipe(err: &anyhow::Error) -> bool {
+    err.chain().any(|e| e.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe))
+}
+
 fn main() {
     let args = Args::parse();
     let result = match args.command {
         Command::Sim { command } => sim_cmd::run(command),
     };
-    if let Err(err) = result {
-        eprintln!("error: {err:#}");
-        std::process::exit(1);
+    match result {
+        Err(err) if is_broken_pipe(&err) => {}
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            std::process::exit(1);
+        }
+        Ok(()) => {}
     }
 }

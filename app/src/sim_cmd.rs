@@ -98,8 +98,8 @@ fn fold(shape: ClothShape, rotate_deg: f32, actions: &[PixelAction], out: &Path,
         let report = pick_and_place(&mut sim, &action, &pick_cfg)?;
         let wall_ms = t.elapsed().as_secs_f64() * 1000.0;
         match report.grasped {
-            Some(p) => println!("action {}: grasped particle {p}, {} frames, {wall_ms:.1} ms", k + 1, report.frames),
-            None => println!("action {}: nothing within reach of the pick point; nothing moved", k + 1),
+            Some(p) => say!("action {}: grasped particle {p}, {} frames, {wall_ms:.1} ms", k + 1, report.frames),
+            None => say!("action {}: nothing within reach of the pick point; nothing moved", k + 1),
         }
         done.push(ActionSummary {
             pick_px: a.pick_px,
@@ -129,7 +129,7 @@ fn fold(shape: ClothShape, rotate_deg: f32, actions: &[PixelAction], out: &Path,
     let path = out.join("summary.json");
     fs::write(&path, serde_json::to_string_pretty(&summary)?)
         .with_context(|| format!("cannot write {}", path.display()))?;
-    println!("wrote {}/{{depth.png,rgb.png,mask.png,summary.json}}", out.display());
+    say!("wrote {}/{{depth.png,rgb.png,mask.png,summary.json}}", out.display());
     Ok(())
 }
 
@@ -179,9 +179,9 @@ fn bench(json: bool, runs: usize) -> Result<()> {
     }
     let print = |line: BenchLine| -> Result<()> {
         if json {
-            println!("{}", serde_json::to_string(&line)?);
+            say!("{}", serde_json::to_string(&line)?);
         } else {
-            println!(
+            say!(
                 "{:<22} median {:>8.2} ms  (min {:.2}, max {:.2}, {} runs{})",
                 line.bench,
                 line.median_ms,

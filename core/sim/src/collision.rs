@@ -9,6 +9,10 @@
 
 use nalgebra::{Vector2, Vector3};
 
+/// Grid cells per reach (contact distance + skin): smaller cells than the
+/// reach cut the candidates scanned by about a third.
+const CELLS_PER_REACH: u32 = 2;
+
 /// Candidate particle pairs for self-collision and the grid that finds them.
 #[derive(Debug, Clone, Default)]
 pub struct PairList {
@@ -24,7 +28,8 @@ pub struct PairList {
     sorted_pos: Vec<Vector3<f32>>,
     sorted_rest: Vec<Vector2<f32>>,
     sorted_asleep: Vec<bool>,
-    cell_asleep: Vec<bool>,
+    awake_cells_before: Vec<u32>,
+    woken_cells: isize,
     lo: Vector2<f32>,
     cell_m: f32,
     gx: usize,
@@ -33,6 +38,8 @@ pub struct PairList {
     rest2: f32,
     /// How many times the list was rebuilt (for benchmarks).
     pub rebuilds: u64,
+    /// Candidate pairs examined by the rebuilds (for benchmarks).
+    pub candidates: u64,
 }
 
 impl PairList {
@@ -68,7 +75,8 @@ impl PairList {
         let reach = contact_m + skin_m;
         self.reach2 = reach * reach;
         self.rest2 = rest_filter_m * rest_filter_m;
-        self.cell_m = reach;
+        self.cell_m = reach / CELLS_PER_REACH as f32;
+        self.woken_cells = ((reach + skin_m / 2.0) / self.cell_m).ceil() as isize;
         let (mut lo, mut hi) = (positions[0].xy(), positions[0].xy());
         for p in positions {
             lo = lo.inf(&p.xy());
@@ -104,34 +112,41 @@ impl PairList {
         self.sorted_rest.extend(self.sorted.iter().map(|&i| rest_xy[i as usize]));
         self.sorted_asleep.clear();
         self.sorted_asleep.extend(self.sorted.iter().map(|&i| asleep[i as usize]));
-        // Cells whose particles all sleep: two of them need no scan.
-        self.cell_asleep.clear();
-        self.cell_asleep.extend((0..gx * gy).map(|c| {
-            self.sorted_asleep[self.cell_start[c] as usize..self.cell_start[c + 1] as usize].iter().all(|&a| a)
-        }));
+        // Cells with an awake particle, counted cumulatively: a span of cells
+        // in which all sleep needs no scan against another such span.
+        self.awake_cells_before.clear();
+        self.awake_cells_before.push(0);
+        for c in 0..gx * gy {
+            let span = &self.sorted_asleep[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
+            let awake = !span.iter().all(|&a| a);
+            let before = self.awake_cells_before[c];
+            self.awake_cells_before.push(before + awake as u32);
+        }
         let (reach2, rest2) = (self.reach2, self.rest2);
         let (pos, rest, ids, sleeping) = (&self.sorted_pos, &self.sorted_rest, &self.sorted, &self.sorted_asleep);
         let pairs = &mut self.pairs;
+        let mut candidates = 0u64;
         let mut scan = |a: std::ops::Range<usize>, b: std::ops::Range<usize>, same: bool| {
+            candidates +=
+                if same { (a.len() * a.len().saturating_sub(1) / 2) as u64 } else { (a.len() * b.len()) as u64 };
             for k in a {
                 let (pk, rk, sk) = (pos[k], rest[k], sleeping[k]);
                 let from = if same { k + 1 } else { b.start };
                 for m in from..b.end {
-                    // Evaluated without short-circuits: most candidates are
-                    // neighbours within reach that the rest filter drops, a
-                    // branch the processor cannot predict.
-                    let awake = !(sk & sleeping[m]);
                     let near = (pos[m] - pk).norm_squared() < reach2;
                     let apart_at_rest = (rest[m] - rk).norm_squared() >= rest2;
-                    if awake & near & apart_at_rest {
+                    if near & apart_at_rest & !(sk & sleeping[m]) {
                         pairs.push((ids[k], ids[m]));
                     }
                 }
             }
         };
-        // Half stencil: each pair of cells is visited once.
-        const STENCIL: [(isize, isize); 4] = [(1, 0), (-1, 1), (0, 1), (1, 1)];
-        let (cs, cell_asleep) = (&self.cell_start, &self.cell_asleep);
+
+        // Half stencil: each pair of cells is visited once. Cells of a row
+        // are contiguous in cell order, so each stencil row is one span.
+        let k = CELLS_PER_REACH as usize;
+        let (cs, awake_before) = (&self.cell_start, &self.awake_cells_before);
+        let all_asleep = |a: usize, b: usize| awake_before[b] == awake_before[a];
         for cy in 0..gy {
             for cx in 0..gx {
                 let c = cy * gx + cx;
@@ -139,21 +154,24 @@ impl PairList {
                 if own.is_empty() {
                     continue;
                 }
-                if !cell_asleep[c] {
+                let own_asleep = all_asleep(c, c + 1);
+                if !own_asleep {
                     scan(own.clone(), own.clone(), true);
                 }
-                for (dx, dy) in STENCIL {
-                    let (nx, ny) = (cx as isize + dx, cy as isize + dy);
-                    if nx < 0 || ny < 0 || nx >= gx as isize || ny >= gy as isize {
-                        continue;
-                    }
-                    let d = ny as usize * gx + nx as usize;
-                    if !(cell_asleep[c] && cell_asleep[d]) {
-                        scan(own.clone(), cs[d] as usize..cs[d + 1] as usize, false);
+                let right = (cx + k).min(gx - 1);
+                if right > cx && !(own_asleep && all_asleep(c + 1, c + right - cx + 1)) {
+                    scan(own.clone(), cs[c + 1] as usize..cs[c + right - cx + 1] as usize, false);
+                }
+                let (left, right) = (cx.saturating_sub(k), (cx + k).min(gx - 1));
+                for ny in cy + 1..(cy + k + 1).min(gy) {
+                    let (a, b) = (ny * gx + left, ny * gx + right + 1);
+                    if !(own_asleep && all_asleep(a, b)) {
+                        scan(own.clone(), cs[a] as usize..cs[b] as usize, false);
                     }
                 }
             }
         }
+        self.candidates += candidates;
     }
 
     /// Adds the pairs of particles just woken with particles still asleep
@@ -164,13 +182,14 @@ impl PairList {
             return; // no list yet: the next build finds everything
         }
         // A particle that fell asleep after the build may have moved up to
-        // half the skin from where the grid has it: search two cells out.
+        // half the skin from where the grid has it: search that much farther.
+        let out = self.woken_cells;
         for &i in woken {
             let (pi, ri) = (positions[i as usize], rest_xy[i as usize]);
             let c = self.cell(&pi);
             let (cx, cy) = ((c % self.gx) as isize, (c / self.gx) as isize);
-            for ny in (cy - 2).max(0)..=(cy + 2).min(self.gy as isize - 1) {
-                for nx in (cx - 2).max(0)..=(cx + 2).min(self.gx as isize - 1) {
+            for ny in (cy - out).max(0)..=(cy + out).min(self.gy as isize - 1) {
+                for nx in (cx - out).max(0)..=(cx + out).min(self.gx as isize - 1) {
                     let d = ny as usize * self.gx + nx as usize;
                     for k in self.cell_start[d] as usize..self.cell_start[d + 1] as usize {
                         let j = self.sorted[k];

@@ -63,6 +63,8 @@ pub struct SimStats {
     pub pair_checks: u64,
     /// Self-collision pair-list rebuilds.
     pub pair_rebuilds: u64,
+    /// Candidate pairs the rebuilds examined.
+    pub pair_candidates: u64,
 }
 
 /// A cloth on the table and the solver state that moves it.
@@ -148,6 +150,7 @@ impl Sim {
     pub fn stats(&self) -> SimStats {
         let mut s = self.stats;
         s.pair_rebuilds = self.pairs.rebuilds;
+        s.pair_candidates = self.pairs.candidates;
         s
     }
 
