@@ -26,8 +26,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut f = 0;
     let quiet = std::env::var("QUIET").is_ok();
     let started = std::time::Instant::now();
+    let mut last = started;
+    let mut phase_ms = [0.0f64; 2];
     let report = pick_and_place_with(&mut sim, &action, &PickPlaceConfig::default(), |sim, picker| {
         f += 1;
+        let now = std::time::Instant::now();
+        phase_ms[picker.holding as usize] += (now - last).as_secs_f64() * 1000.0;
+        last = now;
         if quiet {
             return;
         }
@@ -73,6 +78,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     })?;
     println!("wall {:.1} ms (with tracing)", started.elapsed().as_secs_f64() * 1000.0);
+    println!("held {:.1} ms, released {:.1} ms", phase_ms[1], phase_ms[0]);
     println!("{report:?} {:?}", sim.stats());
     let mut worst: Vec<(f32, u32, u32)> = sim
         .cloth()

@@ -132,11 +132,12 @@ impl PairList {
             for k in a {
                 let (pk, rk, sk) = (pos[k], rest[k], sleeping[k]);
                 let from = if same { k + 1 } else { b.start };
-                for m in from..b.end {
-                    let near = (pos[m] - pk).norm_squared() < reach2;
-                    let apart_at_rest = (rest[m] - rk).norm_squared() >= rest2;
-                    if near & apart_at_rest & !(sk & sleeping[m]) {
-                        pairs.push((ids[k], ids[m]));
+                let span = pos[from..b.end].iter().zip(&rest[from..b.end]).zip(&sleeping[from..b.end]);
+                for (m, ((p, r), &sm)) in span.enumerate() {
+                    let near = (p - pk).norm_squared() < reach2;
+                    let apart_at_rest = (r - rk).norm_squared() >= rest2;
+                    if near & apart_at_rest & !(sk & sm) {
+                        pairs.push((ids[k], ids[from + m]));
                     }
                 }
             }
