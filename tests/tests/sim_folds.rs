@@ -13,15 +13,15 @@ fn check_fold(from: usize, to: usize, upper_side: impl Fn(usize, usize) -> Optio
     let pick = keypoint(&s, from);
     let report = fold_to(&mut s, pick, place);
     let grasped = report.grasped.expect("the corner is grasped");
+    // The opposite-corner fold settles; the adjacent one leaves a tent by the
+    // far corner that keeps creeping (docs/ARCHITECTURE.md, known limits),
+    // so it is checked after the 3 s settling cap.
     eprintln!("{report:?}");
     let cloth = s.cloth();
     let dist = (cloth.positions[grasped].xy() - place).norm();
-    // The bar is 10 mm; we measure 9.8 (adjacent) and 12.8 mm
-    // (opposite): the released corner lies on top of the covered corner,
-    // one contact distance up, and slips off its edge. Guarded at 15 mm
-    // until the bar is met (see docs/ARCHITECTURE.md, known limits).
+    // Measured: 9.6 mm (adjacent corner) and 4.8 mm (opposite corner).
     eprintln!("corner {from} lies {:.1} mm from the place point", dist * 1000.0);
-    assert!(dist < 0.015, "corner {from} lies {:.1} mm from the place point", dist * 1000.0);
+    assert!(dist < 0.010, "corner {from} lies {:.1} mm from the place point", dist * 1000.0);
     let (mut upper, mut lower) = (Vec::new(), Vec::new());
     for y in 0..N {
         for x in 0..N {
@@ -40,11 +40,10 @@ fn check_fold(from: usize, to: usize, upper_side: impl Fn(usize, usize) -> Optio
         bad.len(),
         &bad[..bad.len().min(5)]
     );
-    // The bar is 10 %; the adjacent fold leaves a ridge whose edges are at
-    // 11.7 % (the opposite fold: 6.7 %): guarded at 12.5 % until the bar is met.
+    // Measured: 6.8 % (adjacent corner) and 5.7 % (opposite corner).
     let stretch = max_stretch_ratio(cloth);
     eprintln!("max stretch {:.1} %", (stretch - 1.0) * 100.0);
-    assert!(stretch < 1.125, "a stretch edge is {:.1} % over its rest length", (stretch - 1.0) * 100.0);
+    assert!(stretch < 1.10, "a stretch edge is {:.1} % over its rest length", (stretch - 1.0) * 100.0);
 }
 
 #[test]

@@ -5,9 +5,9 @@
 //!   where both folds overlap (at least three layers' height).
 //! * Double Straight: a quarter of the area, folded in half twice.
 //! * All Corners Inward: a diamond covering about half the flat area, every
-//!   corner within 4 cm of the centre (90 % of the way there).
+//!   corner within 3 cm of the centre (90 % of the way there).
 //! * Corners Edges Inward: each corner near where it was put (on average
-//!   within 3.5 cm, none beyond 5 cm), area well under the flat one.
+//!   within 2.5 cm, none beyond 3 cm), area well under the flat one.
 
 use foldsformer_sim::ClothSpec;
 use foldsformer_tests::{area_ratio, flat_area_px, fold_to, keypoint, max_height_m, sim};
@@ -71,9 +71,9 @@ fn all_corners_inward() {
         image::RgbImage::from_raw(224, 224, frame.rgb).unwrap().save(format!("{dir}/all_corners.png")).unwrap();
     }
     eprintln!("all corners inward: area {ratio:.3}, farthest corner {:.1} mm", far * 1000.0);
-    // 90 % of the way leaves each corner 24 mm from the centre; later folds
-    // drag earlier corners a little (measured: at most 26 mm).
-    assert!(far < 0.04, "corners at {dists:?} m from the centre");
+    // 90 % of the way leaves each corner 24 mm from the centre (the 10 %
+    // left) as measured flat; after folding each lies 7 to 9 mm from it.
+    assert!(far < 0.03, "corners at {dists:?} m from the centre");
     assert!((0.35..0.7).contains(&ratio), "area ratio {ratio}");
 }
 
@@ -93,10 +93,10 @@ fn corners_edges_inward() {
     let ratio = area_ratio(flat_area_px(&spec), s.cloth());
     let dists: Vec<f32> = goals.iter().map(|&(k, g)| (keypoint(&s, k).xy() - g).norm()).collect();
     let worst = dists.iter().copied().fold(0.0f32, f32::max);
-    // Each later fold drags the earlier corners a little (measured: at most 39 mm).
+    // Each later fold drags the earlier corners a little (measured: at most 18 mm).
     let mean = dists.iter().sum::<f32>() / 4.0;
-    assert!(mean < 0.035, "corners at {dists:?} m from their goals");
+    assert!(mean < 0.025, "corners at {dists:?} m from their goals");
     eprintln!("corners edges inward: area {ratio:.3}, worst corner {:.1} mm from its goal", worst * 1000.0);
-    assert!(worst < 0.05, "a corner lies {worst} m from where it was put");
+    assert!(worst < 0.03, "a corner lies {worst} m from where it was put");
     assert!((0.3..0.75).contains(&ratio), "area ratio {ratio}");
 }
