@@ -29,6 +29,8 @@ pub struct PairList {
     sorted_rest: Vec<Vector2<f32>>,
     sorted_asleep: Vec<bool>,
     awake_cells_before: Vec<u32>,
+    /// Particles woken since the build and where they woke.
+    woken_at: Vec<(u32, Vector3<f32>)>,
     woken_cells: isize,
     lo: Vector2<f32>,
     cell_m: f32,
@@ -43,13 +45,34 @@ pub struct PairList {
 }
 
 impl PairList {
-    /// Whether some particle moved more than half the skin since the last build.
+    /// Whether a pair missing from the list may have come closer than the
+    /// contact distance since the build.
+    ///
+    /// A pair is missing when it was at least `contact + skin` apart at the
+    /// build, so it can only collide once its two particles' displacements
+    /// differ by more than the skin. The displacements all lie in their
+    /// bounding box, so no two differ by more than its diagonal: the list is
+    /// stale when the diagonal exceeds the skin. A lifted flap that moves as
+    /// one over a resting cloth thus rebuilds every skin of travel, not every
+    /// half skin as the plain Verlet rule (largest displacement over half the
+    /// skin) would. Pairs that `add_woken` found from a woken particle's
+    /// position instead are kept while each such particle stays within half
+    /// the skin of where it woke.
     pub fn is_stale(&self, positions: &[Vector3<f32>], skin_m: f32) -> bool {
         if self.built_at.len() != positions.len() {
             return true;
         }
-        let limit = (skin_m / 2.0) * (skin_m / 2.0);
-        positions.iter().zip(&self.built_at).any(|(p, q)| (p - q).norm_squared() > limit)
+        let (mut lo, mut hi) = (Vector3::repeat(f32::INFINITY), Vector3::repeat(f32::NEG_INFINITY));
+        for (p, q) in positions.iter().zip(&self.built_at) {
+            let d = p - q;
+            lo = lo.inf(&d);
+            hi = hi.sup(&d);
+        }
+        if (hi - lo).norm_squared() > skin_m * skin_m {
+            return true;
+        }
+        let half2 = (skin_m / 2.0) * (skin_m / 2.0);
+        self.woken_at.iter().any(|&(i, w)| (positions[i as usize] - w).norm_squared() > half2)
     }
 
     /// Finds every pair closer than `contact_m + skin_m` of which at least
@@ -65,6 +88,7 @@ impl PairList {
         rest_filter_m: f32,
     ) {
         self.rebuilds += 1;
+        self.woken_at.clear();
         self.built_at.clear();
         self.built_at.extend_from_slice(positions);
         self.pairs.clear();
@@ -187,6 +211,7 @@ impl PairList {
         let out = self.woken_cells;
         for &i in woken {
             let (pi, ri) = (positions[i as usize], rest_xy[i as usize]);
+            self.woken_at.push((i, pi));
             let c = self.cell(&pi);
             let (cx, cy) = ((c % self.gx) as isize, (c / self.gx) as isize);
             for ny in (cy - out).max(0)..=(cy + out).min(self.gy as isize - 1) {
@@ -250,7 +275,18 @@ mod tests {
         }
         assert_eq!(got, want);
         assert!(!list.is_stale(&positions, 0.003));
+        // One particle moving 2 mm toward resting ones cannot close a 3 mm skin...
         positions[3].z += 0.002;
+        assert!(!list.is_stale(&positions, 0.003));
+        // ...nor can the whole patch moving together...
+        let shifted: Vec<Vector3<f32>> = positions.iter().map(|p| p + Vector3::new(0.01, 0.0, 0.0)).collect();
+        let mut moved = shifted.clone();
+        moved[3].z -= 0.002;
+        assert!(!list.is_stale(&moved, 0.003));
+        // ...but two particles moving 1.6 mm toward each other can.
+        positions[3].z -= 0.002;
+        positions[5].x += 0.0016;
+        positions[6].x -= 0.0016;
         assert!(list.is_stale(&positions, 0.003));
     }
 }
