@@ -62,13 +62,34 @@ impl PairList {
         if self.built_at.len() != positions.len() {
             return true;
         }
-        let (mut lo, mut hi) = (Vector3::repeat(f32::INFINITY), Vector3::repeat(f32::NEG_INFINITY));
-        for (p, q) in positions.iter().zip(&self.built_at) {
-            let d = p - q;
-            lo = lo.inf(&d);
-            hi = hi.sup(&d);
+        // Four independent running bounds, so that the minima and maxima
+        // do not wait on each other.
+        let (mut lo, mut hi) = ([[f32::INFINITY; 3]; 4], [[f32::NEG_INFINITY; 3]; 4]);
+        let (p4, q4) = (positions.chunks_exact(4), self.built_at.chunks_exact(4));
+        let tail = p4.remainder().iter().zip(q4.remainder());
+        for (ps, qs) in p4.zip(q4) {
+            for lane in 0..4 {
+                let d = ps[lane] - qs[lane];
+                for c in 0..3 {
+                    lo[lane][c] = lo[lane][c].min(d[c]);
+                    hi[lane][c] = hi[lane][c].max(d[c]);
+                }
+            }
         }
-        if (hi - lo).norm_squared() > skin_m * skin_m {
+        for (p, q) in tail {
+            let d = p - q;
+            for c in 0..3 {
+                lo[0][c] = lo[0][c].min(d[c]);
+                hi[0][c] = hi[0][c].max(d[c]);
+            }
+        }
+        let mut diag2 = 0.0;
+        for c in 0..3 {
+            let l = lo.iter().map(|v| v[c]).fold(f32::INFINITY, f32::min);
+            let h = hi.iter().map(|v| v[c]).fold(f32::NEG_INFINITY, f32::max);
+            diag2 += (h - l) * (h - l);
+        }
+        if diag2 > skin_m * skin_m {
             return true;
         }
         let half2 = (skin_m / 2.0) * (skin_m / 2.0);
