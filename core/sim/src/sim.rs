@@ -27,7 +27,7 @@ use crate::cloth::{Cloth, ClothSpec};
 use crate::collision::PairList;
 use crate::config::SimConfig;
 use crate::error::SimError;
-use crate::solver::{self, Contact, Packed, Sleep, Step};
+use crate::solver::{self, Contact, Sleep, Step};
 
 /// A particle held by the picker during one frame: it moves in a straight
 /// line from `from_m` to `to_m` over the frame's substeps.
@@ -72,7 +72,6 @@ pub struct SimStats {
 pub struct Sim {
     config: SimConfig,
     cloth: Cloth,
-    packed: Vec<Packed>,
     sleep: Sleep,
     prev: Vec<Vector3<f32>>,
     frame_start: Vec<Vector3<f32>>,
@@ -102,7 +101,7 @@ impl Sim {
             config.bend_compliance_m_per_n,
         );
         Self {
-            sleep: Sleep::new(cloth.inv_mass(), &packed),
+            sleep: Sleep::new(cloth.inv_mass(), packed),
             prev: cloth.positions.clone(),
             frame_start: cloth.positions.clone(),
             speed2: vec![0.0; cloth.len()],
@@ -113,7 +112,6 @@ impl Sim {
             stats: SimStats::default(),
             config,
             cloth,
-            packed,
         }
     }
 
@@ -192,7 +190,7 @@ impl Sim {
             self.tether_from = Some(g);
         }
         self.frame_start.copy_from_slice(&self.cloth.positions);
-        self.sleep.begin_frame(&self.packed, held);
+        self.sleep.begin_frame(held);
         if !cfg.self_collision {
             self.sleep.woken.clear();
         }
@@ -231,15 +229,7 @@ impl Sim {
                 self.pairs.add_woken(&self.sleep.woken, &x, rest, &self.sleep.asleep);
                 self.sleep.woken.clear();
             }
-            let solved = solver::constraints(
-                &self.packed,
-                &mut self.sleep,
-                step.inv_h2,
-                cfg.wake_violation_m,
-                &mut x,
-                prev,
-                &mut v,
-            );
+            let solved = solver::constraints(&mut self.sleep, step.inv_h2, cfg.wake_violation_m, &mut x, prev, &mut v);
             self.stats.constraint_solves += solved as u64;
             solver::table_and_velocities(
                 step,
@@ -279,7 +269,7 @@ impl Sim {
             if s2 < sleep2 && Some(i) != held {
                 self.sleep.slow_frames[i] += 1;
                 if self.sleep.slow_frames[i] >= cfg.sleep_frames {
-                    self.sleep.sleep(i, x, v, &self.packed);
+                    self.sleep.sleep(i, x, v);
                     continue;
                 }
             } else {

@@ -27,6 +27,10 @@ pub(crate) struct Sleep {
     pub inv_mass: Vec<f32>,
     /// Ids of the constraints visited this frame (at least one end awake).
     pub active: Vec<u32>,
+    /// The same constraints, copied in that order for the solver to stream.
+    pub active_c: Vec<Packed>,
+    /// Every constraint, by id.
+    pub packed: Vec<Packed>,
     pub is_active: Vec<bool>,
     /// Each constraint's error when one of its particles last fell asleep (m).
     pub sleep_err: Vec<f32>,
@@ -38,10 +42,10 @@ pub(crate) struct Sleep {
 }
 
 impl Sleep {
-    pub fn new(inv_mass: &[f32], packed: &[Packed]) -> Self {
+    pub fn new(inv_mass: &[f32], packed: Vec<Packed>) -> Self {
         let n = inv_mass.len();
         let mut adj_start = vec![0u32; n + 1];
-        for c in packed {
+        for c in &packed {
             adj_start[c.i as usize + 1] += 1;
             adj_start[c.j as usize + 1] += 1;
         }
@@ -62,8 +66,10 @@ impl Sleep {
             w: inv_mass.to_vec(),
             inv_mass: inv_mass.to_vec(),
             active: Vec::with_capacity(packed.len()),
+            active_c: Vec::with_capacity(packed.len()),
             is_active: vec![false; packed.len()],
             sleep_err: vec![0.0; packed.len()],
+            packed,
             adj_start,
             adj,
             woken: Vec::new(),
@@ -76,7 +82,7 @@ impl Sleep {
     }
 
     /// Effective masses and the active constraint list for a new frame.
-    pub fn begin_frame(&mut self, packed: &[Packed], held: Option<usize>) {
+    pub fn begin_frame(&mut self, held: Option<usize>) {
         if let Some(g) = held {
             if self.asleep[g] {
                 self.woken.push(g as u32);
@@ -91,11 +97,13 @@ impl Sleep {
             self.w[g] = 0.0;
         }
         self.active.clear();
-        for (k, c) in packed.iter().enumerate() {
+        self.active_c.clear();
+        for (k, c) in self.packed.iter().enumerate() {
             let on = !(self.asleep[c.i as usize] && self.asleep[c.j as usize]);
             self.is_active[k] = on;
             if on {
                 self.active.push(k as u32);
+                self.active_c.push(*c);
             }
         }
     }
@@ -112,18 +120,19 @@ impl Sleep {
             if !self.is_active[c as usize] {
                 self.is_active[c as usize] = true;
                 self.active.push(c);
+                self.active_c.push(self.packed[c as usize]);
             }
         }
         self.w[i]
     }
 
     /// Puts particle `i` to sleep, remembering its constraints' errors.
-    pub fn sleep(&mut self, i: usize, x: &[Vector3<f32>], v: &mut [Vector3<f32>], packed: &[Packed]) {
+    pub fn sleep(&mut self, i: usize, x: &[Vector3<f32>], v: &mut [Vector3<f32>]) {
         self.asleep[i] = true;
         v[i] = Vector3::zeros();
         for &c in &self.adj[self.adj_start[i] as usize..self.adj_start[i + 1] as usize] {
             let c = c as usize;
-            let p = packed[c];
+            let p = self.packed[c];
             self.sleep_err[c] = (x[p.i as usize] - x[p.j as usize]).norm() - p.rest_m;
         }
     }
@@ -179,7 +188,6 @@ pub(crate) fn tethers(g: usize, tether_m: &[f32], w: &[f32], x: &mut [Vector3<f3
 /// One Gauss-Seidel pass over the active distance constraints (XPBD, one
 /// iteration, so the multiplier starts at zero). Returns the number solved.
 pub(crate) fn constraints(
-    packed: &[Packed],
     sleep: &mut Sleep,
     inv_h2: f32,
     wake_m: f32,
@@ -188,10 +196,10 @@ pub(crate) fn constraints(
     v: &mut [Vector3<f32>],
 ) -> usize {
     let mut idx = 0;
-    while idx < sleep.active.len() {
+    while idx < sleep.active_c.len() {
+        let c = sleep.active_c[idx];
         let ci = sleep.active[idx] as usize;
         idx += 1;
-        let c = packed[ci];
         let (i, j) = (c.i as usize, c.j as usize);
         let d = x[i] - x[j];
         let len = d.norm();
