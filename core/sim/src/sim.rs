@@ -200,13 +200,13 @@ impl Sim {
         let mut v = std::mem::take(&mut self.cloth.velocities);
         let prev = &mut self.prev;
         for k in 0..cfg.substeps {
-            solver::integrate(step, &self.sleep.w, &mut x, prev, &mut v);
+            solver::integrate(step, &self.sleep.moving, &mut x, prev, &mut v);
             if let Some(g) = grasp {
                 let t = (k + 1) as f32 / cfg.substeps as f32;
                 prev[g.particle] = x[g.particle];
                 x[g.particle] = g.from_m.lerp(&g.to_m, t);
                 if cfg.grasp_tethers {
-                    solver::tethers(g.particle, &self.tether_m, &self.sleep.w, &mut x);
+                    solver::tethers(g.particle, &self.tether_m, &self.sleep.moving, &mut x);
                 }
             }
             if cfg.self_collision {
@@ -235,7 +235,7 @@ impl Sim {
                 step,
                 cfg.rest_height_m,
                 cfg.table_friction,
-                &self.sleep.w,
+                &self.sleep.moving,
                 held,
                 &mut x,
                 prev,

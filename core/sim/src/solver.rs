@@ -24,6 +24,8 @@ pub(crate) struct Sleep {
     pub slow_frames: Vec<u32>,
     /// Inverse mass this substep: 0 for sleeping and held particles.
     pub w: Vec<f32>,
+    /// The particles that can move (w > 0), for loops that skip the rest.
+    pub moving: Vec<u32>,
     pub inv_mass: Vec<f32>,
     /// Ids of the constraints visited this frame (at least one end awake).
     pub active: Vec<u32>,
@@ -64,6 +66,7 @@ impl Sleep {
             asleep: vec![false; n],
             slow_frames: vec![0; n],
             w: inv_mass.to_vec(),
+            moving: Vec::with_capacity(n),
             inv_mass: inv_mass.to_vec(),
             active: Vec::with_capacity(packed.len()),
             active_c: Vec::with_capacity(packed.len()),
@@ -96,6 +99,8 @@ impl Sleep {
         if let Some(g) = held {
             self.w[g] = 0.0;
         }
+        self.moving.clear();
+        self.moving.extend((0..self.w.len() as u32).filter(|&i| self.w[i as usize] != 0.0));
         self.active.clear();
         self.active_c.clear();
         for (k, c) in self.packed.iter().enumerate() {
@@ -114,6 +119,7 @@ impl Sleep {
         self.slow_frames[i] = 0;
         self.w[i] = self.inv_mass[i];
         self.woken.push(i as u32);
+        self.moving.push(i as u32);
         prev[i] = x[i];
         v[i] = Vector3::zeros();
         for &c in &self.adj[self.adj_start[i] as usize..self.adj_start[i + 1] as usize] {
@@ -151,12 +157,16 @@ pub(crate) struct Step {
 
 /// Gravity, damping and the speed limit, then the position update, for
 /// every particle that can move.
-pub(crate) fn integrate(s: Step, w: &[f32], x: &mut [Vector3<f32>], prev: &mut [Vector3<f32>], v: &mut [Vector3<f32>]) {
+pub(crate) fn integrate(
+    s: Step,
+    moving: &[u32],
+    x: &mut [Vector3<f32>],
+    prev: &mut [Vector3<f32>],
+    v: &mut [Vector3<f32>],
+) {
     let vmax2 = s.max_speed * s.max_speed;
-    for i in 0..x.len() {
-        if w[i] == 0.0 {
-            continue;
-        }
+    for &i in moving {
+        let i = i as usize;
         let mut vi = v[i];
         vi.z -= s.gravity_dv;
         vi *= s.damp;
@@ -171,12 +181,10 @@ pub(crate) fn integrate(s: Step, w: &[f32], x: &mut [Vector3<f32>], prev: &mut [
 
 /// Long-range attachments: no particle farther from the held one `g` than
 /// `tether_m` (its distance along the cloth at rest).
-pub(crate) fn tethers(g: usize, tether_m: &[f32], w: &[f32], x: &mut [Vector3<f32>]) {
+pub(crate) fn tethers(g: usize, tether_m: &[f32], moving: &[u32], x: &mut [Vector3<f32>]) {
     let xg = x[g];
-    for (i, &len) in tether_m.iter().enumerate() {
-        if w[i] == 0.0 {
-            continue;
-        }
+    for &i in moving {
+        let (i, len) = (i as usize, tether_m[i as usize]);
         let d = x[i] - xg;
         let l2 = d.norm_squared();
         if l2 > len * len {
@@ -294,16 +302,14 @@ pub(crate) fn table_and_velocities(
     s: Step,
     rest_height_m: f32,
     friction: f32,
-    w: &[f32],
+    moving: &[u32],
     held: Option<usize>,
     x: &mut [Vector3<f32>],
     prev: &[Vector3<f32>],
     v: &mut [Vector3<f32>],
 ) {
-    for i in 0..x.len() {
-        if w[i] == 0.0 {
-            continue;
-        }
+    for &i in moving {
+        let i = i as usize;
         if x[i].z < rest_height_m {
             let pen = rest_height_m - x[i].z;
             x[i].z = rest_height_m;
