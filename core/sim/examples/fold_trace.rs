@@ -2,7 +2,8 @@
 //! FOLD_TO, default 3): the corner, the picker, sleeping particles, the
 //! worst stretch; writes PNG snapshots, a height map and the particles
 //! still moving at the end. SIM_CONFIG may hold a JSON `SimConfig` override;
-//! QUIET=1 skips the per-frame tracing (for timing).
+//! PICK_CONFIG a JSON `PickPlaceConfig`; QUIET=1 skips the per-frame
+//! tracing (for timing).
 //!
 //! `SIM_CONFIG='{"substeps":16}' FOLD_TO=1 cargo run --release -p foldsformer-sim --example fold_trace -- OUT_DIR`
 
@@ -28,7 +29,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let started = std::time::Instant::now();
     let mut last = started;
     let mut phase_ms = [0.0f64; 2];
-    let report = pick_and_place_with(&mut sim, &action, &PickPlaceConfig::default(), |sim, picker| {
+    let pick_config: PickPlaceConfig = match std::env::var("PICK_CONFIG") {
+        Ok(json) => serde_json::from_str(&json)?,
+        Err(_) => PickPlaceConfig::default(),
+    };
+    let report = pick_and_place_with(&mut sim, &action, &pick_config, |sim, picker| {
         f += 1;
         let now = std::time::Instant::now();
         phase_ms[picker.holding as usize] += (now - last).as_secs_f64() * 1000.0;
