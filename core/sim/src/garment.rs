@@ -275,7 +275,7 @@ impl Outline {
                 why: format!("no particle fits inside the outline at spacing {s} m: make it larger"),
             });
         }
-        let triangles = triangles_lattice
+        let triangles: Vec<[u32; 3]> = triangles_lattice
             .iter()
             .map(|t| {
                 let mut t = [index[t[0]], index[t[1]], index[t[2]]];
@@ -287,7 +287,69 @@ impl Outline {
                 t
             })
             .collect();
+        let mut rest_xy = rest_xy;
+        self.snap_boundary(&mut rest_xy, &triangles, s, center);
         Ok(OutlineMesh { rest_xy, triangles })
+    }
+
+    /// Moves each particle on the mesh's boundary onto the nearest point of
+    /// the outline when that lies within 1.05 spacings, unless this would
+    /// flatten one of its triangles to under a fifth of its area: the
+    /// lattice's staircase becomes the outline's straight edges.
+    fn snap_boundary(&self, rest_xy: &mut [Vector2<f32>], triangles: &[[u32; 3]], s: f32, center: Vector2<f32>) {
+        let mut edges: std::collections::BTreeMap<(u32, u32), u32> = std::collections::BTreeMap::new();
+        for t in triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        let mut on_boundary = vec![false; rest_xy.len()];
+        for (&(a, b), &count) in &edges {
+            if count == 1 {
+                on_boundary[a as usize] = true;
+                on_boundary[b as usize] = true;
+            }
+        }
+        let mut tris_of: Vec<Vec<usize>> = vec![Vec::new(); rest_xy.len()];
+        for (k, t) in triangles.iter().enumerate() {
+            for &v in t {
+                tris_of[v as usize].push(k);
+            }
+        }
+        let area = |p: &[Vector2<f32>], t: &[u32; 3]| {
+            let (a, b, c) = (p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]);
+            ((b - a).x * (c - a).y - (b - a).y * (c - a).x) / 2.0
+        };
+        let n = self.points.len();
+        for v in 0..rest_xy.len() {
+            if !on_boundary[v] {
+                continue;
+            }
+            // The outline is in its own frame; the mesh is centred on its bounding box.
+            let p = rest_xy[v] + center;
+            let mut best = (f32::INFINITY, p);
+            for k in 0..n {
+                let (a, b) = (self.points[k], self.points[(k + 1) % n]);
+                let ab = b - a;
+                let t = ((p - a).dot(&ab) / ab.norm_squared().max(1e-12)).clamp(0.0, 1.0);
+                let q = a + ab * t;
+                let d = (q - p).norm();
+                if d < best.0 {
+                    best = (d, q);
+                }
+            }
+            if best.0 >= 1.05 * s {
+                continue;
+            }
+            let old = rest_xy[v];
+            let before: Vec<f32> = tris_of[v].iter().map(|&k| area(rest_xy, &triangles[k])).collect();
+            rest_xy[v] = best.1 - center;
+            let flattened = tris_of[v].iter().zip(&before).any(|(&k, &a0)| area(rest_xy, &triangles[k]) < 0.2 * a0);
+            if flattened {
+                rest_xy[v] = old;
+            }
+        }
     }
 }
 
