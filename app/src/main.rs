@@ -8,6 +8,8 @@ macro_rules! say {
     };
 }
 
+mod demo_cmd;
+mod eval_cmd;
 mod sim_cmd;
 
 use clap::{Parser, Subcommand};
@@ -27,6 +29,13 @@ enum Command {
         #[command(subcommand)]
         command: sim_cmd::SimCommand,
     },
+    /// General demonstrations.
+    Demo {
+        #[command(subcommand)]
+        command: demo_cmd::DemoCommand,
+    },
+    /// The evaluation protocol of the paper, on our simulator.
+    Eval(eval_cmd::EvalArgs),
 }
 
 /// Writes a line to standard output.
@@ -44,6 +53,8 @@ fn main() {
     let args = Args::parse();
     let result = match args.command {
         Command::Sim { command } => sim_cmd::run(command),
+        Command::Demo { command } => demo_cmd::run(command),
+        Command::Eval(args) => eval_cmd::run(args),
     };
     match result {
         Err(err) if is_broken_pipe(&err) => {}

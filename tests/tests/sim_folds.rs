@@ -13,13 +13,11 @@ fn check_fold(from: usize, to: usize, upper_side: impl Fn(usize, usize) -> Optio
     let pick = keypoint(&s, from);
     let report = fold_to(&mut s, pick, place);
     let grasped = report.grasped.expect("the corner is grasped");
-    // The opposite-corner fold settles; the adjacent one leaves a tent by the
-    // far corner that keeps creeping (docs/ARCHITECTURE.md, known limits),
-    // so it is checked after the 3 s settling cap.
     eprintln!("{report:?}");
+    assert!(report.settled, "the cloth settles: {report:?}");
     let cloth = s.cloth();
     let dist = (cloth.positions[grasped].xy() - place).norm();
-    // Measured: 9.6 mm (adjacent corner) and 4.8 mm (opposite corner).
+    // Measured: 3.7 mm (adjacent corner) and 4.8 mm (opposite corner).
     eprintln!("corner {from} lies {:.1} mm from the place point", dist * 1000.0);
     assert!(dist < 0.010, "corner {from} lies {:.1} mm from the place point", dist * 1000.0);
     let (mut upper, mut lower) = (Vec::new(), Vec::new());
@@ -40,7 +38,7 @@ fn check_fold(from: usize, to: usize, upper_side: impl Fn(usize, usize) -> Optio
         bad.len(),
         &bad[..bad.len().min(5)]
     );
-    // Measured: 6.8 % (adjacent corner) and 5.7 % (opposite corner).
+    // Measured: 9.6 % (adjacent corner) and 5.3 % (opposite corner).
     let stretch = max_stretch_ratio(cloth);
     eprintln!("max stretch {:.1} %", (stretch - 1.0) * 100.0);
     assert!(stretch < 1.10, "a stretch edge is {:.1} % over its rest length", (stretch - 1.0) * 100.0);

@@ -27,6 +27,7 @@ pub mod picker;
 pub mod render;
 pub mod sim;
 mod solver;
+pub mod task;
 pub mod topology;
 
 pub use camera::Camera;
@@ -39,3 +40,4 @@ pub use picker::{
 };
 pub use render::{Frame, Renderer};
 pub use sim::{FrameReport, Grasp, Sim, SimStats};
+pub use task::{ClothKind, Demonstrator, Symmetry, Task};

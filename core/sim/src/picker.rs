@@ -31,8 +31,12 @@ pub struct PickPlaceConfig {
     pub lift_height_m: f32,
     /// Picker speed (m/s). Default 0.5 (5 mm per 10 ms frame).
     pub speed_mps: f32,
-    /// Settling: a particle still moves when it is faster than this (m/s). Default 0.02.
+    /// Settling: a particle still moves when its net motion over a window
+    /// is faster than this (m/s). Default 0.02.
     pub settle_speed_mps: f32,
+    /// The window over which settling motion is measured (frames). Default
+    /// 10 (0.1 s): particles that jitter in place do not hold it up.
+    pub settle_window_frames: u32,
     /// The cloth has settled when at most this fraction of its particles
     /// still moves. Default 0.01: a few particles on sharp fold lines and
     /// overhanging edges keep creeping at a few cm/s in our solver (see
@@ -50,6 +54,7 @@ impl Default for PickPlaceConfig {
             lift_height_m: 0.10,
             speed_mps: 0.5,
             settle_speed_mps: 0.02,
+            settle_window_frames: 10,
             settle_moving_fraction: 0.01,
             max_settle_frames: 300,
         }
@@ -203,26 +208,44 @@ pub fn pick_and_place_with(
         on_frame(sim, PickerFrame { picker_m: target, holding: true });
     }
     let released = sim.cloth().positions[particle];
-    // Release, rise, then settle.
+    // Release, rise, then settle. Settling is judged on the net motion over
+    // windows of `settle_window_frames`: a particle jittering in place does
+    // not count, one still sliding does.
+    let mut snapshot = sim.cloth().positions.clone();
+    let mut since = 0u32;
     for target in follow(&[place, place + lift], step) {
         sim.step_frame(None);
         frames += 1;
+        since += 1;
         on_frame(sim, PickerFrame { picker_m: target, holding: false });
     }
     let allowed = (cfg.settle_moving_fraction * sim.cloth().len() as f32).floor() as usize;
-    let settled = |sim: &Sim| sim.moving_faster_than(cfg.settle_speed_mps) <= allowed;
+    let frame_dt_s = sim.config().frame_dt_s;
+    let moving = |sim: &Sim, snapshot: &[Vector3<f32>], since: u32| {
+        let reach = cfg.settle_speed_mps * frame_dt_s * since as f32;
+        sim.cloth().positions.iter().zip(snapshot).filter(|(p, q)| (*p - *q).norm() > reach).count()
+    };
+    let mut settled = moving(sim, &snapshot, since) <= allowed;
     let mut settle_frames = 0;
-    while !settled(sim) && settle_frames < cfg.max_settle_frames {
+    while !settled && settle_frames < cfg.max_settle_frames {
+        if since >= cfg.settle_window_frames.max(1) {
+            snapshot.copy_from_slice(&sim.cloth().positions);
+            since = 0;
+        }
         sim.step_frame(None);
         settle_frames += 1;
         frames += 1;
+        since += 1;
         on_frame(sim, PickerFrame { picker_m: place + lift, holding: false });
+        if since >= cfg.settle_window_frames.max(1) {
+            settled = moving(sim, &snapshot, since) <= allowed;
+        }
     }
     Ok(PickPlaceReport {
         grasped: Some(particle),
         frames,
         settle_frames,
-        settled: settled(sim),
+        settled,
         released_at_m: Some([released.x, released.y, released.z]),
     })
 }

@@ -1,0 +1,33 @@
+//! The one error type of the lab crate.
+
+use foldsformer_sim::SimError;
+use thiserror::Error;
+
+/// What can go wrong running policies, episodes and evaluations.
+#[derive(Debug, Error)]
+pub enum LabError {
+    /// The simulator refused an input.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// A policy could not act.
+    #[error("policy {policy} at step {step}: {why}")]
+    Policy {
+        /// The policy's name.
+        policy: String,
+        /// The step (0-based).
+        step: usize,
+        /// What went wrong.
+        why: String,
+    },
+    /// A demonstration does not fit the task or the camera.
+    #[error("demonstration: {0}")]
+    Demonstration(String),
+    /// An evaluation configuration is unusable.
+    #[error("configuration {index}: {why}")]
+    Config {
+        /// Its position in the list (0-based).
+        index: usize,
+        /// What is wrong.
+        why: String,
+    },
+}

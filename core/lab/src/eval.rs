@@ -1,0 +1,238 @@
+//! The evaluation protocol of SPEC section 10: fold each configuration with
+//! the policy, compare the final cloth with the demonstrator's on the same
+//! configuration. Parallel over configurations; the result does not depend
+//! on the thread count (each configuration is simulated on its own, in
+//! order, and results are gathered by index).
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use foldsformer_sim::metrics::{WrinkleConfig, iou, mean_particle_distance_mm, wrinkle_ratio};
+use foldsformer_sim::{ClothKind, ClothShape, ClothSpec, Task};
+use serde::{Deserialize, Serialize};
+
+use crate::demonstration::Demonstration;
+use crate::episode::{EpisodeConfig, Setup, expert_final, run_episode};
+use crate::error::LabError;
+use crate::policy::Policy;
+
+/// One test configuration, as a configs file lists it:
+/// `{"cloth": {"kind": "square", "n": 52}, "rotate_deg": 30, "seed": 7}`
+/// (`cloth` also takes `{"kind": "rect", "nx": 55, "ny": 44}` and
+/// `{"kind": "garment", "garment": "tshirt"}`; `seed` defaults to 0).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvalCase {
+    /// The cloth's shape (particles per side for grids).
+    pub cloth: ClothShape,
+    /// Rotation about the vertical (deg).
+    pub rotate_deg: f32,
+    /// Seed for the policy's random draws.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+impl EvalCase {
+    /// The cloth laid out for this case.
+    pub fn spec(&self) -> ClothSpec {
+        ClothSpec::new(self.cloth).rotated(self.rotate_deg)
+    }
+}
+
+/// The paper's 40 configurations for a task (SPEC section 10): 10 sizes x
+/// rotations 0, 30, 45, 60 deg. Squares: 31.25 .. 36.875 cm in 0.625 cm
+/// steps, i.e. 50 .. 59 particles a side. Rectangles: 31.25 x 27.5 ..
+/// 36.875 x 32.5 cm in 0.625 x 0.5 cm steps, the short side rounded to whole
+/// particles (44, 45, 46, 46, 47, 48, 49, 50, 50, 51). Garments have one
+/// size: 40 rotations, 9 deg apart. Seeds are the case index.
+pub fn paper_cases(task: Task) -> Vec<EvalCase> {
+    let rotations = [0.0, 30.0, 45.0, 60.0];
+    let mut cases = Vec::with_capacity(40);
+    match task.cloth_kind() {
+        ClothKind::Garment(garment) => {
+            for k in 0..40 {
+                cases.push(EvalCase { cloth: ClothShape::Garment { garment }, rotate_deg: 9.0 * k as f32, seed: k });
+            }
+        }
+        kind => {
+            for size in 0..10usize {
+                for &rotate_deg in &rotations {
+                    let nx = 50 + size;
+                    let cloth = if kind == ClothKind::Square {
+                        ClothShape::Square { n: nx }
+                    } else {
+                        let ny = ((27.5 + 0.5 * size as f32) / 0.625).round() as usize;
+                        ClothShape::Rect { nx, ny }
+                    };
+                    let seed = cases.len() as u64;
+                    cases.push(EvalCase { cloth, rotate_deg, seed });
+                }
+            }
+        }
+    }
+    cases
+}
+
+/// Checks a list of cases against a task.
+pub fn check_cases(task: Task, cases: &[EvalCase]) -> Result<(), LabError> {
+    if cases.is_empty() {
+        return Err(LabError::Config { index: 0, why: "the list is empty".into() });
+    }
+    for (index, case) in cases.iter().enumerate() {
+        if !task.accepts(&case.cloth) {
+            return Err(LabError::Config { index, why: format!("{task} folds {:?} cloths, not {}", task.cloth_kind(), case.cloth) });
+        }
+        if !case.rotate_deg.is_finite() {
+            return Err(LabError::Config { index, why: format!("rotate_deg {} is not a finite number", case.rotate_deg) });
+        }
+        foldsformer_sim::Cloth::new(&case.spec(), 0.005, 0.0054).map_err(|e| LabError::Config { index, why: e.to_string() })?;
+    }
+    Ok(())
+}
+
+/// The result on one configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaseResult {
+    /// The configuration.
+    pub case: EvalCase,
+    /// Mean particle distance to the demonstrator's final state (mm).
+    pub mean_mm: f64,
+    /// The smallest such distance over the task's symmetric variants of the
+    /// demonstrator, the plain one included (mm).
+    pub symmetric_mm: f64,
+    /// IoU of the final masks, policy against demonstrator.
+    pub iou: f64,
+    /// Wrinkle ratio of the policy's final view.
+    pub wrinkle_ratio: f64,
+    /// Mean time the policy took per step (ms).
+    pub policy_ms_per_step: f64,
+    /// Steps whose pick found no cloth.
+    pub missed_grasps: usize,
+}
+
+/// A whole evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// The task.
+    pub task: Task,
+    /// The policy's name.
+    pub policy: String,
+    /// Mean over configurations of `CaseResult::mean_mm`.
+    pub mean_mm: f64,
+    /// Its standard deviation (population).
+    pub std_mm: f64,
+    /// Mean of `CaseResult::symmetric_mm` (the symmetric variant, labelled as such).
+    pub symmetric_mean_mm: f64,
+    /// Mean IoU of final masks.
+    pub miou: f64,
+    /// Mean wrinkle ratio.
+    pub wrinkle_ratio: f64,
+    /// Mean policy time per step (ms).
+    pub policy_ms_per_step: f64,
+    /// One entry per configuration, in the order given.
+    pub configs: Vec<CaseResult>,
+}
+
+impl Report {
+    /// The paper's Table I cell, mean +- std in mm.
+    pub fn table_row(&self) -> String {
+        format!(
+            "| {} | {} | {:.2} +- {:.2} | {:.2} | {:.3} | {:.3} | {:.1} ms |",
+            self.policy, self.task, self.mean_mm, self.std_mm, self.symmetric_mean_mm, self.miou, self.wrinkle_ratio, self.policy_ms_per_step
+        )
+    }
+}
+
+/// Evaluates one case.
+fn evaluate_case(
+    task: Task,
+    case: &EvalCase,
+    policy: &mut dyn Policy,
+    demonstration: &Demonstration,
+    setup: &Setup,
+) -> Result<CaseResult, LabError> {
+    let cloth = case.spec();
+    let episode = run_episode(task, &EpisodeConfig { cloth: cloth.clone(), seed: case.seed }, policy, demonstration, setup)?;
+    let mut symmetric_mm = f64::INFINITY;
+    let mut plain = None;
+    for symmetry in task.symmetries() {
+        let (positions, frame) = expert_final(task, symmetry, &cloth, setup)?;
+        let d = mean_particle_distance_mm(episode.final_positions(), &positions)?;
+        symmetric_mm = symmetric_mm.min(d);
+        if plain.is_none() {
+            plain = Some((d, iou(&episode.final_frame.mask, &frame.mask)?));
+        }
+    }
+    let (mean_mm, iou) = plain.unwrap_or((f64::NAN, f64::NAN));
+    let steps = episode.steps.len().max(1) as f64;
+    Ok(CaseResult {
+        case: case.clone(),
+        mean_mm,
+        symmetric_mm,
+        iou,
+        wrinkle_ratio: wrinkle_ratio(&episode.final_frame, &WrinkleConfig::default()),
+        policy_ms_per_step: episode.steps.iter().map(|s| s.diagnostics.policy_ms).sum::<f64>() / steps,
+        missed_grasps: episode.steps.iter().filter(|s| s.grasped.is_none()).count(),
+    })
+}
+
+/// Runs the protocol on every case with `threads` workers (at least 1);
+/// `make_policy` gives each worker its own policy. `on_done` hears of each
+/// finished case (for progress bars).
+pub fn evaluate(
+    task: Task,
+    make_policy: &(dyn Fn() -> Box<dyn Policy> + Sync),
+    demonstration: &Demonstration,
+    cases: &[EvalCase],
+    setup: &Setup,
+    threads: usize,
+    on_done: &(dyn Fn(usize) + Sync),
+) -> Result<Report, LabError> {
+    demonstration.validate()?;
+    check_cases(task, cases)?;
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<CaseResult, LabError>>>> = Mutex::new((0..cases.len()).map(|_| None).collect());
+    let policy_name = make_policy().name();
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1).min(cases.len()) {
+            scope.spawn(|| {
+                let mut policy = make_policy();
+                loop {
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    if k >= cases.len() {
+                        break;
+                    }
+                    let result = evaluate_case(task, &cases[k], policy.as_mut(), demonstration, setup);
+                    if let Ok(mut r) = results.lock() {
+                        r[k] = Some(result);
+                    }
+                    on_done(k);
+                }
+            });
+        }
+    });
+    let results = results.into_inner().map_err(|_| LabError::Config { index: 0, why: "a worker panicked".into() })?;
+    let mut configs = Vec::with_capacity(cases.len());
+    for (index, r) in results.into_iter().enumerate() {
+        match r {
+            Some(Ok(r)) => configs.push(r),
+            Some(Err(e)) => return Err(LabError::Config { index, why: e.to_string() }),
+            None => return Err(LabError::Config { index, why: "was not run".into() }),
+        }
+    }
+    let n = configs.len() as f64;
+    let mean = |f: &dyn Fn(&CaseResult) -> f64| configs.iter().map(f).sum::<f64>() / n;
+    let mean_mm = mean(&|c| c.mean_mm);
+    let std_mm = (configs.iter().map(|c| (c.mean_mm - mean_mm).powi(2)).sum::<f64>() / n).sqrt();
+    Ok(Report {
+        task,
+        policy: policy_name,
+        mean_mm,
+        std_mm,
+        symmetric_mean_mm: mean(&|c| c.symmetric_mm),
+        miou: mean(&|c| c.iou),
+        wrinkle_ratio: mean(&|c| c.wrinkle_ratio),
+        policy_ms_per_step: mean(&|c| c.policy_ms_per_step),
+        configs,
+    })
+}

@@ -1,0 +1,29 @@
+//! What joins the simulator and the policies: the `Policy` trait and the
+//! policies that need no network, general demonstrations, episodes, the
+//! evaluation protocol. No files: `foldsformer-record` reads and writes them.
+//!
+//! ```
+//! use foldsformer_lab::{Demonstration, EvalCase, Setup, evaluate, policies::Oracle};
+//! use foldsformer_sim::{ClothShape, Task};
+//!
+//! let setup = Setup::default();
+//! let task = Task::DoubleTriangle;
+//! let demo = Demonstration::record(task, &foldsformer_sim::ClothSpec::square(20), &setup.sim, &setup.pick, setup.camera)?;
+//! let cases = [EvalCase { cloth: ClothShape::Square { n: 18 }, rotate_deg: 30.0, seed: 0 }];
+//! let report = evaluate(task, &|| Box::new(Oracle::default()), &demo, &cases, &setup, 1, &|_| {})?;
+//! assert_eq!(report.mean_mm, 0.0);
+//! # Ok::<(), foldsformer_lab::LabError>(())
+//! ```
+
+pub mod demonstration;
+pub mod episode;
+pub mod error;
+pub mod eval;
+pub mod policies;
+pub mod policy;
+
+pub use demonstration::{DemoAction, Demonstration};
+pub use episode::{Episode, EpisodeConfig, Setup, StepRecord, expert_final, run_episode};
+pub use error::LabError;
+pub use eval::{CaseResult, EvalCase, Report, check_cases, evaluate, paper_cases};
+pub use policy::{Decision, Diagnostics, NamedMap, Observation, Policy, StepContext};

@@ -1,0 +1,10 @@
+//! Episodes on disk: general demonstrations (interim PNG + JSON format),
+//! image files. The MCAP archives and Rerun streams of the recording issue
+//! will live here too.
+
+pub mod demo;
+pub mod error;
+pub mod images;
+
+pub use demo::{read_demo, write_demo};
+pub use error::RecordError;
