@@ -2,8 +2,7 @@
 //! count, with everything that happened recorded.
 
 use foldsformer_sim::{
-    Camera, ClothSpec, Demonstrator, Frame, PickPlace, PickPlaceConfig, Renderer, Sim, SimConfig, Symmetry, Task,
-    pick_and_place,
+    Camera, ClothSpec, Demonstrator, Frame, PickPlace, PickPlaceConfig, Renderer, Sim, SimConfig, Task, pick_and_place,
 };
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -136,16 +135,11 @@ pub fn run_episode(
     Ok(Episode { task, config: config.clone(), policy: policy.name(), steps, final_frame: frame })
 }
 
-/// The final state the task's demonstrator (or one of its symmetric
-/// variants) reaches on `cloth`: particle positions and the view.
-pub fn expert_final(
-    task: Task,
-    symmetry: Symmetry,
-    cloth: &ClothSpec,
-    setup: &Setup,
-) -> Result<(Vec<Vector3<f32>>, Frame), LabError> {
+/// The final state the task's demonstrator reaches on `cloth`: particle
+/// positions and the view.
+pub fn expert_final(task: Task, cloth: &ClothSpec, setup: &Setup) -> Result<(Vec<Vector3<f32>>, Frame), LabError> {
     let mut sim = Sim::new(setup.sim.clone(), cloth)?;
-    let mut expert = Demonstrator::with_symmetry(task, symmetry);
+    let mut expert = Demonstrator::new(task);
     for step in 0..task.steps() {
         let action = expert.action(step, &sim)?;
         pick_and_place(&mut sim, &action, &setup.pick)?;

@@ -15,6 +15,7 @@ use crate::demonstration::Demonstration;
 use crate::episode::{EpisodeConfig, Setup, expert_final, run_episode};
 use crate::error::LabError;
 use crate::policy::Policy;
+use crate::symmetry::{cloth_symmetries, mapped_state};
 
 /// One test configuration, as a configs file lists it:
 /// `{"cloth": {"kind": "square", "n": 52}, "rotate_deg": 30, "seed": 7}`
@@ -97,8 +98,8 @@ pub struct CaseResult {
     pub case: EvalCase,
     /// Mean particle distance to the demonstrator's final state (mm).
     pub mean_mm: f64,
-    /// The smallest such distance over the task's symmetric variants of the
-    /// demonstrator, the plain one included (mm).
+    /// The smallest such distance over the symmetric variants of the
+    /// demonstrator's final state, the plain one included (mm); see `symmetry`.
     pub symmetric_mm: f64,
     /// IoU of the final masks, policy against demonstrator.
     pub iou: f64,
@@ -153,17 +154,15 @@ fn evaluate_case(
 ) -> Result<CaseResult, LabError> {
     let cloth = case.spec();
     let episode = run_episode(task, &EpisodeConfig { cloth: cloth.clone(), seed: case.seed }, policy, demonstration, setup)?;
-    let mut symmetric_mm = f64::INFINITY;
-    let mut plain = None;
-    for symmetry in task.symmetries() {
-        let (positions, frame) = expert_final(task, symmetry, &cloth, setup)?;
-        let d = mean_particle_distance_mm(episode.final_positions(), &positions)?;
-        symmetric_mm = symmetric_mm.min(d);
-        if plain.is_none() {
-            plain = Some((d, iou(&episode.final_frame.mask, &frame.mask)?));
-        }
+    let (expert, frame) = expert_final(task, &cloth, setup)?;
+    let mean_mm = mean_particle_distance_mm(episode.final_positions(), &expert)?;
+    let iou = iou(&episode.final_frame.mask, &frame.mask)?;
+    let flat = foldsformer_sim::Cloth::new(&cloth, setup.sim.rest_height_m, setup.sim.total_mass_kg)?;
+    let mut symmetric_mm = mean_mm;
+    for sym in cloth_symmetries(&flat).iter().skip(1) {
+        let variant = mapped_state(&flat, sym, &expert);
+        symmetric_mm = symmetric_mm.min(mean_particle_distance_mm(episode.final_positions(), &variant)?);
     }
-    let (mean_mm, iou) = plain.unwrap_or((f64::NAN, f64::NAN));
     let steps = episode.steps.len().max(1) as f64;
     Ok(CaseResult {
         case: case.clone(),

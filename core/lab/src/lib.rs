@@ -21,6 +21,7 @@ pub mod error;
 pub mod eval;
 pub mod policies;
 pub mod policy;
+pub mod symmetry;
 
 pub use demonstration::{DemoAction, Demonstration};
 pub use episode::{Episode, EpisodeConfig, Setup, StepRecord, expert_final, run_episode};

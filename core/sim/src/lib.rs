@@ -40,4 +40,4 @@ pub use picker::{
 };
 pub use render::{Frame, Renderer};
 pub use sim::{FrameReport, Grasp, Sim, SimStats};
-pub use task::{ClothKind, Demonstrator, Symmetry, Task};
+pub use task::{ClothKind, Demonstrator, Task};

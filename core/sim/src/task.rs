@@ -131,30 +131,6 @@ impl Task {
             _ => false,
         }
     }
-
-    /// The keypoint relabellings under which the task's cloth looks the
-    /// same, identity first: the 8 symmetries of a square, the 4 of a
-    /// rectangle, left-right for garments. Running the demonstrator with
-    /// its keypoints relabelled gives the task's symmetric variants.
-    pub fn symmetries(&self) -> Vec<Symmetry> {
-        // Grid keypoints 0..7 (SPEC section 5) under x -> nx-1-x, y -> ny-1-y and x <-> y.
-        const MIRROR_X: [usize; 8] = [2, 3, 0, 1, 7, 5, 6, 4];
-        const MIRROR_Y: [usize; 8] = [1, 0, 3, 2, 4, 6, 5, 7];
-        const TRANSPOSE: [usize; 8] = [0, 2, 1, 3, 5, 4, 7, 6];
-        let compose = |a: [usize; 8], b: [usize; 8]| -> [usize; 8] { std::array::from_fn(|k| a[b[k]]) };
-        let id: [usize; 8] = std::array::from_fn(|k| k);
-        match self.cloth_kind() {
-            ClothKind::Garment(_) => vec![Symmetry::Identity, Symmetry::MirrorGarment],
-            kind => {
-                let mut group = vec![id, MIRROR_X, MIRROR_Y, compose(MIRROR_X, MIRROR_Y)];
-                if kind == ClothKind::Square {
-                    let more: Vec<[usize; 8]> = group.iter().map(|&g| compose(TRANSPOSE, g)).collect();
-                    group.extend(more);
-                }
-                group.into_iter().map(Symmetry::Grid).collect()
-            }
-        }
-    }
 }
 
 impl fmt::Display for Task {
@@ -175,36 +151,19 @@ impl FromStr for Task {
     }
 }
 
-/// A relabelling of a task's keypoints.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Symmetry {
-    /// The task as written.
-    Identity,
-    /// Grid keypoint `k` is read as keypoint `map[k]` (8, the centre, is fixed).
-    Grid([usize; 8]),
-    /// Left and right swapped on a garment.
-    MirrorGarment,
-}
-
 /// The scripted demonstrator of a task: privileged, it reads particle
 /// positions. Create one per episode; it remembers what the task reads once.
 #[derive(Debug, Clone)]
 pub struct Demonstrator {
     task: Task,
-    symmetry: Symmetry,
     /// Positions read once at the start (the corners and the centre).
     start: Option<[Vector3<f32>; keypoints::GRID_KEYPOINTS]>,
 }
 
 impl Demonstrator {
-    /// The task's demonstrator, as written.
+    /// The task's demonstrator.
     pub fn new(task: Task) -> Self {
-        Self::with_symmetry(task, Symmetry::Identity)
-    }
-
-    /// The demonstrator of a symmetric variant of the task.
-    pub fn with_symmetry(task: Task, symmetry: Symmetry) -> Self {
-        Self { task, symmetry, start: None }
+        Self { task, start: None }
     }
 
     /// The task.
@@ -234,12 +193,7 @@ impl Demonstrator {
         }
         let now = keypoints::grid_keypoints(cloth).ok_or(SimError::GridTooSmall { nx: 0, ny: 0 })?;
         let start = *self.start.get_or_insert(now);
-        let map = match self.symmetry {
-            Symmetry::Grid(map) => map,
-            _ => std::array::from_fn(|k| k),
-        };
-        // Keypoint k of the task as written is keypoint map[k] of the cloth.
-        let kp = |set: &[Vector3<f32>; 9], k: usize| if k == 8 { set[8].xy() } else { set[map[k]].xy() };
+        let kp = |set: &[Vector3<f32>; 9], k: usize| set[k].xy();
         let toward = |from: Vector2<f32>, to: Vector2<f32>| from + (to - from) * 0.9;
         let (pick, place) = match self.task {
             Task::DoubleTriangle if step == 0 => (kp(&now, 2), kp(&now, 1)),
@@ -261,9 +215,7 @@ impl Demonstrator {
     fn garment_action(&mut self, step: usize, sim: &Sim) -> PickPlace {
         let cloth = sim.cloth();
         let named = garment_keypoints(cloth);
-        let mirror = self.symmetry == Symmetry::MirrorGarment;
         let at = |name: &str| -> Vector2<f32> {
-            let name = if mirror { swap_sides(name) } else { name.to_string() };
             named.iter().find(|k| k.name == name).map(|k| cloth.positions[k.particle].xy()).unwrap_or_default()
         };
         let mid = |a: &str, b: &str| (at(a) + at(b)) / 2.0;
@@ -280,20 +232,6 @@ impl Demonstrator {
     }
 }
 
-fn swap_sides(name: &str) -> String {
-    if let Some(rest) = name.strip_prefix("left") {
-        format!("right{rest}")
-    } else if let Some(rest) = name.strip_prefix("right") {
-        format!("left{rest}")
-    } else if let Some(rest) = name.strip_suffix("_left") {
-        format!("{rest}_right")
-    } else if let Some(rest) = name.strip_suffix("_right") {
-        format!("{rest}_left")
-    } else {
-        name.to_string()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -307,28 +245,5 @@ mod tests {
             assert_eq!(frames[4], t.steps());
         }
         assert!("fold-it".parse::<Task>().unwrap_err().to_string().contains("double-triangle"));
-    }
-
-    #[test]
-    fn symmetries_are_permutations_and_start_with_identity() {
-        for t in Task::ALL {
-            let group = t.symmetries();
-            let expected = match t.cloth_kind() {
-                ClothKind::Square => 8,
-                ClothKind::Rect => 4,
-                ClothKind::Garment(_) => 2,
-            };
-            assert_eq!(group.len(), expected, "{t}");
-            for s in group {
-                if let Symmetry::Grid(map) = s {
-                    let mut seen = map;
-                    seen.sort_unstable();
-                    assert_eq!(seen, [0, 1, 2, 3, 4, 5, 6, 7]);
-                }
-            }
-        }
-        assert_eq!(swap_sides("left_leg_outer"), "right_leg_outer");
-        assert_eq!(swap_sides("waist_right"), "waist_left");
-        assert_eq!(swap_sides("collar"), "collar");
     }
 }
