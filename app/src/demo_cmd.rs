@@ -28,7 +28,8 @@ pub fn run(command: DemoCommand) -> Result<()> {
         DemoCommand::Make { task, out } => {
             let setup = Setup::default();
             let demo = Demonstration::record(task, &task.demo_cloth(), &setup.sim, &setup.pick, setup.camera)?;
-            foldsformer_record::write_demo(&out, &demo).with_context(|| format!("writing the demonstration to {}", out.display()))?;
+            foldsformer_record::write_demo(&out, &demo)
+                .with_context(|| format!("writing the demonstration to {}", out.display()))?;
             say!("wrote {} ({} steps, {} frames) to {}", task, task.steps(), demo.frames_m.len(), out.display());
             Ok(())
         }

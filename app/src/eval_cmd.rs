@@ -40,9 +40,13 @@ fn make_policy(name: &str) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
         "replay" => Box::new(|| Box::new(Replay) as Box<dyn Policy>),
         path => {
             if !Path::new(path).exists() {
-                bail!("--policy {path:?}: not a policy name (oracle, random-corner, replay) and no such checkpoint file");
+                bail!(
+                    "--policy {path:?}: not a policy name (oracle, random-corner, replay) and no such checkpoint file"
+                );
             }
-            bail!("--policy {path}: Foldsformer checkpoints are not available yet (the network lands with the network issue); use oracle, random-corner or replay")
+            bail!(
+                "--policy {path}: Foldsformer checkpoints are not available yet (the network lands with the network issue); use oracle, random-corner or replay"
+            )
         }
     })
 }
@@ -51,7 +55,8 @@ fn read_cases(task: Task, configs: &str) -> Result<Vec<EvalCase>> {
     if configs == "paper" {
         return Ok(paper_cases(task));
     }
-    let text = std::fs::read_to_string(configs).with_context(|| format!("--configs {configs}: cannot read the file"))?;
+    let text =
+        std::fs::read_to_string(configs).with_context(|| format!("--configs {configs}: cannot read the file"))?;
     let cases: Vec<EvalCase> = serde_json::from_str(&text)
         .with_context(|| format!("--configs {configs}: not a JSON list of configurations (see docs/EVALUATION.md)"))?;
     Ok(cases)
@@ -66,15 +71,17 @@ pub fn run(args: EvalArgs) -> Result<()> {
     }
     let cases = read_cases(args.task, &args.configs)?;
     foldsformer_lab::check_cases(args.task, &cases).with_context(|| format!("--configs {}", args.configs))?;
-    // Fail on an unwritable output before the long run, not after it.
-    let out_dir = args.out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(out_dir).with_context(|| format!("--out {}: cannot create its folder", args.out.display()))?;
-    let tmp = args.out.with_extension("json.tmp");
-    std::fs::write(&tmp, b"").with_context(|| format!("--out {}: the folder is not writable", args.out.display()))?;
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
     if threads == 0 {
         bail!("--threads must be at least 1");
     }
+    // Fail on an unwritable output before the long run, not after it.
+    let out_dir = args.out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(out_dir)
+        .with_context(|| format!("--out {}: cannot create its folder", args.out.display()))?;
+    let tmp = args.out.with_extension("json.tmp");
+    std::fs::write(&tmp, b"").with_context(|| format!("--out {}: the folder is not writable", args.out.display()))?;
+    std::fs::remove_file(&tmp).with_context(|| format!("--out {}: the folder is not writable", args.out.display()))?;
     let total = cases.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let progress = |_k: usize| {
@@ -82,19 +89,18 @@ pub fn run(args: EvalArgs) -> Result<()> {
         eprintln!("evaluated {d} of {total} configurations");
     };
     let started = std::time::Instant::now();
-    let report = evaluate(args.task, factory.as_ref(), &demo, &cases, &Setup::default(), threads, &progress);
-    let report = match report {
-        Ok(r) => r,
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(e.into());
-        }
-    };
-    std::fs::write(&tmp, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", tmp.display()))?;
+    let report = evaluate(args.task, factory.as_ref(), &demo, &cases, &Setup::default(), threads, &progress)?;
+    std::fs::write(&tmp, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &args.out).with_context(|| format!("writing {}", args.out.display()))?;
     say!("| policy | task | mean +- std (mm) | symmetric (mm) | MIoU | wrinkle ratio | time per step |");
     say!("|---|---|---|---|---|---|---|");
     say!("{}", report.table_row());
-    say!("{} configurations in {:.1} s on {threads} threads; report in {}", total, started.elapsed().as_secs_f64(), args.out.display());
+    say!(
+        "{} configurations in {:.1} s on {threads} threads; report in {}",
+        total,
+        started.elapsed().as_secs_f64(),
+        args.out.display()
+    );
     Ok(())
 }

@@ -8,6 +8,7 @@ macro_rules! say {
     };
 }
 
+mod datagen_cmd;
 mod demo_cmd;
 mod eval_cmd;
 mod sim_cmd;
@@ -36,6 +37,11 @@ enum Command {
     },
     /// The evaluation protocol of the paper, on our simulator.
     Eval(eval_cmd::EvalArgs),
+    /// Training data: random and expert trajectories.
+    Datagen {
+        #[command(subcommand)]
+        command: datagen_cmd::DatagenCommand,
+    },
 }
 
 /// Writes a line to standard output.
@@ -55,6 +61,7 @@ fn main() {
         Command::Sim { command } => sim_cmd::run(command),
         Command::Demo { command } => demo_cmd::run(command),
         Command::Eval(args) => eval_cmd::run(args),
+        Command::Datagen { command } => datagen_cmd::run(command),
     };
     match result {
         Err(err) if is_broken_pipe(&err) => {}

@@ -93,3 +93,202 @@ fn bad_input_gives_one_clear_error_and_a_non_zero_exit() {
     }
     assert!(!out.join("summary.json").exists(), "nothing is written when the input is bad");
 }
+
+#[test]
+fn demo_make_then_eval_writes_a_report_and_a_table_row() {
+    let dir = tmp("demo-eval");
+    let demo = dir.join("demo");
+    let o = foldsformer(&["demo", "make", "--task", "double-triangle", "--out", demo.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["demo.json", "frame_0.png", "frame_1.png", "frame_2.png"] {
+        assert!(demo.join(f).exists(), "{f}");
+    }
+    let configs = dir.join("configs.json");
+    std::fs::write(&configs, r#"[{"cloth": {"kind": "square", "n": 30}, "rotate_deg": 0}, {"cloth": {"kind": "square", "n": 28}, "rotate_deg": 30, "seed": 3}]"#).unwrap();
+    let report = dir.join("out/report.json");
+    let o = foldsformer(&[
+        "eval",
+        "--task",
+        "double-triangle",
+        "--policy",
+        "oracle",
+        "--demo",
+        demo.to_str().unwrap(),
+        "--configs",
+        configs.to_str().unwrap(),
+        "--threads",
+        "2",
+        "--out",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("| oracle | double-triangle | 0.00 +- 0.00 |"), "{stdout}");
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    for key in ["task", "policy", "mean_mm", "std_mm", "symmetric_mean_mm", "miou", "wrinkle_ratio", "configs"] {
+        assert!(r.get(key).is_some(), "report lacks {key}");
+    }
+    assert_eq!(r["configs"].as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn eval_and_demo_refuse_bad_input_with_one_clear_line() {
+    let dir = tmp("eval-bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let demo = dir.join("demo");
+    assert!(
+        foldsformer(&["demo", "make", "--task", "all-corners-inward", "--out", demo.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let broken = dir.join("broken");
+    std::fs::create_dir_all(&broken).unwrap();
+    std::fs::write(broken.join("demo.json"), "{ not json").unwrap();
+    let bad_configs = dir.join("bad.json");
+    std::fs::write(&bad_configs, r#"[{"cloth": {"kind": "rect", "nx": 30, "ny": 20}, "rotate_deg": 0}]"#).unwrap();
+    let not_a_list = dir.join("not-a-list.json");
+    std::fs::write(&not_a_list, r#"{"cloth": 3}"#).unwrap();
+    let report = dir.join("report.json");
+    let (d, r) = (demo.to_str().unwrap(), report.to_str().unwrap());
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["eval", "--task", "fold-it", "--policy", "oracle", "--demo", d, "--out", r], "unknown task"),
+        (
+            vec![
+                "eval",
+                "--task",
+                "all-corners-inward",
+                "--policy",
+                "oracle",
+                "--demo",
+                "/nonexistent/demo",
+                "--out",
+                r,
+            ],
+            "no such demonstration folder",
+        ),
+        (
+            vec![
+                "eval",
+                "--task",
+                "all-corners-inward",
+                "--policy",
+                "oracle",
+                "--demo",
+                broken.to_str().unwrap(),
+                "--out",
+                r,
+            ],
+            "not a demonstration manifest",
+        ),
+        (
+            vec!["eval", "--task", "double-triangle", "--policy", "oracle", "--demo", d, "--out", r],
+            "demonstrates all-corners-inward",
+        ),
+        (
+            vec![
+                "eval",
+                "--task",
+                "all-corners-inward",
+                "--policy",
+                "oracle",
+                "--demo",
+                d,
+                "--configs",
+                bad_configs.to_str().unwrap(),
+                "--out",
+                r,
+            ],
+            "configuration 0",
+        ),
+        (
+            vec![
+                "eval",
+                "--task",
+                "all-corners-inward",
+                "--policy",
+                "oracle",
+                "--demo",
+                d,
+                "--configs",
+                not_a_list.to_str().unwrap(),
+                "--out",
+                r,
+            ],
+            "not a JSON list",
+        ),
+        (
+            vec![
+                "eval",
+                "--task",
+                "all-corners-inward",
+                "--policy",
+                "oracle",
+                "--demo",
+                d,
+                "--configs",
+                "/nonexistent.json",
+                "--out",
+                r,
+            ],
+            "cannot read",
+        ),
+        (
+            vec!["eval", "--task", "all-corners-inward", "--policy", "/nonexistent.ckpt", "--demo", d, "--out", r],
+            "no such checkpoint",
+        ),
+        (
+            vec![
+                "eval",
+                "--task",
+                "all-corners-inward",
+                "--policy",
+                "oracle",
+                "--demo",
+                d,
+                "--out",
+                "/proc/report.json",
+            ],
+            "--out",
+        ),
+        (
+            vec![
+                "eval",
+                "--task",
+                "all-corners-inward",
+                "--policy",
+                "oracle",
+                "--demo",
+                d,
+                "--threads",
+                "0",
+                "--out",
+                r,
+            ],
+            "--threads",
+        ),
+        (vec!["demo", "make", "--task", "double-triangle", "--out", "/proc/demo"], "demo"),
+    ];
+    for (args, needle) in cases {
+        let o = foldsformer(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+        assert_eq!(err.lines().filter(|l| l.starts_with("error")).count(), 1, "{args:?}: one error line: {err}");
+    }
+    assert!(!report.exists(), "no report is left when the evaluation failed");
+    let ckpt = dir.join("model.safetensors");
+    std::fs::write(&ckpt, b"x").unwrap();
+    let o = foldsformer(&[
+        "eval",
+        "--task",
+        "all-corners-inward",
+        "--policy",
+        ckpt.to_str().unwrap(),
+        "--demo",
+        d,
+        "--out",
+        r,
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not available yet"));
+}

@@ -23,7 +23,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let action = expert.action(step, &sim)?;
         let t = std::time::Instant::now();
         let r = pick_and_place(&mut sim, &action, &PickPlaceConfig::default())?;
-        println!("step {step}: {} frames (settle {}, settled {}), {:.0} ms, {} moving faster than 2 cm/s, {} faster than 5 cm/s", r.frames, r.settle_frames, r.settled, t.elapsed().as_secs_f64() * 1000.0, sim.moving_faster_than(0.02), sim.moving_faster_than(0.05));
+        println!(
+            "step {step}: {} frames (settle {}, settled {}), {:.0} ms, {} moving faster than 2 cm/s, {} faster than 5 cm/s",
+            r.frames,
+            r.settle_frames,
+            r.settled,
+            t.elapsed().as_secs_f64() * 1000.0,
+            sim.moving_faster_than(0.02),
+            sim.moving_faster_than(0.05)
+        );
     }
     Ok(())
 }

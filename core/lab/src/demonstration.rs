@@ -2,7 +2,9 @@
 //! task's demonstrator produced on the demonstration cloth, with its actions.
 
 use foldsformer_sim::task::SUBGOAL_FRAMES;
-use foldsformer_sim::{Camera, ClothSpec, Demonstrator, PickPlaceConfig, Renderer, Sim, SimConfig, Task, pick_and_place};
+use foldsformer_sim::{
+    Camera, ClothSpec, Demonstrator, PickPlaceConfig, Renderer, Sim, SimConfig, Task, pick_and_place,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::error::LabError;
@@ -47,7 +49,11 @@ impl Demonstration {
         camera: Camera,
     ) -> Result<Self, LabError> {
         if !task.accepts(&cloth.shape) {
-            return Err(LabError::Demonstration(format!("{task} folds {:?} cloths, not {}", task.cloth_kind(), cloth.shape)));
+            return Err(LabError::Demonstration(format!(
+                "{task} folds {:?} cloths, not {}",
+                task.cloth_kind(),
+                cloth.shape
+            )));
         }
         let mut sim = Sim::new(sim_config.clone(), cloth)?;
         let mut renderer = Renderer::new(camera);
@@ -77,7 +83,12 @@ impl Demonstration {
         let bad = |why: String| Err(LabError::Demonstration(why));
         let steps = self.task.steps();
         if self.frames_m.len() != steps + 1 {
-            return bad(format!("{} has {steps} steps, so {} frames, but {} were given", self.task, steps + 1, self.frames_m.len()));
+            return bad(format!(
+                "{} has {steps} steps, so {} frames, but {} were given",
+                self.task,
+                steps + 1,
+                self.frames_m.len()
+            ));
         }
         if self.actions.len() != steps {
             return bad(format!("{} has {steps} steps but {} actions were given", self.task, self.actions.len()));

@@ -81,12 +81,19 @@ pub fn check_cases(task: Task, cases: &[EvalCase]) -> Result<(), LabError> {
     }
     for (index, case) in cases.iter().enumerate() {
         if !task.accepts(&case.cloth) {
-            return Err(LabError::Config { index, why: format!("{task} folds {:?} cloths, not {}", task.cloth_kind(), case.cloth) });
+            return Err(LabError::Config {
+                index,
+                why: format!("{task} folds {:?} cloths, not {}", task.cloth_kind(), case.cloth),
+            });
         }
         if !case.rotate_deg.is_finite() {
-            return Err(LabError::Config { index, why: format!("rotate_deg {} is not a finite number", case.rotate_deg) });
+            return Err(LabError::Config {
+                index,
+                why: format!("rotate_deg {} is not a finite number", case.rotate_deg),
+            });
         }
-        foldsformer_sim::Cloth::new(&case.spec(), 0.005, 0.0054).map_err(|e| LabError::Config { index, why: e.to_string() })?;
+        foldsformer_sim::Cloth::new(&case.spec(), 0.005, 0.0054)
+            .map_err(|e| LabError::Config { index, why: e.to_string() })?;
     }
     Ok(())
 }
@@ -139,7 +146,14 @@ impl Report {
     pub fn table_row(&self) -> String {
         format!(
             "| {} | {} | {:.2} +- {:.2} | {:.2} | {:.3} | {:.3} | {:.1} ms |",
-            self.policy, self.task, self.mean_mm, self.std_mm, self.symmetric_mean_mm, self.miou, self.wrinkle_ratio, self.policy_ms_per_step
+            self.policy,
+            self.task,
+            self.mean_mm,
+            self.std_mm,
+            self.symmetric_mean_mm,
+            self.miou,
+            self.wrinkle_ratio,
+            self.policy_ms_per_step
         )
     }
 }
@@ -153,7 +167,8 @@ fn evaluate_case(
     setup: &Setup,
 ) -> Result<CaseResult, LabError> {
     let cloth = case.spec();
-    let episode = run_episode(task, &EpisodeConfig { cloth: cloth.clone(), seed: case.seed }, policy, demonstration, setup)?;
+    let episode =
+        run_episode(task, &EpisodeConfig { cloth: cloth.clone(), seed: case.seed }, policy, demonstration, setup)?;
     let (expert, frame) = expert_final(task, &cloth, setup)?;
     let mean_mm = mean_particle_distance_mm(episode.final_positions(), &expert)?;
     let iou = iou(&episode.final_frame.mask, &frame.mask)?;
@@ -190,7 +205,8 @@ pub fn evaluate(
     demonstration.validate()?;
     check_cases(task, cases)?;
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<CaseResult, LabError>>>> = Mutex::new((0..cases.len()).map(|_| None).collect());
+    let results: Mutex<Vec<Option<Result<CaseResult, LabError>>>> =
+        Mutex::new((0..cases.len()).map(|_| None).collect());
     let policy_name = make_policy().name();
     std::thread::scope(|scope| {
         for _ in 0..threads.max(1).min(cases.len()) {

@@ -15,6 +15,7 @@
 //! # Ok::<(), foldsformer_lab::LabError>(())
 //! ```
 
+pub mod datagen;
 pub mod demonstration;
 pub mod episode;
 pub mod error;

@@ -95,10 +95,23 @@ mod tests {
 
     #[test]
     fn symmetries_map_a_flat_cloth_onto_itself() {
-        for spec in [ClothSpec::square(9).rotated(30.0), ClothSpec::rect(9, 6).rotated(-20.0), ClothSpec::new("tshirt".parse().unwrap())] {
+        for spec in [
+            ClothSpec::square(9).rotated(30.0),
+            ClothSpec::rect(9, 6).rotated(-20.0),
+            ClothSpec::new("tshirt".parse().unwrap()),
+        ] {
             let cloth = Cloth::new(&spec, 0.005, 0.0054).unwrap();
             let syms = cloth_symmetries(&cloth);
-            assert_eq!(syms.len(), if cloth.grid().is_none() { 2 } else if spec.shape.grid() == Some((9, 9)) { 8 } else { 4 });
+            assert_eq!(
+                syms.len(),
+                if cloth.grid().is_none() {
+                    2
+                } else if spec.shape.grid() == Some((9, 9)) {
+                    8
+                } else {
+                    4
+                }
+            );
             for sym in &syms {
                 let mut seen = sym.perm.clone();
                 seen.sort_unstable();

@@ -77,14 +77,25 @@ pub fn read_demo(dir: &Path) -> Result<Demonstration, RecordError> {
     if !dir.is_dir() {
         return Err(RecordError::invalid(dir, "no such demonstration folder: make one with `foldsformer demo make`"));
     }
-    let text = fs::read_to_string(&path)
-        .map_err(|_| RecordError::invalid(&path, "missing: this folder holds no finished demonstration (`foldsformer demo make` writes one)"))?;
-    let m: Manifest = serde_json::from_str(&text).map_err(|e| RecordError::invalid(&path, format!("not a demonstration manifest: {e}")))?;
+    let text = fs::read_to_string(&path).map_err(|_| {
+        RecordError::invalid(
+            &path,
+            "missing: this folder holds no finished demonstration (`foldsformer demo make` writes one)",
+        )
+    })?;
+    let m: Manifest = serde_json::from_str(&text)
+        .map_err(|e| RecordError::invalid(&path, format!("not a demonstration manifest: {e}")))?;
     if m.format != FORMAT || m.version != VERSION {
-        return Err(RecordError::invalid(&path, format!("format {:?} version {}, expected {FORMAT:?} version {VERSION}", m.format, m.version)));
+        return Err(RecordError::invalid(
+            &path,
+            format!("format {:?} version {}, expected {FORMAT:?} version {VERSION}", m.format, m.version),
+        ));
     }
     if m.depth_png_units_per_m != DEPTH_PNG_UNITS_PER_M {
-        return Err(RecordError::invalid(&path, format!("depth units {} per m, expected {DEPTH_PNG_UNITS_PER_M}", m.depth_png_units_per_m)));
+        return Err(RecordError::invalid(
+            &path,
+            format!("depth units {} per m, expected {DEPTH_PNG_UNITS_PER_M}", m.depth_png_units_per_m),
+        ));
     }
     let mut frames_m = Vec::with_capacity(m.frames.len());
     for name in &m.frames {

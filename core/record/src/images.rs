@@ -12,7 +12,8 @@ pub const DEPTH_PNG_UNITS_PER_M: f32 = 10_000.0;
 
 /// Writes a depth image (m) as a 16-bit PNG in 0.1 mm units.
 pub fn write_depth_png(path: &Path, depth_m: &[f32], width_px: u32) -> Result<(), RecordError> {
-    let units: Vec<u16> = depth_m.iter().map(|d| (d * DEPTH_PNG_UNITS_PER_M).round().clamp(0.0, 65535.0) as u16).collect();
+    let units: Vec<u16> =
+        depth_m.iter().map(|d| (d * DEPTH_PNG_UNITS_PER_M).round().clamp(0.0, 65535.0) as u16).collect();
     let img = ImageBuffer::<Luma<u16>, _>::from_raw(width_px, width_px, units)
         .ok_or_else(|| RecordError::invalid(path, "depth image size does not match its width"))?;
     img.save(path).map_err(|e| RecordError::invalid(path, format!("cannot write: {e}")))
@@ -22,7 +23,10 @@ pub fn write_depth_png(path: &Path, depth_m: &[f32], width_px: u32) -> Result<()
 pub fn read_depth_png(path: &Path, width_px: u32) -> Result<Vec<f32>, RecordError> {
     let img = image::open(path).map_err(|e| RecordError::invalid(path, format!("not a readable PNG: {e}")))?;
     if img.color() != image::ColorType::L16 {
-        return Err(RecordError::invalid(path, format!("a depth frame must be 16-bit grey, this one is {:?}", img.color())));
+        return Err(RecordError::invalid(
+            path,
+            format!("a depth frame must be 16-bit grey, this one is {:?}", img.color()),
+        ));
     }
     let img = img.to_luma16();
     if img.dimensions() != (width_px, width_px) {
@@ -35,7 +39,8 @@ pub fn read_depth_png(path: &Path, width_px: u32) -> Result<Vec<f32>, RecordErro
 pub fn write_frame_pngs(dir: &Path, frame: &Frame) -> Result<(), RecordError> {
     let w = frame.width_px;
     write_depth_png(&dir.join("depth.png"), &frame.depth_m, w)?;
-    let rgb = image::RgbImage::from_raw(w, w, frame.rgb.clone()).ok_or_else(|| RecordError::invalid(dir, "rgb size"))?;
+    let rgb =
+        image::RgbImage::from_raw(w, w, frame.rgb.clone()).ok_or_else(|| RecordError::invalid(dir, "rgb size"))?;
     let path = dir.join("rgb.png");
     rgb.save(&path).map_err(|e| RecordError::invalid(&path, format!("cannot write: {e}")))?;
     let mask = image::GrayImage::from_raw(w, w, frame.mask.iter().map(|&m| if m { 255 } else { 0 }).collect())

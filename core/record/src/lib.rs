@@ -2,6 +2,7 @@
 //! image files. The MCAP archives and Rerun streams of the recording issue
 //! will live here too.
 
+pub mod dataset;
 pub mod demo;
 pub mod error;
 pub mod images;

@@ -1,0 +1,132 @@
+//! `foldsformer datagen ...`: training data, resumable and shardable.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use foldsformer_lab::Setup;
+use foldsformer_lab::datagen::{RandomPlan, expert_trajectory, random_trajectory};
+use foldsformer_record::dataset::{Manifest, ShardRun, parse_shard, run_shard};
+use foldsformer_sim::Task;
+
+#[derive(Debug, Subcommand)]
+pub enum DatagenCommand {
+    /// Random corner-biased pick-and-places on random cloths (pre-training data).
+    Random {
+        /// Trajectories (one random initial configuration each).
+        #[arg(long, default_value_t = 1000)]
+        configs: u64,
+        /// Actions per trajectory.
+        #[arg(long, default_value_t = 8)]
+        horizon: usize,
+        /// Probability that a pick is one of the cloth's corners.
+        #[arg(long, default_value_t = 0.8)]
+        corner_bias: f64,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// The task's scripted demonstrator on random cloths (fine-tuning data).
+    Expert {
+        /// The task.
+        #[arg(long)]
+        task: Task,
+        /// Trajectories.
+        #[arg(long, default_value_t = 100)]
+        episodes: u64,
+        #[command(flatten)]
+        common: Common,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct Common {
+    /// Seed of the whole run; trajectory k depends only on it and k.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder; a rerun into it skips the episodes already there.
+    #[arg(long)]
+    out: PathBuf,
+    /// Make only the episodes whose index is I modulo N (I/N, 0-based).
+    #[arg(long, default_value = "0/1")]
+    shard: String,
+    /// Worker threads [default: the machine's cores].
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Smallest cloth side (particles).
+    #[arg(long, default_value_t = 50)]
+    min_side: usize,
+    /// Largest cloth side (particles).
+    #[arg(long, default_value_t = 59)]
+    max_side: usize,
+}
+
+pub fn run(command: DatagenCommand) -> Result<()> {
+    let setup = Setup::default();
+    let (kind, task, total, plan, common) = match command {
+        DatagenCommand::Random { configs, horizon, corner_bias, common } => {
+            if !(0.0..=1.0).contains(&corner_bias) {
+                bail!("--corner-bias {corner_bias}: give a probability between 0 and 1");
+            }
+            if horizon == 0 {
+                bail!("--horizon must be at least 1");
+            }
+            let plan = RandomPlan { horizon, corner_bias, min_side: common.min_side, max_side: common.max_side };
+            ("random", None, configs, plan, common)
+        }
+        DatagenCommand::Expert { task, episodes, common } => {
+            let plan = RandomPlan { min_side: common.min_side, max_side: common.max_side, ..RandomPlan::default() };
+            ("expert", Some(task), episodes, plan, common)
+        }
+    };
+    if common.min_side < 2
+        || common.max_side < common.min_side
+        || common.max_side > foldsformer_sim::cloth::MAX_GRID_SIDE
+    {
+        bail!(
+            "--min-side {} --max-side {}: give 2 <= min <= max <= {}",
+            common.min_side,
+            common.max_side,
+            foldsformer_sim::cloth::MAX_GRID_SIDE
+        );
+    }
+    let shard = parse_shard(&common.shard).map_err(anyhow::Error::msg)?;
+    let threads = common.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    if threads == 0 {
+        bail!("--threads must be at least 1");
+    }
+    let manifest = Manifest {
+        format: "foldsformer-dataset".into(),
+        version: 1,
+        kind: kind.into(),
+        task,
+        seed: common.seed,
+        episodes_total: total,
+        shard: [shard.0, shard.1],
+        plan: serde_json::to_value(plan)?,
+        episodes: Vec::new(),
+        program_version: env!("CARGO_PKG_VERSION").into(),
+    };
+    let seed = common.seed;
+    let make = |index: u64| {
+        let traj = match task {
+            None => random_trajectory(seed, index, &plan, &setup.sim, &setup.pick, setup.camera),
+            Some(task) => expert_trajectory(task, seed, index, &plan, &setup.sim, &setup.pick, setup.camera),
+        };
+        traj.map_err(|e| e.to_string())
+    };
+    let started = std::time::Instant::now();
+    let progress =
+        |index: u64, done: usize, todo: usize| eprintln!("episode {index} written ({done} of {todo} to make)");
+    let run = ShardRun { dir: &common.out, total, shard, threads };
+    let made =
+        run_shard(&run, manifest, &make, &progress).with_context(|| format!("--out {}", common.out.display()))?;
+    say!(
+        "{made} episodes made in {:.1} s ({} of shard {}/{} were there already); dataset in {}",
+        started.elapsed().as_secs_f64(),
+        (0..total).filter(|k| k % shard.1 == shard.0).count() - made,
+        shard.0,
+        shard.1,
+        common.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,145 @@
+//! `foldsformer datagen`: the same seed gives the same bytes whatever the
+//! thread count or sharding, and a run killed with SIGKILL and run again
+//! ends with the same dataset as an uninterrupted one.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("foldsformer-datagen-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// Every file of a folder and its bytes (manifests included).
+fn contents(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| (e.file_name().to_string_lossy().to_string(), std::fs::read(e.path()).unwrap()))
+        .collect()
+}
+
+fn random_args(out: &Path, extra: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = [
+        "datagen",
+        "random",
+        "--configs",
+        "8",
+        "--horizon",
+        "3",
+        "--seed",
+        "11",
+        "--min-side",
+        "14",
+        "--max-side",
+        "20",
+        "--out",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    args.push(out.to_string_lossy().to_string());
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+#[test]
+fn same_seed_same_bytes_whatever_the_threads_and_shards() {
+    let (one, two, sharded) = (tmp("one"), tmp("two"), tmp("sharded"));
+    assert!(bin().args(random_args(&one, &["--threads", "1"])).status().unwrap().success());
+    assert!(bin().args(random_args(&two, &["--threads", "2"])).status().unwrap().success());
+    assert_eq!(contents(&one), contents(&two));
+    for shard in ["0/3", "1/3", "2/3"] {
+        assert!(bin().args(random_args(&sharded, &["--shard", shard])).status().unwrap().success());
+    }
+    let (a, b) = (contents(&one), contents(&sharded));
+    let episodes = |m: &BTreeMap<String, Vec<u8>>| {
+        m.iter().filter(|(k, _)| k.ends_with(".fsep")).map(|(k, v)| (k.clone(), v.clone())).collect::<Vec<_>>()
+    };
+    assert_eq!(episodes(&a), episodes(&b), "shards put together are the whole dataset");
+    assert_eq!(episodes(&a).len(), 8);
+    // The files read back: 3 actions, 4 observations, exact positions.
+    let ep = foldsformer_record::dataset::read_episode(&one.join("episode-000003.fsep")).unwrap();
+    assert_eq!(ep.header.actions.len(), 3);
+    assert_eq!(ep.depth_m.len(), 4);
+    assert_eq!(ep.positions[0].len(), ep.header.particles);
+    let listed = foldsformer_record::dataset::dataset_episodes(&sharded).unwrap();
+    assert_eq!(listed.len(), 8);
+}
+
+#[test]
+fn a_killed_run_resumed_equals_an_uninterrupted_run() {
+    let (whole, killed) = (tmp("whole"), tmp("killed"));
+    let args = |out: &Path| {
+        let mut a: Vec<String> = [
+            "datagen",
+            "expert",
+            "--task",
+            "all-corners-inward",
+            "--episodes",
+            "6",
+            "--seed",
+            "3",
+            "--min-side",
+            "20",
+            "--max-side",
+            "26",
+            "--threads",
+            "1",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.push(out.to_string_lossy().to_string());
+        a
+    };
+    assert!(bin().args(args(&whole)).status().unwrap().success());
+    let mut child = bin().args(args(&killed)).stderr(std::process::Stdio::null()).spawn().unwrap();
+    let started = Instant::now();
+    loop {
+        let made = std::fs::read_dir(&killed)
+            .map(|d| d.flatten().filter(|e| e.file_name().to_string_lossy().ends_with(".fsep")).count())
+            .unwrap_or(0);
+        if made >= 2 || started.elapsed() > Duration::from_secs(60) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let partial = contents(&killed);
+    assert!(!partial.keys().any(|k| k.starts_with("manifest")), "no manifest: the run is visibly unfinished");
+    assert!(bin().args(args(&killed)).status().unwrap().success());
+    let mut resumed = contents(&killed);
+    resumed.retain(|k, _| !k.ends_with(".tmp"));
+    assert_eq!(contents(&whole), resumed);
+}
+
+#[test]
+fn bad_datagen_input_is_refused() {
+    let out = tmp("bad");
+    let o = |args: &[&str]| bin().args(args).output().unwrap();
+    let out_s = out.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["datagen", "random", "--shard", "3/3", "--out", out_s], "--shard"),
+        (vec!["datagen", "random", "--shard", "x", "--out", out_s], "--shard"),
+        (vec!["datagen", "random", "--corner-bias", "1.5", "--out", out_s], "--corner-bias"),
+        (vec!["datagen", "random", "--min-side", "40", "--max-side", "30", "--out", out_s], "--min-side"),
+        (vec!["datagen", "expert", "--task", "nope", "--out", out_s], "unknown task"),
+        (vec!["datagen", "random", "--configs", "1", "--out", "/proc/dataset"], "/proc/dataset"),
+    ] {
+        let r = o(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{args:?}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"));
+    }
+}

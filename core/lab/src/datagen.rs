@@ -1,0 +1,200 @@
+//! Training trajectories: random corner-biased pick-and-places for
+//! pre-training and the experts' folds for fine-tuning (SPEC section 6).
+//!
+//! Every trajectory is drawn from its own RNG, seeded by the run's seed and
+//! the trajectory's index, so a trajectory is the same whichever machine,
+//! shard or thread makes it.
+//!
+//! Random trajectories (`random_trajectory`):
+//! * cloth: a side of `min_side..=max_side` particles (default 50..=59),
+//!   square or rectangle with equal odds; a rectangle's other side is
+//!   `int(side x U(0.7, 0.9))`; flat, centred, rotated by U(-45, 45) deg;
+//! * each action: with probability `corner_bias` the pick is one of the
+//!   cloth's four corner particles, otherwise a particle drawn uniformly;
+//!   the place is the pick moved, along each table axis, U(5, 30) cm toward
+//!   the cloth's current bounding-box centre (the published code's rule),
+//!   kept inside the camera's view.
+//!
+//! Expert trajectories (`expert_trajectory`): the task's cloth kind with a
+//! random size as above (garments at their size) and rotation, folded by
+//! the task's demonstrator.
+
+use foldsformer_sim::{
+    Camera, ClothShape, ClothSpec, Demonstrator, PickPlace, PickPlaceConfig, Renderer, Sim, SimConfig, Task, keypoints,
+    pick_and_place,
+};
+use nalgebra::{Vector2, Vector3};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use crate::error::LabError;
+use crate::policy::pixel_of;
+
+/// How random trajectories are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RandomPlan {
+    /// Actions per trajectory. Default 8.
+    pub horizon: usize,
+    /// Probability that a pick is a corner. Default 0.8.
+    pub corner_bias: f64,
+    /// Smallest side (particles). Default 50.
+    pub min_side: usize,
+    /// Largest side (particles). Default 59.
+    pub max_side: usize,
+}
+
+impl Default for RandomPlan {
+    fn default() -> Self {
+        Self { horizon: 8, corner_bias: 0.8, min_side: 50, max_side: 59 }
+    }
+}
+
+/// One action of a trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryAction {
+    /// Pick pixel in the observation before the action.
+    pub pick_px: [f32; 2],
+    /// Place pixel.
+    pub place_px: [f32; 2],
+    /// The action on the table (m).
+    pub action: PickPlace,
+    /// The grasped particle, `None` for a miss.
+    pub grasped: Option<usize>,
+}
+
+/// A trajectory: observations o_0 .. o_M and the actions between them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    /// The task, for expert trajectories.
+    pub task: Option<Task>,
+    /// The cloth.
+    pub cloth: ClothSpec,
+    /// Image width and height (px).
+    pub width_px: u32,
+    /// Depth observations (m), one more than actions.
+    pub depth_m: Vec<Vec<f32>>,
+    /// Particle positions (m) with each observation.
+    pub positions: Vec<Vec<Vector3<f32>>>,
+    /// The actions.
+    pub actions: Vec<TrajectoryAction>,
+}
+
+/// The RNG of trajectory `index` of a run seeded `seed`.
+pub fn trajectory_rng(seed: u64, index: u64) -> StdRng {
+    // SplitMix64 of the pair, so that neighbouring indices get unrelated streams.
+    let mut z = seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    StdRng::seed_from_u64(z ^ (z >> 31))
+}
+
+fn random_side(rng: &mut StdRng, min_side: usize, max_side: usize) -> usize {
+    rng.random_range(min_side..=max_side.max(min_side))
+}
+
+fn grid_shape(rng: &mut StdRng, square: bool, min_side: usize, max_side: usize) -> ClothShape {
+    let n = random_side(rng, min_side, max_side);
+    if square {
+        ClothShape::Square { n }
+    } else {
+        let ny = ((n as f64 * rng.random_range(0.7..0.9)) as usize).max(2);
+        ClothShape::Rect { nx: n, ny }
+    }
+}
+
+struct Recorder {
+    sim: Sim,
+    renderer: Renderer,
+    camera: Camera,
+    traj: Trajectory,
+}
+
+impl Recorder {
+    fn new(task: Option<Task>, cloth: ClothSpec, sim: &SimConfig, camera: Camera) -> Result<Self, LabError> {
+        let sim = Sim::new(sim.clone(), &cloth)?;
+        let mut renderer = Renderer::new(camera);
+        let frame = renderer.render(sim.cloth());
+        let traj = Trajectory {
+            task,
+            cloth,
+            width_px: camera.width_px,
+            depth_m: vec![frame.depth_m],
+            positions: vec![sim.cloth().positions.clone()],
+            actions: Vec::new(),
+        };
+        Ok(Self { sim, renderer, camera, traj })
+    }
+
+    fn act(&mut self, action: PickPlace, pick: &PickPlaceConfig) -> Result<(), LabError> {
+        let depth = self.traj.depth_m.last().map(Vec::as_slice).unwrap_or(&[]);
+        let xy = |p: [f32; 2]| Vector2::new(p[0], p[1]);
+        let pick_px = pixel_of(&self.camera, depth, xy(action.pick_m));
+        let place_px = pixel_of(&self.camera, depth, xy(action.place_m));
+        let report = pick_and_place(&mut self.sim, &action, pick)?;
+        self.traj.actions.push(TrajectoryAction { pick_px, place_px, action, grasped: report.grasped });
+        self.traj.depth_m.push(self.renderer.render(self.sim.cloth()).depth_m);
+        self.traj.positions.push(self.sim.cloth().positions.clone());
+        Ok(())
+    }
+}
+
+/// Random trajectory `index` of a run seeded `seed`.
+pub fn random_trajectory(
+    seed: u64,
+    index: u64,
+    plan: &RandomPlan,
+    sim: &SimConfig,
+    pick_cfg: &PickPlaceConfig,
+    camera: Camera,
+) -> Result<Trajectory, LabError> {
+    let mut rng = trajectory_rng(seed, index);
+    let square = rng.random_bool(0.5);
+    let shape = grid_shape(&mut rng, square, plan.min_side, plan.max_side);
+    let cloth = ClothSpec::new(shape).rotated(rng.random_range(-45.0..45.0));
+    let mut rec = Recorder::new(None, cloth, sim, camera)?;
+    let half_view = camera.height_m * camera.center_px() / camera.focal_px() - 0.01;
+    for _ in 0..plan.horizon {
+        let cloth = rec.sim.cloth();
+        let corners = keypoints::grid_keypoints(cloth).ok_or(LabError::Demonstration("a grid cloth".into()))?;
+        let pick = if rng.random_bool(plan.corner_bias.clamp(0.0, 1.0)) {
+            corners[rng.random_range(0..4)].xy()
+        } else {
+            cloth.positions[rng.random_range(0..cloth.len())].xy()
+        };
+        let centre = corners[8].xy();
+        let mut place = pick;
+        for axis in 0..2 {
+            let toward = if centre[axis] >= pick[axis] { 1.0 } else { -1.0 };
+            place[axis] = (pick[axis] + toward * rng.random_range(0.05..0.30)).clamp(-half_view, half_view);
+        }
+        rec.act(PickPlace::new(pick, place), pick_cfg)?;
+    }
+    Ok(rec.traj)
+}
+
+/// Expert trajectory `index` of task `task` in a run seeded `seed`.
+pub fn expert_trajectory(
+    task: Task,
+    seed: u64,
+    index: u64,
+    plan: &RandomPlan,
+    sim: &SimConfig,
+    pick: &PickPlaceConfig,
+    camera: Camera,
+) -> Result<Trajectory, LabError> {
+    let mut rng = trajectory_rng(seed, index);
+    let shape = match task.demo_cloth().shape {
+        ClothShape::Square { .. } => grid_shape(&mut rng, true, plan.min_side, plan.max_side),
+        ClothShape::Rect { .. } => grid_shape(&mut rng, false, plan.min_side, plan.max_side),
+        garment => garment,
+    };
+    let cloth = ClothSpec::new(shape).rotated(rng.random_range(-45.0..45.0));
+    let mut rec = Recorder::new(Some(task), cloth, sim, camera)?;
+    let mut expert = Demonstrator::new(task);
+    for step in 0..task.steps() {
+        let action = expert.action(step, &rec.sim)?;
+        rec.act(action, pick)?;
+    }
+    Ok(rec.traj)
+}

@@ -1,0 +1,277 @@
+//! Datasets on disk (interim format, until MCAP): a folder of episode
+//! files `episode-NNNNNN.fsep` and one manifest per shard,
+//! `manifest-shard-I-of-N.json`.
+//!
+//! An episode file is `FSEPISO1`, a little-endian u32 length and a JSON
+//! header (`EpisodeHeader`), then for each observation a u32 length and a
+//! 16-bit depth PNG (0.1 mm units), then for each observation the particle
+//! positions as little-endian f32 triples (lossless).
+//!
+//! Writing is resumable and safe to kill: each episode is written to a
+//! `.tmp` file and renamed when complete, so a rerun skips the episodes
+//! that exist and redoes a partial one; the manifest is written last. A run
+//! split with `--shard I/N` makes the episodes whose index is I modulo N;
+//! putting the shards' folders together (copying their files into one)
+//! gives the whole dataset, since file names carry the global index and
+//! every episode depends only on the seed and its index.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use foldsformer_lab::datagen::{Trajectory, TrajectoryAction};
+use foldsformer_sim::{ClothSpec, Task};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::error::RecordError;
+use crate::images::DEPTH_PNG_UNITS_PER_M;
+
+const MAGIC: &[u8; 8] = b"FSEPISO1";
+
+/// The JSON header of an episode file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EpisodeHeader {
+    /// Its index in the dataset.
+    pub index: u64,
+    /// `random` or `expert`.
+    pub kind: String,
+    /// The task, for expert episodes.
+    pub task: Option<Task>,
+    /// The cloth.
+    pub cloth: ClothSpec,
+    /// Image width and height (px).
+    pub width_px: u32,
+    /// Depth PNG units per metre.
+    pub depth_png_units_per_m: f32,
+    /// Particles.
+    pub particles: usize,
+    /// Observations (one more than actions).
+    pub observations: usize,
+    /// The actions.
+    pub actions: Vec<TrajectoryAction>,
+}
+
+/// An episode read back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeData {
+    /// The header.
+    pub header: EpisodeHeader,
+    /// Depth observations (m), in 0.1 mm steps.
+    pub depth_m: Vec<Vec<f32>>,
+    /// Particle positions with each observation (m), exact.
+    pub positions: Vec<Vec<Vector3<f32>>>,
+}
+
+/// The manifest of one shard of a dataset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Always `foldsformer-dataset`.
+    pub format: String,
+    /// Format version.
+    pub version: u32,
+    /// `random` or `expert`.
+    pub kind: String,
+    /// The task, for expert datasets.
+    pub task: Option<Task>,
+    /// The run's seed.
+    pub seed: u64,
+    /// Episodes in the whole dataset (all shards).
+    pub episodes_total: u64,
+    /// This shard: [I, N].
+    pub shard: [u64; 2],
+    /// How the episodes were drawn (the lab's plan, as JSON).
+    pub plan: serde_json::Value,
+    /// This shard's episode files.
+    pub episodes: Vec<String>,
+    /// The program that wrote it.
+    pub program_version: String,
+}
+
+/// The file name of episode `index`.
+pub fn episode_name(index: u64) -> String {
+    format!("episode-{index:06}.fsep")
+}
+
+/// Encodes an episode file.
+pub fn encode_episode(index: u64, traj: &Trajectory) -> Result<Vec<u8>, RecordError> {
+    let header = EpisodeHeader {
+        index,
+        kind: if traj.task.is_some() { "expert".into() } else { "random".into() },
+        task: traj.task,
+        cloth: traj.cloth.clone(),
+        width_px: traj.width_px,
+        depth_png_units_per_m: DEPTH_PNG_UNITS_PER_M,
+        particles: traj.positions.first().map_or(0, Vec::len),
+        observations: traj.depth_m.len(),
+        actions: traj.actions.clone(),
+    };
+    let json = serde_json::to_vec(&header).map_err(|e| RecordError::invalid("episode", e.to_string()))?;
+    let mut out = Vec::new();
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(&json);
+    for depth in &traj.depth_m {
+        let units: Vec<u16> =
+            depth.iter().map(|d| (d * DEPTH_PNG_UNITS_PER_M).round().clamp(0.0, 65535.0) as u16).collect();
+        let mut png = Vec::new();
+        let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(traj.width_px, traj.width_px, units)
+            .ok_or_else(|| RecordError::invalid("episode", "depth size"))?;
+        img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+            .map_err(|e| RecordError::invalid("episode", e.to_string()))?;
+        out.extend_from_slice(&(png.len() as u32).to_le_bytes());
+        out.extend_from_slice(&png);
+    }
+    for state in &traj.positions {
+        for p in state {
+            for c in [p.x, p.y, p.z] {
+                out.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Reads an episode file.
+pub fn read_episode(path: &Path) -> Result<EpisodeData, RecordError> {
+    let bytes = fs::read(path).map_err(RecordError::io(path))?;
+    let bad = |why: &str| RecordError::invalid(path, format!("{why}: not a complete episode file"));
+    let mut at = 0usize;
+    let mut take = |n: usize| -> Result<&[u8], RecordError> {
+        let s = bytes.get(at..at + n).ok_or_else(|| bad("truncated"))?;
+        at += n;
+        Ok(s)
+    };
+    if take(8)? != MAGIC {
+        return Err(bad("wrong magic"));
+    }
+    let u32_at = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize;
+    let len = u32_at(take(4)?);
+    let header: EpisodeHeader =
+        serde_json::from_slice(take(len)?).map_err(|e| RecordError::invalid(path, e.to_string()))?;
+    let mut depth_m = Vec::with_capacity(header.observations);
+    for _ in 0..header.observations {
+        let len = u32_at(take(4)?);
+        let img =
+            image::load_from_memory(take(len)?).map_err(|e| RecordError::invalid(path, e.to_string()))?.to_luma16();
+        depth_m.push(img.as_raw().iter().map(|&u| u as f32 / header.depth_png_units_per_m).collect());
+    }
+    let mut positions = Vec::with_capacity(header.observations);
+    for _ in 0..header.observations {
+        let raw = take(header.particles * 12)?;
+        let f = |k: usize| f32::from_le_bytes([raw[k], raw[k + 1], raw[k + 2], raw[k + 3]]);
+        positions.push((0..header.particles).map(|i| Vector3::new(f(12 * i), f(12 * i + 4), f(12 * i + 8))).collect());
+    }
+    if at != bytes.len() {
+        return Err(bad("trailing bytes"));
+    }
+    Ok(EpisodeData { header, depth_m, positions })
+}
+
+/// A shard of a dataset run: which episodes, where.
+#[derive(Debug, Clone)]
+pub struct ShardRun<'a> {
+    /// The output folder.
+    pub dir: &'a Path,
+    /// Episodes in the whole dataset.
+    pub total: u64,
+    /// This shard, I of N (0-based I).
+    pub shard: (u64, u64),
+    /// Worker threads.
+    pub threads: usize,
+}
+
+/// Parses `I/N` (0 <= I < N).
+pub fn parse_shard(text: &str) -> Result<(u64, u64), String> {
+    let err = || format!("--shard {text:?}: write I/N with 0 <= I < N, for example 0/4");
+    let (i, n) = text.split_once('/').ok_or_else(err)?;
+    let (i, n): (u64, u64) = (i.trim().parse().map_err(|_| err())?, n.trim().parse().map_err(|_| err())?);
+    if n == 0 || i >= n {
+        return Err(err());
+    }
+    Ok((i, n))
+}
+
+/// Makes this shard's missing episodes with `make(index)`, in parallel,
+/// then writes the shard's manifest. Returns how many episodes it made
+/// (the others existed). `on_done` hears of each finished episode.
+pub fn run_shard(
+    run: &ShardRun<'_>,
+    manifest: Manifest,
+    make: &(dyn Fn(u64) -> Result<Trajectory, String> + Sync),
+    on_done: &(dyn Fn(u64, usize, usize) + Sync),
+) -> Result<usize, RecordError> {
+    let dir = run.dir;
+    fs::create_dir_all(dir).map_err(RecordError::io(dir))?;
+    let probe = dir.join(".write-test");
+    fs::write(&probe, b"").map_err(RecordError::io(dir))?;
+    let _ = fs::remove_file(&probe);
+    let (i, n) = run.shard;
+    let mine: Vec<u64> = (0..run.total).filter(|k| k % n == i).collect();
+    let todo: Vec<u64> = mine.iter().copied().filter(|&k| !dir.join(episode_name(k)).exists()).collect();
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let failure: Mutex<Option<RecordError>> = Mutex::new(None);
+    std::thread::scope(|scope| {
+        for _ in 0..run.threads.max(1).min(todo.len().max(1)) {
+            scope.spawn(|| {
+                loop {
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    if k >= todo.len() || failure.lock().map(|f| f.is_some()).unwrap_or(true) {
+                        break;
+                    }
+                    let index = todo[k];
+                    let result = make(index)
+                        .map_err(|why| RecordError::invalid(dir.join(episode_name(index)), why))
+                        .and_then(|traj| encode_episode(index, &traj))
+                        .and_then(|bytes| write_atomically(&dir.join(episode_name(index)), &bytes));
+                    match result {
+                        Ok(()) => on_done(index, done.fetch_add(1, Ordering::SeqCst) + 1, todo.len()),
+                        Err(e) => {
+                            if let Ok(mut f) = failure.lock() {
+                                f.get_or_insert(e);
+                            }
+                        }
+                    }
+                }
+            });
+        }
+    });
+    if let Some(e) = failure.into_inner().ok().flatten() {
+        return Err(e);
+    }
+    let manifest = Manifest { episodes: mine.iter().map(|&k| episode_name(k)).collect(), shard: [i, n], ..manifest };
+    let json = serde_json::to_vec_pretty(&manifest).map_err(|e| RecordError::invalid(dir, e.to_string()))?;
+    write_atomically(&dir.join(format!("manifest-shard-{i}-of-{n}.json")), &json)?;
+    Ok(todo.len())
+}
+
+/// Writes `bytes` to `path` through `path.tmp` and a rename.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), RecordError> {
+    let tmp = PathBuf::from(format!("{}.tmp", path.display()));
+    let mut f = fs::File::create(&tmp).map_err(RecordError::io(&tmp))?;
+    f.write_all(bytes).map_err(RecordError::io(&tmp))?;
+    f.sync_all().map_err(RecordError::io(&tmp))?;
+    fs::rename(&tmp, path).map_err(RecordError::io(path))
+}
+
+/// The episode files of every shard manifest in `dir`, sorted.
+pub fn dataset_episodes(dir: &Path) -> Result<Vec<PathBuf>, RecordError> {
+    let mut names = Vec::new();
+    let entries = fs::read_dir(dir).map_err(RecordError::io(dir))?;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().to_string();
+        if name.starts_with("manifest-shard-") && name.ends_with(".json") {
+            let text = fs::read_to_string(entry.path()).map_err(RecordError::io(entry.path()))?;
+            let m: Manifest =
+                serde_json::from_str(&text).map_err(|e| RecordError::invalid(entry.path(), e.to_string()))?;
+            names.extend(m.episodes);
+        }
+    }
+    names.sort();
+    names.dedup();
+    Ok(names.into_iter().map(|n| dir.join(n)).collect())
+}

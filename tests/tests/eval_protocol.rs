@@ -1,0 +1,62 @@
+//! The evaluation protocol: the oracle scores 0 mm everywhere, the
+//! symmetric variant is never above the plain distance, replay folds its
+//! own demonstration cloth and fails on rotated ones, and results do not
+//! depend on the thread count.
+
+use foldsformer_lab::policies::{Oracle, RandomCorner, Replay};
+use foldsformer_lab::{Demonstration, EvalCase, Policy, Setup, evaluate, paper_cases};
+use foldsformer_sim::{ClothShape, Task};
+
+fn demo(task: Task, setup: &Setup) -> Demonstration {
+    Demonstration::record(task, &task.demo_cloth(), &setup.sim, &setup.pick, setup.camera).expect("demonstration")
+}
+
+#[test]
+fn oracle_scores_zero_on_every_paper_configuration_of_every_task() {
+    let setup = Setup::default();
+    for task in [Task::DoubleTriangle, Task::DoubleStraight, Task::AllCornersInward, Task::CornersEdgesInward] {
+        let cases = paper_cases(task);
+        assert_eq!(cases.len(), 40);
+        let report =
+            evaluate(task, &|| Box::new(Oracle::default()), &demo(task, &setup), &cases, &setup, 2, &|_| {}).unwrap();
+        for c in &report.configs {
+            assert_eq!(c.mean_mm, 0.0, "{task} {:?}", c.case);
+            assert!(c.symmetric_mm <= c.mean_mm);
+            assert_eq!(c.iou, 1.0);
+        }
+    }
+}
+
+#[test]
+fn replay_folds_its_own_cloth_and_fails_on_rotated_ones() {
+    let setup = Setup::default();
+    let task = Task::DoubleTriangle;
+    let d = demo(task, &setup);
+    let own = [EvalCase { cloth: ClothShape::Square { n: 55 }, rotate_deg: 0.0, seed: 0 }];
+    let turned = [
+        EvalCase { cloth: ClothShape::Square { n: 55 }, rotate_deg: 30.0, seed: 0 },
+        EvalCase { cloth: ClothShape::Square { n: 55 }, rotate_deg: 45.0, seed: 0 },
+    ];
+    let on_own = evaluate(task, &|| Box::new(Replay), &d, &own, &setup, 1, &|_| {}).unwrap();
+    let on_turned = evaluate(task, &|| Box::new(Replay), &d, &turned, &setup, 1, &|_| {}).unwrap();
+    eprintln!("replay: {:.2} mm on its own cloth, {:.2} mm rotated", on_own.mean_mm, on_turned.mean_mm);
+    // Pixel picks and places land within a pixel (2.4 mm) of the expert's.
+    assert!(on_own.mean_mm < 5.0, "own cloth: {} mm", on_own.mean_mm);
+    assert!(on_turned.mean_mm > 30.0, "rotated: {} mm", on_turned.mean_mm);
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let setup = Setup::default();
+    let task = Task::AllCornersInward;
+    let d = demo(task, &setup);
+    let cases: Vec<EvalCase> = paper_cases(task).into_iter().step_by(7).collect();
+    let make: &(dyn Fn() -> Box<dyn Policy> + Sync) = &|| Box::new(RandomCorner::default());
+    let one = evaluate(task, make, &d, &cases, &setup, 1, &|_| {}).unwrap();
+    let three = evaluate(task, make, &d, &cases, &setup, 3, &|_| {}).unwrap();
+    let strip = |r: &foldsformer_lab::Report| {
+        r.configs.iter().map(|c| (c.mean_mm.to_bits(), c.symmetric_mm.to_bits(), c.iou.to_bits())).collect::<Vec<_>>()
+    };
+    assert_eq!(strip(&one), strip(&three));
+    assert!(one.mean_mm > 20.0, "random corners fold badly: {} mm", one.mean_mm);
+}
