@@ -1,7 +1,8 @@
 //! The one-way dependency rule of docs/ARCHITECTURE.md, read from
-//! `cargo metadata`: core crates know no UI, CLI or IO crates; the
-//! simulator knows no ML or recording crates; the app depends on core, never
-//! the other way.
+//! `cargo metadata`: core crates know no UI or CLI crates; the simulator
+//! knows no ML or recording crates; the lab crate reads and writes no files
+//! (that is the record crate's work); the app depends on core, never the
+//! other way.
 
 use std::process::Command;
 
@@ -47,6 +48,11 @@ fn core_crates_depend_on_no_ui_cli_or_io_crate() {
                 assert!(!deps.contains(&bad), "the simulator depends on {bad}");
             }
         }
+        if name == "foldsformer-lab" {
+            for bad in ["foldsformer-record", "image", "serde_json", "mcap", "rerun"] {
+                assert!(!deps.contains(&bad), "the lab crate (no files) depends on {bad}");
+            }
+        }
     }
-    assert!(core_seen >= 1, "found the core crates");
+    assert!(core_seen >= 3, "found the core crates");
 }
