@@ -49,8 +49,22 @@ pub struct StepRecord {
     pub frames: u32,
     /// Particle positions after the action (m).
     pub positions_after: Vec<Vector3<f32>>,
+    /// What the view and the cloth look like after the action.
+    pub metrics: StepMetrics,
     /// What the policy reported.
     pub diagnostics: Diagnostics,
+}
+
+/// Cheap measures of the cloth after a step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepMetrics {
+    /// Cloth pixels in the view.
+    pub mask_area_px: usize,
+    /// Height of the highest particle above the table (m): about 5 mm per
+    /// layer plus 11.25 mm per layer above the first.
+    pub max_height_m: f32,
+    /// Whether the cloth settled before the picker's cap.
+    pub settled: bool,
 }
 
 /// A whole episode.
@@ -121,8 +135,14 @@ pub fn run_episode(
         let report = pick_and_place(&mut sim, &action, &setup.pick)?;
         let observation_depth_m = std::mem::take(&mut frame.depth_m);
         renderer.render_into(sim.cloth(), &mut frame);
+        let metrics = StepMetrics {
+            mask_area_px: frame.mask_area_px(),
+            max_height_m: sim.cloth().positions.iter().map(|p| p.z).fold(0.0, f32::max),
+            settled: report.settled,
+        };
         steps.push(StepRecord {
             observation_depth_m,
+            metrics,
             pick_px: decision.pick_px,
             place_px: decision.place_px,
             action,

@@ -25,7 +25,7 @@ pub mod policy;
 pub mod symmetry;
 
 pub use demonstration::{DemoAction, Demonstration};
-pub use episode::{Episode, EpisodeConfig, Setup, StepRecord, expert_final, run_episode};
+pub use episode::{Episode, EpisodeConfig, Setup, StepMetrics, StepRecord, expert_final, run_episode};
 pub use error::LabError;
 pub use eval::{CaseResult, EvalCase, Report, check_cases, evaluate, paper_cases};
 pub use policy::{Decision, Diagnostics, NamedMap, Observation, Policy, StepContext};
