@@ -115,15 +115,17 @@ pub fn run(command: DatagenCommand) -> Result<()> {
         traj.map_err(|e| e.to_string())
     };
     let started = std::time::Instant::now();
-    let progress =
-        |index: u64, done: usize, todo: usize| eprintln!("episode {index} written ({done} of {todo} to make)");
+    let mine = (0..total).filter(|k| k % shard.1 == shard.0).count();
+    let bar = crate::progress::Progress::new("episodes", mine as u64);
+    let progress = |index: u64, done: usize, _todo: usize| bar.tick(done as u64, &format!(" (episode {index})"));
     let run = ShardRun { dir: &common.out, total, shard, threads };
-    let made =
-        run_shard(&run, manifest, &make, &progress).with_context(|| format!("--out {}", common.out.display()))?;
+    let made = run_shard(&run, manifest, &make, &progress);
+    bar.finish();
+    let made = made.with_context(|| format!("--out {}", common.out.display()))?;
     say!(
         "{made} episodes made in {:.1} s ({} of shard {}/{} were there already); dataset in {}",
         started.elapsed().as_secs_f64(),
-        (0..total).filter(|k| k % shard.1 == shard.0).count() - made,
+        mine - made,
         shard.0,
         shard.1,
         common.out.display()

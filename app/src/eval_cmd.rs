@@ -84,12 +84,15 @@ pub fn run(args: EvalArgs) -> Result<()> {
     std::fs::remove_file(&tmp).with_context(|| format!("--out {}: the folder is not writable", args.out.display()))?;
     let total = cases.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let progress = |_k: usize| {
+    let bar = crate::progress::Progress::new("configurations", total as u64);
+    let progress = |k: usize| {
         let d = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
-        eprintln!("evaluated {d} of {total} configurations");
+        bar.tick(d as u64, &format!(" (configuration {k})"));
     };
     let started = std::time::Instant::now();
-    let report = evaluate(args.task, factory.as_ref(), &demo, &cases, &Setup::default(), threads, &progress)?;
+    let report = evaluate(args.task, factory.as_ref(), &demo, &cases, &Setup::default(), threads, &progress);
+    bar.finish();
+    let report = report?;
     std::fs::write(&tmp, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &args.out).with_context(|| format!("writing {}", args.out.display()))?;

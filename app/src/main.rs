@@ -11,6 +11,7 @@ macro_rules! say {
 mod datagen_cmd;
 mod demo_cmd;
 mod eval_cmd;
+mod progress;
 mod sim_cmd;
 
 use clap::{Parser, Subcommand};
