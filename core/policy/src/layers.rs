@@ -1,0 +1,179 @@
+//! The network's layers, each a small struct built from a `VarBuilder` so
+//! that the struct tree is the checkpoint's tensor names (the published
+//! code's names: `blocks.3.temporal_attn.qkv.weight`, ...).
+//!
+//! LayerNorm and attention are written from primitives: candle 0.11's own
+//! `LayerNorm`, `softmax_last_dim` and `sdpa` pass no gradient.
+
+use candle_core::{D, Tensor};
+use candle_nn::VarBuilder;
+
+use crate::error::{Context, PolicyError};
+
+/// y = x W^T (+ b), with PyTorch's [out, in] weight layout.
+#[derive(Debug, Clone)]
+pub struct Linear {
+    weight_t: Tensor,
+    bias: Option<Tensor>,
+}
+
+impl Linear {
+    /// A linear layer of `vb` (`weight`, and `bias` when `bias`).
+    pub fn new(vb: VarBuilder, inp: usize, out: usize, bias: bool) -> Result<Self, PolicyError> {
+        let weight = vb.get((out, inp), "weight").ctx(&format!("{} weight", vb.prefix()))?;
+        let bias = if bias { Some(vb.get(out, "bias").ctx(&format!("{} bias", vb.prefix()))?) } else { None };
+        Ok(Self { weight_t: weight.t().ctx("transpose")?, bias })
+    }
+
+    /// Applies the layer to the last dimension.
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor, PolicyError> {
+        let y = x.broadcast_matmul(&self.weight_t).ctx("linear")?;
+        match &self.bias {
+            Some(b) => y.broadcast_add(b).ctx("linear bias"),
+            None => Ok(y),
+        }
+    }
+}
+
+/// LayerNorm over the last dimension, from primitives.
+#[derive(Debug, Clone)]
+pub struct LayerNorm {
+    weight: Tensor,
+    bias: Tensor,
+    eps: f64,
+}
+
+impl LayerNorm {
+    /// A LayerNorm of `vb` (`weight`, `bias`).
+    pub fn new(vb: VarBuilder, dim: usize, eps: f64) -> Result<Self, PolicyError> {
+        Ok(Self {
+            weight: vb.get(dim, "weight").ctx(&format!("{} weight", vb.prefix()))?,
+            bias: vb.get(dim, "bias").ctx(&format!("{} bias", vb.prefix()))?,
+            eps,
+        })
+    }
+
+    /// Normalises the last dimension.
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor, PolicyError> {
+        let mean = x.mean_keepdim(D::Minus1).ctx("layernorm")?;
+        let xc = x.broadcast_sub(&mean).ctx("layernorm")?;
+        let var = xc.sqr().and_then(|v| v.mean_keepdim(D::Minus1)).ctx("layernorm")?;
+        let inv = (var + self.eps).and_then(|v| v.sqrt()).and_then(|v| v.recip()).ctx("layernorm")?;
+        xc.broadcast_mul(&inv)
+            .and_then(|y| y.broadcast_mul(&self.weight))
+            .and_then(|y| y.broadcast_add(&self.bias))
+            .ctx("layernorm")
+    }
+}
+
+/// Splits [N, T, D] into heads [N, H, T, D/H].
+fn heads(x: &Tensor, h: usize) -> Result<Tensor, PolicyError> {
+    let (n, t, d) = x.dims3().ctx("heads")?;
+    x.reshape((n, t, h, d / h)).and_then(|x| x.transpose(1, 2)).and_then(|x| x.contiguous()).ctx("heads")
+}
+
+/// Joins heads [N, H, T, D/H] into [N, T, D].
+fn unheads(x: &Tensor) -> Result<Tensor, PolicyError> {
+    let (n, h, t, hd) = x.dims4().ctx("unheads")?;
+    x.transpose(1, 2).and_then(|x| x.contiguous()).and_then(|x| x.reshape((n, t, h * hd))).ctx("unheads")
+}
+
+/// softmax(q k^T scale) v, per head; also returns the weights.
+fn attend(q: &Tensor, k: &Tensor, v: &Tensor, scale: f64) -> Result<(Tensor, Tensor), PolicyError> {
+    let kt = k.transpose(2, 3).and_then(|k| k.contiguous()).ctx("attention")?;
+    let logits = q.matmul(&kt).and_then(|a| a * scale).ctx("attention logits")?;
+    let weights = candle_nn::ops::softmax(&logits, D::Minus1).ctx("attention softmax")?;
+    let out = weights.matmul(v).ctx("attention values")?;
+    Ok((out, weights))
+}
+
+/// Multi-head self-attention with one qkv projection (no bias), scale
+/// 1 / sqrt(head width), and an output projection with bias.
+#[derive(Debug, Clone)]
+pub struct SelfAttention {
+    qkv: Linear,
+    proj: Linear,
+    heads: usize,
+    dim: usize,
+}
+
+impl SelfAttention {
+    /// The layer of `vb` (`qkv`, `proj`).
+    pub fn new(vb: VarBuilder, dim: usize, heads: usize) -> Result<Self, PolicyError> {
+        Ok(Self {
+            qkv: Linear::new(vb.pp("qkv"), dim, 3 * dim, false)?,
+            proj: Linear::new(vb.pp("proj"), dim, dim, true)?,
+            heads,
+            dim,
+        })
+    }
+
+    /// x [N, T, D] -> ([N, T, D], weights [N, H, T, T]).
+    pub fn forward(&self, x: &Tensor) -> Result<(Tensor, Tensor), PolicyError> {
+        let qkv = self.qkv.forward(x)?;
+        let d = self.dim;
+        let part = |k: usize| qkv.narrow(D::Minus1, k * d, d).ctx("qkv split").and_then(|t| heads(&t, self.heads));
+        let (q, k, v) = (part(0)?, part(1)?, part(2)?);
+        let scale = 1.0 / ((d / self.heads) as f64).sqrt();
+        let (out, weights) = attend(&q, &k, &v, scale)?;
+        Ok((self.proj.forward(&unheads(&out)?)?, weights))
+    }
+}
+
+/// The time cross-attention: separate q, k, v projections (no bias), scale
+/// 1 / sqrt(D) (the published code's), output projection with bias.
+#[derive(Debug, Clone)]
+pub struct CrossAttention {
+    q: Linear,
+    k: Linear,
+    v: Linear,
+    o: Linear,
+    heads: usize,
+    dim: usize,
+}
+
+impl CrossAttention {
+    /// The layer of `vb` (`fc_q`, `fc_k`, `fc_v`, `fc_o`).
+    pub fn new(vb: VarBuilder, dim: usize, heads: usize) -> Result<Self, PolicyError> {
+        Ok(Self {
+            q: Linear::new(vb.pp("fc_q"), dim, dim, false)?,
+            k: Linear::new(vb.pp("fc_k"), dim, dim, false)?,
+            v: Linear::new(vb.pp("fc_v"), dim, dim, false)?,
+            o: Linear::new(vb.pp("fc_o"), dim, dim, true)?,
+            heads,
+            dim,
+        })
+    }
+
+    /// query [N, Tq, D], keys and values [N, Tk, D] -> ([N, Tq, D], weights [N, H, Tq, Tk]).
+    pub fn forward(&self, query: &Tensor, kv: &Tensor) -> Result<(Tensor, Tensor), PolicyError> {
+        let q = heads(&self.q.forward(query)?, self.heads)?;
+        let k = heads(&self.k.forward(kv)?, self.heads)?;
+        let v = heads(&self.v.forward(kv)?, self.heads)?;
+        let (out, weights) = attend(&q, &k, &v, 1.0 / (self.dim as f64).sqrt())?;
+        Ok((self.o.forward(&unheads(&out)?)?, weights))
+    }
+}
+
+/// fc2(GELU(fc1(x))), exact (erf) GELU.
+#[derive(Debug, Clone)]
+pub struct Mlp {
+    fc1: Linear,
+    fc2: Linear,
+}
+
+impl Mlp {
+    /// The layer of `vb` (`fc1`, `fc2`).
+    pub fn new(vb: VarBuilder, dim: usize, hidden: usize) -> Result<Self, PolicyError> {
+        Ok(Self {
+            fc1: Linear::new(vb.pp("fc1"), dim, hidden, true)?,
+            fc2: Linear::new(vb.pp("fc2"), hidden, dim, true)?,
+        })
+    }
+
+    /// Applies the MLP to the last dimension.
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor, PolicyError> {
+        let h = self.fc1.forward(x)?.gelu_erf().ctx("gelu")?;
+        self.fc2.forward(&h)
+    }
+}

@@ -1,0 +1,14 @@
+//! Foldsformer in candle: the space-time attention network of Mo et al.
+//! (IEEE RA-L 2022), its ablations and its attention maps. It sees depth
+//! images and pixels, never the simulator.
+
+pub mod config;
+pub mod error;
+pub mod init;
+pub mod layers;
+pub mod model;
+pub mod upsample;
+
+pub use config::{FoldsformerConfig, Variant};
+pub use error::PolicyError;
+pub use model::{BlockAttention, Foldsformer, Output};

@@ -1,0 +1,265 @@
+//! `Foldsformer`: the space-time attention network of SPEC section 7, with
+//! the paper's semantics and the published code's layer conventions.
+//!
+//! Shapes: input `[B, F, H, W]` depth frames (frame 0 the observation, then
+//! the sub-goals), preprocessed; output pick and place logits `[B, 1, H, W]`.
+
+use candle_core::{D, Tensor};
+use candle_nn::VarBuilder;
+
+use crate::config::{FoldsformerConfig, Variant};
+use crate::error::{Context, PolicyError};
+use crate::layers::{CrossAttention, LayerNorm, Linear, Mlp, SelfAttention};
+use crate::upsample::upsample2x;
+
+/// One encoder block.
+#[derive(Debug, Clone)]
+struct Block {
+    norm1: LayerNorm,
+    attn: SelfAttention,
+    time: Option<TimeLayers>,
+    norm2: LayerNorm,
+    mlp: Mlp,
+}
+
+#[derive(Debug, Clone)]
+struct TimeLayers {
+    temporal_norm1: LayerNorm,
+    temporal_attn: SelfAttention,
+    temporal_fc: Linear,
+    fusion_attn: CrossAttention,
+    fusion_norm: LayerNorm,
+}
+
+/// Attention weights of one block, captured on request.
+#[derive(Debug, Clone)]
+pub struct BlockAttention {
+    /// Space attention `[B, F, heads, P, P]`: per frame, each patch over the frame's patches.
+    pub space: Tensor,
+    /// Time self-attention `[B, P, heads, S, S]` over the S sub-goal tokens at each patch position.
+    pub time: Option<Tensor>,
+    /// Cross-attention `[B, P, heads, S]`: each observation patch over the S sub-goal frames.
+    pub cross: Option<Tensor>,
+}
+
+/// What a forward pass returns.
+#[derive(Debug, Clone)]
+pub struct Output {
+    /// Pick logits `[B, 1, H, W]`.
+    pub pick_logits: Tensor,
+    /// Place logits `[B, 1, H, W]`.
+    pub place_logits: Tensor,
+    /// The filtered encoder output `[B, 2D, g, g]`: observation tokens, then the last sub-goal's.
+    pub features: Tensor,
+    /// Per block, when asked for.
+    pub attention: Option<Vec<BlockAttention>>,
+}
+
+/// A 1x1 convolution with PyTorch's `[out, in, 1, 1]` weight.
+#[derive(Debug, Clone)]
+struct Conv1x1 {
+    weight: Tensor,
+    bias: Tensor,
+}
+
+impl Conv1x1 {
+    fn new(vb: VarBuilder, inp: usize, out: usize) -> Result<Self, PolicyError> {
+        let weight = vb.get((out, inp, 1, 1), "weight").ctx(&format!("{} weight", vb.prefix()))?;
+        Ok(Self {
+            weight: weight.reshape((out, inp)).ctx("conv weight")?,
+            bias: vb.get(out, "bias").ctx(&format!("{} bias", vb.prefix()))?.reshape((out, 1)).ctx("conv bias")?,
+        })
+    }
+
+    /// x [B, C, h, w] -> [B, out, h, w].
+    fn forward(&self, x: &Tensor) -> Result<Tensor, PolicyError> {
+        let (b, c, h, w) = x.dims4().ctx("conv input")?;
+        let y = self.weight.broadcast_matmul(&x.reshape((b, c, h * w)).ctx("conv")?).ctx("conv")?;
+        let out = self.weight.dim(0).ctx("conv")?;
+        y.broadcast_add(&self.bias).and_then(|y| y.reshape((b, out, h, w))).ctx("conv")
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Decoder {
+    convs: Vec<Conv1x1>,
+}
+
+impl Decoder {
+    fn new(vb: VarBuilder, inp: usize, widths: &[usize]) -> Result<Self, PolicyError> {
+        let mut convs = Vec::new();
+        let mut c = inp;
+        for (k, &w) in widths.iter().chain(std::iter::once(&1)).enumerate() {
+            convs.push(Conv1x1::new(vb.pp(format!("net.{}", 2 * k)), c, w)?);
+            c = w;
+        }
+        Ok(Self { convs })
+    }
+
+    fn forward(&self, x: &Tensor) -> Result<Tensor, PolicyError> {
+        let mut y = x.clone();
+        let last = self.convs.len() - 1;
+        for (k, conv) in self.convs.iter().enumerate() {
+            y = conv.forward(&y)?;
+            if k < last {
+                y = upsample2x(&y)?;
+            }
+        }
+        Ok(y)
+    }
+}
+
+/// The network.
+#[derive(Debug, Clone)]
+pub struct Foldsformer {
+    cfg: FoldsformerConfig,
+    patch_weight_t: Tensor,
+    patch_bias: Tensor,
+    pos_embed: Tensor,
+    time_embed: Tensor,
+    blocks: Vec<Block>,
+    norm: LayerNorm,
+    pick: Decoder,
+    place: Decoder,
+}
+
+impl Foldsformer {
+    /// Builds the network from `vb` (tensor names as the published code's).
+    pub fn new(cfg: &FoldsformerConfig, vb: VarBuilder) -> Result<Self, PolicyError> {
+        cfg.validate()?;
+        let (d, p, f, n) = (cfg.dim, cfg.patch_px, cfg.frames, cfg.patches());
+        let patch = vb.pp("patch_embed");
+        let w = patch.get((d, 1, p, p), "weight").ctx("patch_embed weight")?;
+        let patch_weight_t = w.reshape((d, p * p)).and_then(|w| w.t()).ctx("patch_embed weight")?;
+        let patch_bias = patch.get(d, "bias").ctx("patch_embed bias")?;
+        let pos_embed = vb.get((1, n, d), "pos_embed").ctx("pos_embed")?;
+        let time_embed = vb.get((1, f, d), "time_embed").ctx("time_embed")?;
+        let mut blocks = Vec::with_capacity(cfg.blocks);
+        for i in 0..cfg.blocks {
+            let b = vb.pp(format!("blocks.{i}"));
+            let time = if cfg.variant == Variant::NoTimeAttn {
+                None
+            } else {
+                Some(TimeLayers {
+                    temporal_norm1: LayerNorm::new(b.pp("temporal_norm1"), d, cfg.ln_eps)?,
+                    temporal_attn: SelfAttention::new(b.pp("temporal_attn"), d, cfg.heads)?,
+                    temporal_fc: Linear::new(b.pp("temporal_fc"), d, d, true)?,
+                    fusion_attn: CrossAttention::new(b.pp("fusion_attn"), d, cfg.heads)?,
+                    fusion_norm: LayerNorm::new(b.pp("fusion_norm"), d, cfg.ln_eps)?,
+                })
+            };
+            blocks.push(Block {
+                norm1: LayerNorm::new(b.pp("norm1"), d, cfg.ln_eps)?,
+                attn: SelfAttention::new(b.pp("attn"), d, cfg.heads)?,
+                time,
+                norm2: LayerNorm::new(b.pp("norm2"), d, cfg.ln_eps)?,
+                mlp: Mlp::new(b.pp("mlp"), d, cfg.mlp_hidden)?,
+            });
+        }
+        Ok(Self {
+            cfg: cfg.clone(),
+            patch_weight_t,
+            patch_bias,
+            pos_embed,
+            time_embed,
+            blocks,
+            norm: LayerNorm::new(vb.pp("norm"), d, cfg.ln_eps)?,
+            pick: Decoder::new(vb.pp("decoder_pick"), 2 * d, &cfg.decoder_channels)?,
+            place: Decoder::new(vb.pp("decoder_place"), 2 * d, &cfg.decoder_channels)?,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FoldsformerConfig {
+        &self.cfg
+    }
+
+    /// The forward pass; `capture` also returns every block's attention weights.
+    pub fn forward(&self, x: &Tensor, capture: bool) -> Result<Output, PolicyError> {
+        let cfg = &self.cfg;
+        let (b, f, h, w) = x.dims4().ctx("input")?;
+        if f != cfg.frames || h != cfg.img_px || w != cfg.img_px {
+            return Err(PolicyError::Input(format!(
+                "frames of shape [{b}, {f}, {h}, {w}], expected [B, {}, {px}, {px}]",
+                cfg.frames,
+                px = cfg.img_px
+            )));
+        }
+        let (d, p, g, n) = (cfg.dim, cfg.patch_px, cfg.grid(), cfg.patches());
+        // Patch embedding: patch (row, col) -> token row * g + col.
+        let patches = x
+            .reshape((b * f, g, p, g, p))
+            .and_then(|t| t.permute((0, 1, 3, 2, 4)))
+            .and_then(|t| t.contiguous())
+            .and_then(|t| t.reshape((b * f, n, p * p)))
+            .ctx("patches")?;
+        let tokens = patches
+            .broadcast_matmul(&self.patch_weight_t)
+            .and_then(|t| t.broadcast_add(&self.patch_bias))
+            .and_then(|t| t.reshape((b, f, n, d)))
+            .and_then(|t| t.broadcast_add(&self.pos_embed.unsqueeze(0)?))
+            .and_then(|t| t.broadcast_add(&self.time_embed.reshape((1, f, 1, d))?))
+            .ctx("embeddings")?;
+        let mut t = tokens;
+        let mut attention = Vec::new();
+        for (i, block) in self.blocks.iter().enumerate() {
+            let op = |what: &str| format!("block {i} {what}");
+            // 1. Space attention within every frame.
+            let xs = t.reshape((b * f, n, d)).ctx(&op("space"))?;
+            let (a, space_w) = block.attn.forward(&block.norm1.forward(&xs)?)?;
+            let xs = (xs + a).ctx(&op("space residual"))?;
+            let (mut time_w, mut cross_w) = (None, None);
+            t = match &block.time {
+                None => xs.reshape((b, f, n, d)).ctx(&op("tokens"))?,
+                Some(tl) => {
+                    let s = f - 1;
+                    let per_patch = xs
+                        .reshape((b, f, n, d))
+                        .and_then(|t| t.permute((0, 2, 1, 3)))
+                        .and_then(|t| t.contiguous())
+                        .and_then(|t| t.reshape((b * n, f, d)))
+                        .ctx(&op("time layout"))?;
+                    let obs = per_patch.narrow(1, 0, 1).ctx(&op("obs"))?;
+                    let goals = per_patch.narrow(1, 1, s).ctx(&op("goals"))?;
+                    // 2. Time self-attention over the sub-goals at each patch position.
+                    let (a, tw) = tl.temporal_attn.forward(&tl.temporal_norm1.forward(&goals)?)?;
+                    let goals = (goals + tl.temporal_fc.forward(&a)?).ctx(&op("time residual"))?;
+                    // 3. Cross-attention from the observation to the sub-goals (inputs not normed).
+                    let (a, cw) = tl.fusion_attn.forward(&obs, &goals)?;
+                    let obs = (obs + tl.fusion_norm.forward(&a)?).ctx(&op("cross residual"))?;
+                    if capture {
+                        time_w = Some(tw.reshape((b, n, cfg.heads, s, s)).ctx(&op("capture"))?);
+                        cross_w = Some(cw.reshape((b, n, cfg.heads, s)).ctx(&op("capture"))?);
+                    }
+                    Tensor::cat(&[&obs, &goals], 1)
+                        .and_then(|t| t.reshape((b, n, f, d)))
+                        .and_then(|t| t.permute((0, 2, 1, 3)))
+                        .and_then(|t| t.contiguous())
+                        .ctx(&op("tokens"))?
+                }
+            };
+            // 4. MLP over all tokens.
+            t = (&t + block.mlp.forward(&block.norm2.forward(&t)?)?).ctx(&op("mlp residual"))?;
+            if capture {
+                let space = space_w.reshape((b, f, cfg.heads, n, n)).ctx(&op("capture"))?;
+                attention.push(BlockAttention { space, time: time_w, cross: cross_w });
+            }
+        }
+        let t = self.norm.forward(&t)?;
+        // Feature filtering: the observation's tokens and the last sub-goal's.
+        let obs = t.narrow(1, 0, 1).ctx("filter")?;
+        let last = t.narrow(1, f - 1, 1).ctx("filter")?;
+        let features = Tensor::cat(&[&obs, &last], D::Minus1)
+            .and_then(|t| t.reshape((b, n, 2 * d)))
+            .and_then(|t| t.transpose(1, 2))
+            .and_then(|t| t.contiguous())
+            .and_then(|t| t.reshape((b, 2 * d, g, g)))
+            .ctx("features")?;
+        Ok(Output {
+            pick_logits: self.pick.forward(&features)?,
+            place_logits: self.place.forward(&features)?,
+            features,
+            attention: capture.then_some(attention),
+        })
+    }
+}

@@ -1,0 +1,37 @@
+//! Differentiable bilinear x2 upsampling with PyTorch's `align_corners =
+//! False` semantics, as two matrix products `A_h X A_w^T`.
+//!
+//! Output index `o` of a side of length `2n` samples input coordinate
+//! `s = max(0, (o + 0.5) / 2 - 0.5)`; it blends `floor(s)` and the next
+//! index (clamped to `n - 1`) with weights `1 - (s - floor(s))` and
+//! `s - floor(s)`. candle's own `upsample_bilinear2d` has no backward pass;
+//! matrix products do.
+
+use candle_core::{Device, Tensor};
+
+use crate::error::{Context, PolicyError};
+
+/// The `2n x n` interpolation matrix of one side.
+pub fn upsample_matrix(n: usize) -> Vec<f32> {
+    let mut a = vec![0.0f32; 2 * n * n];
+    for o in 0..2 * n {
+        let s = ((o as f32 + 0.5) / 2.0 - 0.5).max(0.0);
+        let i0 = (s.floor() as usize).min(n - 1);
+        let i1 = (i0 + 1).min(n - 1);
+        let t = s - i0 as f32;
+        a[o * n + i0] += 1.0 - t;
+        a[o * n + i1] += t;
+    }
+    a
+}
+
+/// Upsamples `x` [.., h, w] to [.., 2h, 2w].
+pub fn upsample2x(x: &Tensor) -> Result<Tensor, PolicyError> {
+    let dims = x.dims();
+    let (h, w) = (dims[dims.len() - 2], dims[dims.len() - 1]);
+    let dev: &Device = x.device();
+    let ah = Tensor::from_vec(upsample_matrix(h), (2 * h, h), dev).ctx("upsample matrix")?;
+    let aw = Tensor::from_vec(upsample_matrix(w), (2 * w, w), dev).ctx("upsample matrix")?;
+    let aw_t = aw.t().ctx("upsample")?;
+    ah.broadcast_matmul(x).and_then(|y| y.broadcast_matmul(&aw_t)).ctx("upsample")
+}
