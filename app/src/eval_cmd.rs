@@ -76,6 +76,13 @@ pub fn run(args: EvalArgs) -> Result<()> {
         bail!("--threads must be at least 1");
     }
     // Fail on an unwritable output before the long run, not after it.
+    if args.out.is_dir() {
+        bail!(
+            "--out {}: is a folder; give the report's file name, for example {}/report.json",
+            args.out.display(),
+            args.out.display()
+        );
+    }
     let out_dir = args.out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::create_dir_all(out_dir)
         .with_context(|| format!("--out {}: cannot create its folder", args.out.display()))?;

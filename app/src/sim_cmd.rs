@@ -26,7 +26,7 @@ pub enum SimCommand {
         /// Rotation of the cloth about the vertical axis (deg).
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         rotate_deg: f32,
-        /// A pick-and-place in pixels of the 224 x 224 view, PICK_U,PICK_V:PLACE_U,PLACE_V; repeat for more.
+        /// A pick-and-place in pixels of the view (--resolution square), PICK_U,PICK_V:PLACE_U,PLACE_V; repeat for more.
         #[arg(long = "action")]
         actions: Vec<PixelAction>,
         /// Output folder (created if missing).

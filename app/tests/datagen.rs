@@ -143,3 +143,16 @@ fn bad_datagen_input_is_refused() {
         assert!(!err.contains("panicked"));
     }
 }
+
+#[test]
+fn a_rerun_with_other_settings_into_the_same_folder_is_refused() {
+    let out = tmp("mixed");
+    assert!(bin().args(random_args(&out, &[])).status().unwrap().success());
+    let mut args = random_args(&out, &[]);
+    let seed = args.iter().position(|a| a == "--seed").unwrap() + 1;
+    args[seed] = "12".into();
+    let o = bin().args(&args).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "mixing two runs must fail");
+    assert!(err.contains("another run"), "{err}");
+}

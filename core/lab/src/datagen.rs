@@ -1,9 +1,9 @@
 //! Training trajectories: random corner-biased pick-and-places for
 //! pre-training and the experts' folds for fine-tuning (SPEC section 6).
 //!
-//! Every trajectory is drawn from its own RNG, seeded by the run's seed and
-//! the trajectory's index, so a trajectory is the same whichever machine,
-//! shard or thread makes it.
+//! Every trajectory is drawn from its own RNG (ChaCha8, a specified
+//! stream), seeded by the run's seed and the trajectory's index, so a
+//! trajectory is the same whichever machine, shard or thread makes it.
 //!
 //! Random trajectories (`random_trajectory`):
 //! * cloth: a side of `min_side..=max_side` particles (default 50..=59),
@@ -24,8 +24,8 @@ use foldsformer_sim::{
     pick_and_place,
 };
 use nalgebra::{Vector2, Vector3};
-use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng as StdRng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::LabError;

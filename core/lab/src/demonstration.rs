@@ -104,7 +104,8 @@ impl Demonstration {
     }
 
     /// The five sub-goal frames, padded as the task says (SPEC section 5).
-    pub fn subgoals(&self) -> [&[f32]; SUBGOAL_FRAMES] {
-        self.task.subgoal_frames().map(|k| self.frames_m[k.min(self.frames_m.len() - 1)].as_slice())
+    pub fn subgoals(&self) -> Result<[&[f32]; SUBGOAL_FRAMES], LabError> {
+        self.validate()?;
+        Ok(self.task.subgoal_frames().map(|k| self.frames_m[k].as_slice()))
     }
 }

@@ -25,7 +25,8 @@ pub struct ClothSymmetry {
     pub perm: Vec<usize>,
 }
 
-/// The symmetries of the cloth's rest shape, identity first.
+/// The symmetries of the cloth's rest shape that pair its particles one to
+/// one, identity first.
 pub fn cloth_symmetries(cloth: &Cloth) -> Vec<ClothSymmetry> {
     let mirror_x = Matrix2::new(-1.0, 0.0, 0.0, 1.0);
     let mirror_y = Matrix2::new(1.0, 0.0, 0.0, -1.0);
@@ -42,7 +43,15 @@ pub fn cloth_symmetries(cloth: &Cloth) -> Vec<ClothSymmetry> {
         }
         None => vec![id, mirror_x],
     };
-    maps.into_iter().map(|map| ClothSymmetry { perm: permutation(cloth, &map), map }).collect()
+    // A garment's lattice need not be exactly symmetric: a map whose nearest
+    // particles do not pair up one to one is left out.
+    maps.into_iter()
+        .map(|map| ClothSymmetry { perm: permutation(cloth, &map), map })
+        .filter(|s| {
+            let mut seen = vec![false; s.perm.len()];
+            s.perm.iter().all(|&j| !std::mem::replace(&mut seen[j], true))
+        })
+        .collect()
 }
 
 /// The particle nearest to each particle's mapped rest position: exact for
@@ -102,23 +111,18 @@ mod tests {
         ] {
             let cloth = Cloth::new(&spec, 0.005, 0.0054).unwrap();
             let syms = cloth_symmetries(&cloth);
-            assert_eq!(
-                syms.len(),
-                if cloth.grid().is_none() {
-                    2
-                } else if spec.shape.grid() == Some((9, 9)) {
-                    8
-                } else {
-                    4
-                }
-            );
+            // A garment's mirror counts only where its lattice pairs up one to one.
+            let expected = match (cloth.grid(), spec.shape.grid()) {
+                (None, _) => 1..=2,
+                (Some(_), Some((9, 9))) => 8..=8,
+                _ => 4..=4,
+            };
+            assert!(expected.contains(&syms.len()), "{:?}: {} symmetries", spec.shape, syms.len());
             for sym in &syms {
                 let mut seen = sym.perm.clone();
                 seen.sort_unstable();
                 seen.dedup();
-                if cloth.grid().is_some() {
-                    assert_eq!(seen.len(), cloth.len(), "a grid symmetry is a permutation");
-                }
+                assert_eq!(seen.len(), cloth.len(), "a symmetry is a permutation");
                 let mapped = mapped_state(&cloth, sym, &cloth.positions);
                 let worst = mapped.iter().zip(&cloth.positions).map(|(a, b)| (a - b).norm()).fold(0.0f32, f32::max);
                 // Grids map exactly; a garment's lattice, up to a spacing.

@@ -37,6 +37,10 @@ const MAGIC: &[u8; 8] = b"FSEPISO1";
 pub struct EpisodeHeader {
     /// Its index in the dataset.
     pub index: u64,
+    /// The run's seed.
+    pub seed: u64,
+    /// How the run drew its episodes (the lab's plan, as JSON).
+    pub plan: serde_json::Value,
     /// `random` or `expert`.
     pub kind: String,
     /// The task, for expert episodes.
@@ -97,9 +101,16 @@ pub fn episode_name(index: u64) -> String {
 }
 
 /// Encodes an episode file.
-pub fn encode_episode(index: u64, traj: &Trajectory) -> Result<Vec<u8>, RecordError> {
+pub fn encode_episode(
+    index: u64,
+    seed: u64,
+    plan: &serde_json::Value,
+    traj: &Trajectory,
+) -> Result<Vec<u8>, RecordError> {
     let header = EpisodeHeader {
         index,
+        seed,
+        plan: plan.clone(),
         kind: if traj.task.is_some() { "expert".into() } else { "random".into() },
         task: traj.task,
         cloth: traj.cloth.clone(),
@@ -135,33 +146,57 @@ pub fn encode_episode(index: u64, traj: &Trajectory) -> Result<Vec<u8>, RecordEr
     Ok(out)
 }
 
-/// Reads an episode file.
-pub fn read_episode(path: &Path) -> Result<EpisodeData, RecordError> {
+/// Reads the header of an episode file, and returns it with the bytes and
+/// the offset where the frames start.
+fn read_header(path: &Path) -> Result<(EpisodeHeader, Vec<u8>, usize), RecordError> {
     let bytes = fs::read(path).map_err(RecordError::io(path))?;
-    let bad = |why: &str| RecordError::invalid(path, format!("{why}: not a complete episode file"));
-    let mut at = 0usize;
-    let mut take = |n: usize| -> Result<&[u8], RecordError> {
-        let s = bytes.get(at..at + n).ok_or_else(|| bad("truncated"))?;
-        at += n;
-        Ok(s)
+    let bad = |why: &str| {
+        RecordError::invalid(path, format!("{why}: not a complete episode file; delete it to have it made again"))
     };
-    if take(8)? != MAGIC {
+    if bytes.len() < 12 || &bytes[..8] != MAGIC {
         return Err(bad("wrong magic"));
     }
-    let u32_at = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize;
-    let len = u32_at(take(4)?);
+    let len = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
+    let json = bytes.get(12..12 + len).ok_or_else(|| bad("truncated header"))?;
     let header: EpisodeHeader =
-        serde_json::from_slice(take(len)?).map_err(|e| RecordError::invalid(path, e.to_string()))?;
+        serde_json::from_slice(json).map_err(|e| RecordError::invalid(path, format!("bad header: {e}")))?;
+    if !(header.depth_png_units_per_m > 0.0) || header.width_px == 0 || header.width_px > 4096 {
+        return Err(bad("bad image size or depth units"));
+    }
+    Ok((header, bytes, 12 + len))
+}
+
+/// Reads an episode file.
+pub fn read_episode(path: &Path) -> Result<EpisodeData, RecordError> {
+    let (header, bytes, mut at) = read_header(path)?;
+    let bad = |why: &str| RecordError::invalid(path, format!("{why}: not a complete episode file"));
+    // Every count is bounded by the bytes that are there before anything is allocated.
+    let state_bytes = header.particles.checked_mul(12).ok_or_else(|| bad("particle count too large"))?;
+    let positions_bytes =
+        state_bytes.checked_mul(header.observations).ok_or_else(|| bad("observation count too large"))?;
+    if positions_bytes > bytes.len() || header.observations > bytes.len() {
+        return Err(bad("truncated"));
+    }
+    let mut take = |n: usize| -> Result<&[u8], RecordError> {
+        let end = at.checked_add(n).ok_or_else(|| bad("truncated"))?;
+        let s = bytes.get(at..end).ok_or_else(|| bad("truncated"))?;
+        at = end;
+        Ok(s)
+    };
+    let u32_at = |b: &[u8]| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize;
     let mut depth_m = Vec::with_capacity(header.observations);
     for _ in 0..header.observations {
         let len = u32_at(take(4)?);
         let img =
             image::load_from_memory(take(len)?).map_err(|e| RecordError::invalid(path, e.to_string()))?.to_luma16();
+        if img.dimensions() != (header.width_px, header.width_px) {
+            return Err(bad("a depth frame of the wrong size"));
+        }
         depth_m.push(img.as_raw().iter().map(|&u| u as f32 / header.depth_png_units_per_m).collect());
     }
     let mut positions = Vec::with_capacity(header.observations);
     for _ in 0..header.observations {
-        let raw = take(header.particles * 12)?;
+        let raw = take(state_bytes)?;
         let f = |k: usize| f32::from_le_bytes([raw[k], raw[k + 1], raw[k + 2], raw[k + 3]]);
         positions.push((0..header.particles).map(|i| Vector3::new(f(12 * i), f(12 * i + 4), f(12 * i + 8))).collect());
     }
@@ -210,8 +245,32 @@ pub fn run_shard(
     fs::write(&probe, b"").map_err(RecordError::io(dir))?;
     let _ = fs::remove_file(&probe);
     let (i, n) = run.shard;
+    check_same_run(dir, &manifest)?;
     let mine: Vec<u64> = (0..run.total).filter(|k| k % n == i).collect();
-    let todo: Vec<u64> = mine.iter().copied().filter(|&k| !dir.join(episode_name(k)).exists()).collect();
+    let mut todo = Vec::new();
+    for &k in &mine {
+        let path = dir.join(episode_name(k));
+        if !path.exists() {
+            todo.push(k);
+            continue;
+        }
+        // An episode already there must come from this very run.
+        let (h, _, _) = read_header(&path)?;
+        if h.index != k
+            || h.seed != manifest.seed
+            || h.plan != manifest.plan
+            || h.kind != manifest.kind
+            || h.task != manifest.task
+        {
+            return Err(RecordError::invalid(
+                &path,
+                format!(
+                    "made by another run (seed {}, {} {:?}); this run is seed {} ({} {:?}): use a new --out folder, or the same settings to resume",
+                    h.seed, h.kind, h.task, manifest.seed, manifest.kind, manifest.task
+                ),
+            ));
+        }
+    }
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let failure: Mutex<Option<RecordError>> = Mutex::new(None);
@@ -226,7 +285,7 @@ pub fn run_shard(
                     let index = todo[k];
                     let result = make(index)
                         .map_err(|why| RecordError::invalid(dir.join(episode_name(index)), why))
-                        .and_then(|traj| encode_episode(index, &traj))
+                        .and_then(|traj| encode_episode(index, manifest.seed, &manifest.plan, &traj))
                         .and_then(|bytes| write_atomically(&dir.join(episode_name(index)), &bytes));
                     match result {
                         Ok(()) => on_done(index, done.fetch_add(1, Ordering::SeqCst) + 1, todo.len()),
@@ -249,6 +308,42 @@ pub fn run_shard(
     Ok(todo.len())
 }
 
+/// Refuses a folder whose shard manifests describe another run.
+fn check_same_run(dir: &Path, manifest: &Manifest) -> Result<(), RecordError> {
+    for (path, m) in read_manifests(dir)? {
+        let same = m.format == manifest.format
+            && m.kind == manifest.kind
+            && m.task == manifest.task
+            && m.seed == manifest.seed
+            && m.episodes_total == manifest.episodes_total
+            && m.shard[1] == manifest.shard[1]
+            && m.plan == manifest.plan;
+        if !same {
+            return Err(RecordError::invalid(
+                path,
+                "belongs to another run (kind, task, seed, episode count, shard count or plan differ): use a new --out folder",
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn read_manifests(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>, RecordError> {
+    let mut out = Vec::new();
+    for entry in fs::read_dir(dir).map_err(RecordError::io(dir))? {
+        let entry = entry.map_err(RecordError::io(dir))?;
+        let name = entry.file_name().to_string_lossy().to_string();
+        if name.starts_with("manifest-shard-") && name.ends_with(".json") {
+            let text = fs::read_to_string(entry.path()).map_err(RecordError::io(entry.path()))?;
+            let m: Manifest =
+                serde_json::from_str(&text).map_err(|e| RecordError::invalid(entry.path(), e.to_string()))?;
+            out.push((entry.path(), m));
+        }
+    }
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(out)
+}
+
 /// Writes `bytes` to `path` through `path.tmp` and a rename.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), RecordError> {
     let tmp = PathBuf::from(format!("{}.tmp", path.display()));
@@ -258,18 +353,39 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), RecordError> {
     fs::rename(&tmp, path).map_err(RecordError::io(path))
 }
 
-/// The episode files of every shard manifest in `dir`, sorted.
+/// The episode files of a dataset folder, sorted: every shard of one run
+/// must be there, each with its manifest.
 pub fn dataset_episodes(dir: &Path) -> Result<Vec<PathBuf>, RecordError> {
+    let manifests = read_manifests(dir)?;
+    let Some((_, first)) = manifests.first() else {
+        return Err(RecordError::invalid(
+            dir,
+            "no manifest-shard-*.json: not a finished dataset (rerun its datagen command)",
+        ));
+    };
+    let n = first.shard[1];
+    let mut seen = vec![false; n as usize];
     let mut names = Vec::new();
-    let entries = fs::read_dir(dir).map_err(RecordError::io(dir))?;
-    for entry in entries.flatten() {
-        let name = entry.file_name().to_string_lossy().to_string();
-        if name.starts_with("manifest-shard-") && name.ends_with(".json") {
-            let text = fs::read_to_string(entry.path()).map_err(RecordError::io(entry.path()))?;
-            let m: Manifest =
-                serde_json::from_str(&text).map_err(|e| RecordError::invalid(entry.path(), e.to_string()))?;
-            names.extend(m.episodes);
+    for (path, m) in &manifests {
+        let same = m.kind == first.kind
+            && m.task == first.task
+            && m.seed == first.seed
+            && m.episodes_total == first.episodes_total
+            && m.shard[1] == n
+            && m.plan == first.plan;
+        if !same {
+            return Err(RecordError::invalid(path, "belongs to another run than the folder's other manifests"));
         }
+        if let Some(s) = seen.get_mut(m.shard[0] as usize) {
+            *s = true;
+        }
+        names.extend(m.episodes.iter().cloned());
+    }
+    if let Some(missing) = seen.iter().position(|s| !s) {
+        return Err(RecordError::invalid(
+            dir,
+            format!("shard {missing} of {n} is missing: put every shard's folder together"),
+        ));
     }
     names.sort();
     names.dedup();

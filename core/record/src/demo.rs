@@ -47,6 +47,11 @@ struct Manifest {
 pub fn write_demo(dir: &Path, demo: &Demonstration) -> Result<(), RecordError> {
     demo.validate().map_err(|e| RecordError::invalid(dir, e.to_string()))?;
     fs::create_dir_all(dir).map_err(RecordError::io(dir))?;
+    // Until the new manifest is in place the folder is visibly unfinished.
+    let manifest_path = dir.join("demo.json");
+    if manifest_path.exists() {
+        fs::remove_file(&manifest_path).map_err(RecordError::io(&manifest_path))?;
+    }
     let mut frames = Vec::new();
     for (k, f) in demo.frames_m.iter().enumerate() {
         let name = format!("frame_{k}.png");
@@ -95,6 +100,12 @@ pub fn read_demo(dir: &Path) -> Result<Demonstration, RecordError> {
         return Err(RecordError::invalid(
             &path,
             format!("depth units {} per m, expected {DEPTH_PNG_UNITS_PER_M}", m.depth_png_units_per_m),
+        ));
+    }
+    if m.subgoal_frames != m.task.subgoal_frames() {
+        return Err(RecordError::invalid(
+            &path,
+            format!("subgoal_frames {:?}, but {} uses {:?}", m.subgoal_frames, m.task, m.task.subgoal_frames()),
         ));
     }
     let mut frames_m = Vec::with_capacity(m.frames.len());

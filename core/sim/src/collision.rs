@@ -230,6 +230,10 @@ impl PairList {
         // A particle that fell asleep after the build may have moved up to
         // half the skin from where the grid has it: search that much farther.
         let out = self.woken_cells;
+        // Two particles woken together were both asleep: their pair is added
+        // once, from the lower index.
+        let mut batch = woken.to_vec();
+        batch.sort_unstable();
         for &i in woken {
             let (pi, ri) = (positions[i as usize], rest_xy[i as usize]);
             self.woken_at.push((i, pi));
@@ -240,8 +244,9 @@ impl PairList {
                     let d = ny as usize * self.gx + nx as usize;
                     for k in self.cell_start[d] as usize..self.cell_start[d + 1] as usize {
                         let j = self.sorted[k];
+                        let partner = asleep[j as usize] || (j > i && batch.binary_search(&j).is_ok());
                         if j != i
-                            && asleep[j as usize]
+                            && partner
                             && (positions[j as usize] - pi).norm_squared() < self.reach2
                             && (rest_xy[j as usize] - ri).norm_squared() >= self.rest2
                         {

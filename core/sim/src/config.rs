@@ -42,13 +42,14 @@ pub struct SimConfig {
     pub max_speed_mps: f32,
     /// Particles slower than this over a frame may fall asleep (m/s). Default 0.02, as Flex.
     pub sleep_speed_mps: f32,
-    /// Frames a particle must stay slow, and supported, before it sleeps. Default 4.
+    /// Frames a particle must stay slow before it sleeps. Default 4.
     pub sleep_frames: u32,
     /// A sleeping particle wakes when a constraint to an awake particle is
     /// violated by more than this (m). Default 0.0002.
     pub wake_violation_m: f32,
     /// Extra search distance of the self-collision pair list; pairs are
-    /// found again when a particle has moved half of it (m). Default 0.006.
+    /// found again when two particles' displacements since the last search
+    /// may differ by more than it (m). Default 0.006.
     pub collision_skin_m: f32,
     /// Self-collision ignores pairs closer than this in the rest pose (m).
     /// Default 0.019. SoftGym uses the contact distance (11.25 mm); we also
@@ -152,6 +153,9 @@ impl SimConfig {
                 value: self.substeps as f64,
                 why: "must be between 1 and 1000",
             });
+        }
+        if self.sleep_frames == 0 {
+            return Err(SimError::InvalidConfig { field: "sleep_frames", value: 0.0, why: "must be at least 1" });
         }
         if self.frame_dt_s > 0.1 {
             return Err(SimError::InvalidConfig {

@@ -25,6 +25,7 @@ use crate::error::{SimError, positive};
 #[serde(rename_all = "kebab-case")]
 pub enum Garment {
     /// A T-shirt, 40 x 28 cm.
+    #[serde(rename = "tshirt", alias = "t-shirt")]
     TShirt,
     /// Shorts, 32 x 25.6 cm.
     Shorts,

@@ -79,6 +79,20 @@ impl PickPlaceConfig {
                 });
             }
         }
+        if self.speed_mps < 0.01 || self.speed_mps > 10.0 {
+            return Err(SimError::InvalidConfig {
+                field: "speed_mps",
+                value: self.speed_mps as f64,
+                why: "must be between 0.01 and 10 m/s",
+            });
+        }
+        if self.max_settle_frames > 100_000 || self.settle_window_frames == 0 {
+            return Err(SimError::InvalidConfig {
+                field: "max_settle_frames",
+                value: self.max_settle_frames as f64,
+                why: "at most 100000 frames, with a settle window of at least 1 frame",
+            });
+        }
         if !(0.0..=1.0).contains(&self.settle_moving_fraction) {
             return Err(SimError::InvalidConfig {
                 field: "settle_moving_fraction",

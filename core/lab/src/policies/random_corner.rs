@@ -6,8 +6,8 @@
 use std::time::Instant;
 
 use foldsformer_sim::Task;
-use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng as StdRng;
 
 use crate::error::LabError;
 use crate::policy::{Decision, Diagnostics, Policy, StepContext};
