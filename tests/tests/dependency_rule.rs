@@ -48,11 +48,16 @@ fn core_crates_depend_on_no_ui_cli_or_io_crate() {
                 assert!(!deps.contains(&bad), "the simulator depends on {bad}");
             }
         }
+        if name == "foldsformer-policy" {
+            for bad in ["foldsformer-sim", "foldsformer-lab", "foldsformer-record"] {
+                assert!(!deps.contains(&bad), "the network sees tensors, not the simulator: it depends on {bad}");
+            }
+        }
         if name == "foldsformer-lab" {
             for bad in ["foldsformer-record", "image", "serde_json", "mcap", "rerun"] {
                 assert!(!deps.contains(&bad), "the lab crate (no files) depends on {bad}");
             }
         }
     }
-    assert!(core_seen >= 3, "found the core crates");
+    assert!(core_seen >= 4, "found the core crates");
 }
