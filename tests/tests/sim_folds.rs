@@ -38,7 +38,7 @@ fn check_fold(from: usize, to: usize, upper_side: impl Fn(usize, usize) -> Optio
         bad.len(),
         &bad[..bad.len().min(5)]
     );
-    // Measured: 9.6 % (adjacent corner) and 5.3 % (opposite corner).
+    // Measured: 9.4 % (adjacent corner) and 5.3 % (opposite corner).
     let stretch = max_stretch_ratio(cloth);
     eprintln!("max stretch {:.1} %", (stretch - 1.0) * 100.0);
     assert!(stretch < 1.10, "a stretch edge is {:.1} % over its rest length", (stretch - 1.0) * 100.0);
