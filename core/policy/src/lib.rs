@@ -4,6 +4,7 @@
 
 pub mod config;
 pub mod error;
+pub mod inference;
 pub mod init;
 pub mod layers;
 pub mod model;
@@ -11,4 +12,5 @@ pub mod upsample;
 
 pub use config::{FoldsformerConfig, Variant};
 pub use error::PolicyError;
+pub use inference::{Inference, Preprocess, infer};
 pub use model::{BlockAttention, Foldsformer, Output};

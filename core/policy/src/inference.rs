@@ -1,0 +1,149 @@
+//! From depth images to an action: the one preprocessing function that
+//! training and inference share, and `infer`, which runs the network and
+//! reads the pick and place pixels off its heatmaps (SPEC section 9).
+
+use candle_core::{Device, Tensor};
+
+use crate::error::{Context, PolicyError};
+use crate::model::{BlockAttention, Foldsformer};
+
+/// Depth preprocessing, documented once for training and inference.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Preprocess {
+    /// Depth of the bare table (m). Default 0.65, the camera's height.
+    pub table_depth_m: f32,
+    /// Heights above the table are divided by this (m). Default 0.05: one
+    /// layer of cloth reads 0.1, four layers about 0.8.
+    pub height_scale_m: f32,
+}
+
+impl Default for Preprocess {
+    fn default() -> Self {
+        Self { table_depth_m: 0.65, height_scale_m: 0.05 }
+    }
+}
+
+impl Preprocess {
+    /// One depth image (m, `src_px` square, row-major) to the network's
+    /// input: the cloth's height above the table over `height_scale_m`,
+    /// clamped to [0, 1], so the table reads 0 (the background the
+    /// reference code zeroes); then averaged down, or repeated up, to
+    /// `dst_px` square. `src_px` must be a whole multiple or divisor of `dst_px`.
+    pub fn frame(&self, depth_m: &[f32], src_px: usize, dst_px: usize) -> Result<Vec<f32>, PolicyError> {
+        if depth_m.len() != src_px * src_px {
+            return Err(PolicyError::Input(format!(
+                "a depth frame of {} values, expected {src_px} x {src_px}",
+                depth_m.len()
+            )));
+        }
+        if let Some(bad) = depth_m.iter().find(|d| !d.is_finite()) {
+            return Err(PolicyError::Input(format!("a depth value is {bad}: depth must be finite")));
+        }
+        let height: Vec<f32> =
+            depth_m.iter().map(|d| ((self.table_depth_m - d) / self.height_scale_m).clamp(0.0, 1.0)).collect();
+        if src_px == dst_px {
+            return Ok(height);
+        }
+        if src_px % dst_px == 0 {
+            let k = src_px / dst_px;
+            let mut out = vec![0.0; dst_px * dst_px];
+            for v in 0..dst_px {
+                for u in 0..dst_px {
+                    let mut sum = 0.0;
+                    for dv in 0..k {
+                        for du in 0..k {
+                            sum += height[(v * k + dv) * src_px + u * k + du];
+                        }
+                    }
+                    out[v * dst_px + u] = sum / (k * k) as f32;
+                }
+            }
+            return Ok(out);
+        }
+        if dst_px % src_px == 0 {
+            let k = dst_px / src_px;
+            return Ok((0..dst_px * dst_px).map(|i| height[(i / dst_px / k) * src_px + (i % dst_px) / k]).collect());
+        }
+        Err(PolicyError::Input(format!("cannot resize {src_px} px to {dst_px} px: one must divide the other")))
+    }
+}
+
+/// What the network decided.
+#[derive(Debug, Clone)]
+pub struct Inference {
+    /// Pick pixel (column, row) in the input images, on the cloth.
+    pub pick_px: [f32; 2],
+    /// Place pixel.
+    pub place_px: [f32; 2],
+    /// Pick heatmap as probabilities (sigmoid of the logits), network resolution, row-major.
+    pub pick_heatmap: Vec<f32>,
+    /// Place heatmap as probabilities.
+    pub place_heatmap: Vec<f32>,
+    /// Heatmap width and height (px).
+    pub heatmap_px: usize,
+    /// Attention of every block, if asked for.
+    pub attention: Option<Vec<BlockAttention>>,
+}
+
+/// Runs the network on one observation and its sub-goals (depth, m, all
+/// `src_px` square) and reads off the action. The pick is the pick
+/// heatmap's maximum moved to the nearest cloth pixel of `mask`; the place
+/// is the place heatmap's maximum. Goal-conditioned models take one sub-goal.
+pub fn infer(
+    model: &Foldsformer,
+    observation_m: &[f32],
+    subgoals_m: &[&[f32]],
+    mask: &[bool],
+    src_px: usize,
+    capture: bool,
+) -> Result<Inference, PolicyError> {
+    let cfg = model.config();
+    if subgoals_m.len() + 1 != cfg.frames {
+        return Err(PolicyError::Input(format!(
+            "{} sub-goal frames, the model takes {}",
+            subgoals_m.len(),
+            cfg.frames - 1
+        )));
+    }
+    if mask.len() != src_px * src_px {
+        return Err(PolicyError::Input(format!("a mask of {} pixels, expected {src_px} x {src_px}", mask.len())));
+    }
+    let pre = Preprocess::default();
+    let n = cfg.img_px;
+    let mut input = Vec::with_capacity(cfg.frames * n * n);
+    input.extend(pre.frame(observation_m, src_px, n)?);
+    for g in subgoals_m {
+        input.extend(pre.frame(g, src_px, n)?);
+    }
+    let x = Tensor::from_vec(input, (1, cfg.frames, n, n), &Device::Cpu).ctx("input")?;
+    let out = model.forward(&x, capture)?;
+    let probs = |t: &Tensor| -> Result<Vec<f32>, PolicyError> {
+        candle_nn::ops::sigmoid(t).and_then(|p| p.flatten_all()).and_then(|p| p.to_vec1()).ctx("heatmap")
+    };
+    let (pick_heatmap, place_heatmap) = (probs(&out.pick_logits)?, probs(&out.place_logits)?);
+    let argmax = |h: &[f32]| h.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(k, _)| k);
+    // Network pixel (u, v) covers source pixels around ((u + 0.5) s - 0.5).
+    let scale = src_px as f32 / n as f32;
+    let to_src = |k: usize| [((k % n) as f32 + 0.5) * scale - 0.5, ((k / n) as f32 + 0.5) * scale - 0.5];
+    let pick_raw = to_src(argmax(&pick_heatmap));
+    let pick_px = nearest_cloth_pixel(mask, src_px, pick_raw).unwrap_or(pick_raw);
+    Ok(Inference {
+        pick_px,
+        place_px: to_src(argmax(&place_heatmap)),
+        pick_heatmap,
+        place_heatmap,
+        heatmap_px: n,
+        attention: out.attention,
+    })
+}
+
+/// The mask pixel nearest to `p` (lowest index on ties), if any.
+pub fn nearest_cloth_pixel(mask: &[bool], width_px: usize, p: [f32; 2]) -> Option<[f32; 2]> {
+    mask.iter().enumerate().filter(|(_, m)| **m).map(|(k, _)| [(k % width_px) as f32, (k / width_px) as f32]).min_by(
+        |a, b| {
+            let da = (a[0] - p[0]).powi(2) + (a[1] - p[1]).powi(2);
+            let db = (b[0] - p[0]).powi(2) + (b[1] - p[1]).powi(2);
+            da.total_cmp(&db)
+        },
+    )
+}

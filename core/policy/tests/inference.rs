@@ -1,0 +1,77 @@
+//! Inference from depth images: shapes for every preset and variant, the
+//! pick on the cloth, clear errors for bad input.
+
+use candle_core::{DType, Device};
+use candle_nn::VarBuilder;
+use foldsformer_policy::inference::nearest_cloth_pixel;
+use foldsformer_policy::init::init_varmap;
+use foldsformer_policy::{Foldsformer, FoldsformerConfig, Preprocess, Variant, infer};
+
+fn model(cfg: &FoldsformerConfig) -> Foldsformer {
+    let varmap = init_varmap(cfg, 7, &Device::Cpu).unwrap();
+    Foldsformer::new(cfg, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap()
+}
+
+/// A flat 224 x 224 scene: a square of cloth 5 mm above the table.
+fn scene() -> (Vec<f32>, Vec<bool>) {
+    let mut depth = vec![0.65f32; 224 * 224];
+    let mut mask = vec![false; 224 * 224];
+    for v in 60..160 {
+        for u in 70..170 {
+            depth[v * 224 + u] = 0.645;
+            mask[v * 224 + u] = true;
+        }
+    }
+    (depth, mask)
+}
+
+#[test]
+fn every_preset_and_variant_gives_heatmaps_and_a_pick_on_the_cloth() {
+    let (depth, mask) = scene();
+    for base in [FoldsformerConfig::cpu(), FoldsformerConfig::paper()] {
+        for variant in [Variant::Full, Variant::NoTimeAttn, Variant::GoalConditioned] {
+            let cfg = base.clone().with_variant(variant);
+            let m = model(&cfg);
+            let goals: Vec<&[f32]> = (1..cfg.frames).map(|_| depth.as_slice()).collect();
+            let out = infer(&m, &depth, &goals, &mask, 224, variant == Variant::Full).unwrap();
+            assert_eq!(out.pick_heatmap.len(), cfg.img_px * cfg.img_px);
+            assert!(out.pick_heatmap.iter().chain(&out.place_heatmap).all(|p| (0.0..=1.0).contains(p)));
+            let (u, v) = (out.pick_px[0] as usize, out.pick_px[1] as usize);
+            assert!(mask[v * 224 + u], "{variant:?}: the pick {:?} lies on the cloth", out.pick_px);
+            if variant == Variant::Full {
+                let att = out.attention.unwrap();
+                assert_eq!(att.len(), cfg.blocks);
+                assert_eq!(att[0].cross.as_ref().unwrap().dims(), &[1, cfg.patches(), cfg.heads, cfg.frames - 1]);
+            }
+        }
+    }
+}
+
+#[test]
+fn preprocessing_reads_height_and_resizes() {
+    let pre = Preprocess::default();
+    let (depth, _) = scene();
+    let x = pre.frame(&depth, 224, 112).unwrap();
+    assert_eq!(x.len(), 112 * 112);
+    assert_eq!(x[0], 0.0, "the table reads 0");
+    assert!((x[55 * 112 + 60] - 0.1).abs() < 1e-5, "one layer 5 mm up reads 0.1");
+    assert!(pre.frame(&depth, 224, 100).is_err());
+    assert!(pre.frame(&depth[..10], 224, 112).is_err());
+    let mut bad = depth.clone();
+    bad[5] = f32::NAN;
+    assert!(pre.frame(&bad, 224, 112).unwrap_err().to_string().contains("finite"));
+    assert_eq!(nearest_cloth_pixel(&[false, false, true, false], 2, [0.0, 0.0]), Some([0.0, 1.0]));
+}
+
+#[test]
+fn bad_input_is_refused() {
+    let cfg = FoldsformerConfig::cpu();
+    let m = model(&cfg);
+    let (depth, mask) = scene();
+    let three: Vec<&[f32]> = vec![&depth; 3];
+    assert!(infer(&m, &depth, &three, &mask, 224, false).unwrap_err().to_string().contains("sub-goal"));
+    let five: Vec<&[f32]> = vec![&depth; 5];
+    assert!(infer(&m, &depth, &five, &mask[..100], 224, false).is_err());
+    let bad = FoldsformerConfig { heads: 7, ..FoldsformerConfig::cpu() };
+    assert!(init_varmap(&bad, 0, &Device::Cpu).err().is_some_and(|e| e.to_string().contains("heads")));
+}
