@@ -8,6 +8,7 @@ macro_rules! say {
     };
 }
 
+mod bench_cmd;
 mod datagen_cmd;
 mod demo_cmd;
 mod eval_cmd;
@@ -38,6 +39,11 @@ enum Command {
     },
     /// The evaluation protocol of the paper, on our simulator.
     Eval(eval_cmd::EvalArgs),
+    /// Speed of the network on this machine.
+    Bench {
+        #[command(subcommand)]
+        command: bench_cmd::BenchCommand,
+    },
     /// Training data: random and expert trajectories.
     Datagen {
         #[command(subcommand)]
@@ -63,6 +69,7 @@ fn main() {
         Command::Demo { command } => demo_cmd::run(command),
         Command::Eval(args) => eval_cmd::run(args),
         Command::Datagen { command } => datagen_cmd::run(command),
+        Command::Bench { command } => bench_cmd::run(command),
     };
     match result {
         Err(err) if is_broken_pipe(&err) => {}

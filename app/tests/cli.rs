@@ -292,3 +292,21 @@ fn eval_and_demo_refuse_bad_input_with_one_clear_line() {
     ]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("not available yet"));
 }
+
+#[test]
+fn bench_model_prints_one_json_line_per_figure() {
+    let o = foldsformer(&["bench", "model", "--preset", "cpu", "--batch", "2", "--runs", "5", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let lines: Vec<serde_json::Value> =
+        String::from_utf8_lossy(&o.stdout).lines().map(|l| serde_json::from_str(l).expect("a JSON line")).collect();
+    let benches: Vec<&str> = lines.iter().map(|l| l["bench"].as_str().unwrap()).collect();
+    assert_eq!(benches, ["forward", "forward_attention", "train_step"]);
+    for l in &lines {
+        assert_eq!(l["preset"], "cpu");
+        assert!(l["median_ms"].as_f64().unwrap() > 0.0);
+        assert!(l["params"].as_u64().unwrap() > 100_000);
+    }
+    assert!(lines[2]["samples_per_s"].as_f64().unwrap() > 0.0);
+    let bad = foldsformer(&["bench", "model", "--preset", "huge"]);
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("paper or cpu"));
+}

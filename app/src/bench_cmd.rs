@@ -1,0 +1,118 @@
+//! `foldsformer bench model`: the network's speed on this machine.
+
+use std::time::Instant;
+
+use anyhow::{Result, bail};
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{Optimizer, VarBuilder};
+use clap::Subcommand;
+use foldsformer_policy::init::{init_varmap, param_count};
+use foldsformer_policy::{Foldsformer, FoldsformerConfig};
+use serde::Serialize;
+
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Times the forward pass (with and without attention capture) and one
+    /// training step (forward, BCE on both heads, backward, Adam).
+    Model {
+        /// paper or cpu.
+        #[arg(long, default_value = "cpu")]
+        preset: String,
+        /// Batch size of the training step (the forward passes use 1).
+        #[arg(long, default_value_t = 8)]
+        batch: usize,
+        /// Runs per figure (at least 5).
+        #[arg(long, default_value_t = 7)]
+        runs: usize,
+        /// One JSON object per line.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Serialize)]
+struct Line<'a> {
+    bench: &'a str,
+    preset: &'a str,
+    batch: usize,
+    median_ms: f64,
+    params: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    samples_per_s: Option<f64>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+pub fn run(command: BenchCommand) -> Result<()> {
+    let BenchCommand::Model { preset, batch, runs, json } = command;
+    let cfg = match preset.as_str() {
+        "paper" => FoldsformerConfig::paper(),
+        "cpu" => FoldsformerConfig::cpu(),
+        other => bail!("--preset {other:?}: use paper or cpu"),
+    };
+    if runs < 5 {
+        bail!("--runs must be at least 5 (got {runs})");
+    }
+    if batch == 0 {
+        bail!("--batch must be at least 1");
+    }
+    let dev = Device::Cpu;
+    let varmap = init_varmap(&cfg, 0, &dev)?;
+    let model = Foldsformer::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &dev))?;
+    let n = cfg.img_px;
+    let params = param_count(&cfg);
+    let print = |line: Line| -> Result<()> {
+        if json {
+            say!("{}", serde_json::to_string(&line)?);
+        } else {
+            say!(
+                "{:<18} {:<6} batch {:>3}  median {:>9.2} ms{}",
+                line.bench,
+                line.preset,
+                line.batch,
+                line.median_ms,
+                line.samples_per_s.map(|s| format!("  {s:.1} samples/s")).unwrap_or_default()
+            );
+        }
+        Ok(())
+    };
+    let x1 = Tensor::rand(0f32, 1f32, (1, cfg.frames, n, n), &dev)?;
+    for (name, capture) in [("forward", false), ("forward_attention", true)] {
+        model.forward(&x1, capture)?; // warm-up
+        let times: Vec<f64> = (0..runs)
+            .map(|_| {
+                let t = Instant::now();
+                model.forward(&x1, capture).map(|_| t.elapsed().as_secs_f64() * 1000.0)
+            })
+            .collect::<Result<_, _>>()?;
+        print(Line { bench: name, preset: &preset, batch: 1, median_ms: median(times), params, samples_per_s: None })?;
+    }
+    let xb = Tensor::rand(0f32, 1f32, (batch, cfg.frames, n, n), &dev)?;
+    let target = Tensor::rand(0f32, 1f32, (batch, 1, n, n), &dev)?;
+    let mut opt = candle_nn::AdamW::new(
+        varmap.all_vars(),
+        candle_nn::ParamsAdamW { lr: 1e-4, weight_decay: 0.0, ..Default::default() },
+    )?;
+    let mut step = || -> Result<f64> {
+        let t = Instant::now();
+        let out = model.forward(&xb, false)?;
+        let loss = (candle_nn::loss::binary_cross_entropy_with_logit(&out.pick_logits, &target)?
+            + candle_nn::loss::binary_cross_entropy_with_logit(&out.place_logits, &target)?)?;
+        opt.backward_step(&loss)?;
+        Ok(t.elapsed().as_secs_f64() * 1000.0)
+    };
+    step()?; // warm-up
+    let times: Vec<f64> = (0..runs).map(|_| step()).collect::<Result<_>>()?;
+    let ms = median(times);
+    print(Line {
+        bench: "train_step",
+        preset: &preset,
+        batch,
+        median_ms: ms,
+        params,
+        samples_per_s: Some(batch as f64 * 1000.0 / ms),
+    })
+}
