@@ -25,9 +25,20 @@ impl Linear {
         Ok(Self { weight_t: weight.t().ctx("transpose")?, bias })
     }
 
-    /// Applies the layer to the last dimension.
+    /// Applies the layer to the last dimension (as one matrix product over
+    /// all leading dimensions: broadcasting the weight would copy it per batch).
     pub fn forward(&self, x: &Tensor) -> Result<Tensor, PolicyError> {
-        let y = x.broadcast_matmul(&self.weight_t).ctx("linear")?;
+        let dims = x.dims().to_vec();
+        let inp = dims[dims.len() - 1];
+        let rows: usize = dims[..dims.len() - 1].iter().product();
+        let mut out_dims = dims.clone();
+        let out = self.weight_t.dim(1).ctx("linear")?;
+        *out_dims.last_mut().unwrap_or(&mut 0) = out;
+        let y = x
+            .reshape((rows, inp))
+            .and_then(|x| x.matmul(&self.weight_t))
+            .and_then(|y| y.reshape(out_dims))
+            .ctx("linear")?;
         match &self.bias {
             Some(b) => y.broadcast_add(b).ctx("linear bias"),
             None => Ok(y),

@@ -96,7 +96,9 @@ impl Decoder {
         Ok(Self { convs })
     }
 
-    fn forward(&self, x: &Tensor) -> Result<Tensor, PolicyError> {
+    /// The layer-by-layer decoder: 1x1 convolution, upsampling, ... (as the
+    /// published code runs it; kept to check the folded form against).
+    pub(crate) fn forward_layers(&self, x: &Tensor) -> Result<Tensor, PolicyError> {
         let mut y = x.clone();
         let last = self.convs.len() - 1;
         for (k, conv) in self.convs.iter().enumerate() {
@@ -104,6 +106,26 @@ impl Decoder {
             if k < last {
                 y = upsample2x(&y)?;
             }
+        }
+        Ok(y)
+    }
+
+    /// The same map, folded: the decoder has no activations, and a 1x1
+    /// convolution (mixing channels) commutes with a bilinear upsampling
+    /// (mixing pixels, weights summing to 1, so constants stay constant).
+    /// So it is exactly one 2D -> 1 map at the token grid, then four
+    /// upsamplings of a single channel. The folded weights are products of
+    /// the layers' own, so gradients reach every layer.
+    fn forward(&self, x: &Tensor) -> Result<Tensor, PolicyError> {
+        let mut w = self.convs[0].weight.clone();
+        let mut b = self.convs[0].bias.clone();
+        for conv in &self.convs[1..] {
+            b = conv.weight.matmul(&b).and_then(|v| v + &conv.bias).ctx("decoder fold")?;
+            w = conv.weight.matmul(&w).ctx("decoder fold")?;
+        }
+        let mut y = Conv1x1 { weight: w, bias: b }.forward(x)?;
+        for _ in 1..self.convs.len() {
+            y = upsample2x(&y)?;
         }
         Ok(y)
     }
@@ -174,6 +196,12 @@ impl Foldsformer {
         &self.cfg
     }
 
+    /// Both decoders run layer by layer, unfolded, on `features` [B, 2D, g, g]:
+    /// pick and place logits. For checking the folded decoder.
+    pub fn decode_layers(&self, features: &Tensor) -> Result<(Tensor, Tensor), PolicyError> {
+        Ok((self.pick.forward_layers(features)?, self.place.forward_layers(features)?))
+    }
+
     /// The forward pass; `capture` also returns every block's attention weights.
     pub fn forward(&self, x: &Tensor, capture: bool) -> Result<Output, PolicyError> {
         let cfg = &self.cfg;
@@ -194,7 +222,8 @@ impl Foldsformer {
             .and_then(|t| t.reshape((b * f, n, p * p)))
             .ctx("patches")?;
         let tokens = patches
-            .broadcast_matmul(&self.patch_weight_t)
+            .reshape((b * f * n, p * p))
+            .and_then(|t| t.matmul(&self.patch_weight_t))
             .and_then(|t| t.broadcast_add(&self.patch_bias))
             .and_then(|t| t.reshape((b, f, n, d)))
             .and_then(|t| t.broadcast_add(&self.pos_embed.unsqueeze(0)?))

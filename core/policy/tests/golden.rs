@@ -71,6 +71,17 @@ fn full_model_matches_the_reference() {
 }
 
 #[test]
+fn the_folded_decoder_equals_the_layers() {
+    let g = golden();
+    let vb = VarBuilder::from_tensors(weights(&g), DType::F32, &Device::Cpu);
+    let model = Foldsformer::new(&tiny(Variant::Full), vb).unwrap();
+    let out = model.forward(&g["input"].squeeze(1).unwrap(), false).unwrap();
+    let (pick, place) = model.decode_layers(&out.features).unwrap();
+    assert!(rel_err(&out.pick_logits, &pick) < 1e-5);
+    assert!(rel_err(&out.place_logits, &place) < 1e-5);
+}
+
+#[test]
 fn no_time_attn_matches_the_reference() {
     let (out, g) = run(Variant::NoTimeAttn);
     for (name, got) in
