@@ -1,6 +1,7 @@
 //! The `foldsformer sim` commands as a user runs them: outputs on success,
 //! one clear error and a non-zero exit on bad input.
 
+use std::path::Path;
 use std::process::Command;
 
 fn foldsformer(args: &[&str]) -> std::process::Output {
@@ -150,125 +151,46 @@ fn eval_and_demo_refuse_bad_input_with_one_clear_line() {
     std::fs::write(&not_a_list, r#"{"cloth": 3}"#).unwrap();
     let report = dir.join("report.json");
     let (d, r) = (demo.to_str().unwrap(), report.to_str().unwrap());
-    let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["eval", "--task", "fold-it", "--policy", "oracle", "--demo", d, "--out", r], "unknown task"),
+    // `eval` of all-corners-inward with the oracle, then the case's own flags.
+    let acw = |rest: &[&'static str]| -> Vec<String> {
+        let mut v: Vec<String> =
+            ["eval", "--task", "all-corners-inward", "--policy", "oracle"].map(String::from).to_vec();
+        v.extend(rest.iter().map(|s| s.to_string()));
+        v
+    };
+    let with = |mut v: Vec<String>, flag: &str, value: &Path| {
+        v.push(flag.to_string());
+        v.push(value.to_string_lossy().to_string());
+        v
+    };
+    let owned = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<String>>();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (owned(&["eval", "--task", "fold-it", "--policy", "oracle", "--demo", d, "--out", r]), "unknown task"),
         (
-            vec![
-                "eval",
-                "--task",
-                "all-corners-inward",
-                "--policy",
-                "oracle",
-                "--demo",
-                "/nonexistent/demo",
-                "--out",
-                r,
-            ],
+            with(with(acw(&[]), "--demo", Path::new("/nonexistent/demo")), "--out", &report),
             "no such demonstration folder",
         ),
+        (with(with(acw(&[]), "--demo", &broken), "--out", &report), "not a demonstration manifest"),
         (
-            vec![
-                "eval",
-                "--task",
-                "all-corners-inward",
-                "--policy",
-                "oracle",
-                "--demo",
-                broken.to_str().unwrap(),
-                "--out",
-                r,
-            ],
-            "not a demonstration manifest",
-        ),
-        (
-            vec!["eval", "--task", "double-triangle", "--policy", "oracle", "--demo", d, "--out", r],
+            owned(&["eval", "--task", "double-triangle", "--policy", "oracle", "--demo", d, "--out", r]),
             "demonstrates all-corners-inward",
         ),
+        (with(with(with(acw(&[]), "--demo", &demo), "--configs", &bad_configs), "--out", &report), "configuration 0"),
+        (with(with(with(acw(&[]), "--demo", &demo), "--configs", &not_a_list), "--out", &report), "not a JSON list"),
         (
-            vec![
-                "eval",
-                "--task",
-                "all-corners-inward",
-                "--policy",
-                "oracle",
-                "--demo",
-                d,
-                "--configs",
-                bad_configs.to_str().unwrap(),
-                "--out",
-                r,
-            ],
-            "configuration 0",
-        ),
-        (
-            vec![
-                "eval",
-                "--task",
-                "all-corners-inward",
-                "--policy",
-                "oracle",
-                "--demo",
-                d,
-                "--configs",
-                not_a_list.to_str().unwrap(),
-                "--out",
-                r,
-            ],
-            "not a JSON list",
-        ),
-        (
-            vec![
-                "eval",
-                "--task",
-                "all-corners-inward",
-                "--policy",
-                "oracle",
-                "--demo",
-                d,
-                "--configs",
-                "/nonexistent.json",
-                "--out",
-                r,
-            ],
+            with(with(with(acw(&[]), "--demo", &demo), "--configs", Path::new("/nonexistent.json")), "--out", &report),
             "cannot read",
         ),
         (
-            vec!["eval", "--task", "all-corners-inward", "--policy", "/nonexistent.ckpt", "--demo", d, "--out", r],
+            owned(&["eval", "--task", "all-corners-inward", "--policy", "/nonexistent.ckpt", "--demo", d, "--out", r]),
             "no such checkpoint",
         ),
-        (
-            vec![
-                "eval",
-                "--task",
-                "all-corners-inward",
-                "--policy",
-                "oracle",
-                "--demo",
-                d,
-                "--out",
-                "/proc/report.json",
-            ],
-            "--out",
-        ),
-        (
-            vec![
-                "eval",
-                "--task",
-                "all-corners-inward",
-                "--policy",
-                "oracle",
-                "--demo",
-                d,
-                "--threads",
-                "0",
-                "--out",
-                r,
-            ],
-            "--threads",
-        ),
-        (vec!["demo", "make", "--task", "double-triangle", "--out", "/proc/demo"], "demo"),
+        (with(with(acw(&[]), "--demo", &demo), "--out", Path::new("/proc/report.json")), "--out"),
+        (with(with(acw(&["--threads", "0"]), "--demo", &demo), "--out", &report), "--threads"),
+        (owned(&["demo", "make", "--task", "double-triangle", "--out", "/proc/demo"]), "demo"),
     ];
     for (args, needle) in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let o = foldsformer(&args);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{args:?} succeeded");
