@@ -41,11 +41,6 @@ struct Line<'a> {
     samples_per_s: Option<f64>,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
 pub fn run(command: BenchCommand) -> Result<()> {
     let BenchCommand::Model { preset, batch, runs, json } = command;
     let cfg = match preset.as_str() {
@@ -88,7 +83,14 @@ pub fn run(command: BenchCommand) -> Result<()> {
                 model.forward(&x1, capture).map(|_| t.elapsed().as_secs_f64() * 1000.0)
             })
             .collect::<Result<_, _>>()?;
-        print(Line { bench: name, preset: &preset, batch: 1, median_ms: median(times), params, samples_per_s: None })?;
+        print(Line {
+            bench: name,
+            preset: &preset,
+            batch: 1,
+            median_ms: crate::sim_cmd::stats(times).0,
+            params,
+            samples_per_s: None,
+        })?;
     }
     let xb = Tensor::rand(0f32, 1f32, (batch, cfg.frames, n, n), &dev)?;
     let target = Tensor::rand(0f32, 1f32, (batch, 1, n, n), &dev)?;
@@ -106,7 +108,7 @@ pub fn run(command: BenchCommand) -> Result<()> {
     };
     step()?; // warm-up
     let times: Vec<f64> = (0..runs).map(|_| step()).collect::<Result<_>>()?;
-    let ms = median(times);
+    let ms = crate::sim_cmd::stats(times).0;
     print(Line {
         bench: "train_step",
         preset: &preset,

@@ -7,13 +7,10 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use foldsformer_sim::{
-    Camera, ClothShape, ClothSpec, Frame, PickPlace, PickPlaceConfig, PixelAction, Renderer, Sim, SimConfig, keypoints,
+    Camera, ClothShape, ClothSpec, PickPlace, PickPlaceConfig, PixelAction, Renderer, Sim, SimConfig, keypoints,
     pick_and_place,
 };
 use serde::Serialize;
-
-/// Depth PNGs store depth in units of 0.1 mm: value = round(depth_m * 10000).
-pub const DEPTH_PNG_UNITS_PER_M: f32 = 10_000.0;
 
 #[derive(Debug, Subcommand)]
 pub enum SimCommand {
@@ -114,7 +111,7 @@ fn fold(shape: ClothShape, rotate_deg: f32, actions: &[PixelAction], out: &Path,
         frame = renderer.render(sim.cloth());
     }
     fs::create_dir_all(out).with_context(|| format!("cannot create the output folder {}", out.display()))?;
-    write_images(&frame, out)?;
+    foldsformer_record::images::write_frame_pngs(out, &frame)?;
     let summary = FoldSummary {
         program_version: env!("CARGO_PKG_VERSION"),
         cloth: &spec,
@@ -122,7 +119,7 @@ fn fold(shape: ClothShape, rotate_deg: f32, actions: &[PixelAction], out: &Path,
         camera,
         sim_config: &config,
         pick_place_config: pick_cfg,
-        depth_png_units_per_m: DEPTH_PNG_UNITS_PER_M,
+        depth_png_units_per_m: foldsformer_record::images::DEPTH_PNG_UNITS_PER_M,
         actions: done,
         mask_area_px: frame.mask_area_px(),
     };
@@ -130,24 +127,6 @@ fn fold(shape: ClothShape, rotate_deg: f32, actions: &[PixelAction], out: &Path,
     fs::write(&path, serde_json::to_string_pretty(&summary)?)
         .with_context(|| format!("cannot write {}", path.display()))?;
     say!("wrote {}/{{depth.png,rgb.png,mask.png,summary.json}}", out.display());
-    Ok(())
-}
-
-fn write_images(frame: &Frame, out: &Path) -> Result<()> {
-    let w = frame.width_px;
-    let depth: Vec<u16> =
-        frame.depth_m.iter().map(|d| (d * DEPTH_PNG_UNITS_PER_M).round().clamp(0.0, 65535.0) as u16).collect();
-    let depth = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, w, depth).context("depth image size")?;
-    let rgb = image::RgbImage::from_raw(w, w, frame.rgb.clone()).context("rgb image size")?;
-    let mask = image::GrayImage::from_raw(w, w, frame.mask.iter().map(|&m| if m { 255 } else { 0 }).collect())
-        .context("mask image size")?;
-    for (name, result) in [
-        ("depth.png", depth.save(out.join("depth.png"))),
-        ("rgb.png", rgb.save(out.join("rgb.png"))),
-        ("mask.png", mask.save(out.join("mask.png"))),
-    ] {
-        result.with_context(|| format!("cannot write {}", out.join(name).display()))?;
-    }
     Ok(())
 }
 
@@ -167,7 +146,8 @@ struct BenchLine {
     threads: usize,
 }
 
-fn stats(mut ms: Vec<f64>) -> (f64, f64, f64) {
+/// Median, minimum and maximum of timings (ms).
+pub(crate) fn stats(mut ms: Vec<f64>) -> (f64, f64, f64) {
     ms.sort_by(f64::total_cmp);
     let median = ms[ms.len() / 2];
     (median, ms[0], ms[ms.len() - 1])

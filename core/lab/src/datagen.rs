@@ -20,8 +20,8 @@
 //! the task's demonstrator.
 
 use foldsformer_sim::{
-    Camera, ClothShape, ClothSpec, Demonstrator, PickPlace, PickPlaceConfig, Renderer, Sim, SimConfig, Task, keypoints,
-    pick_and_place,
+    Camera, ClothKind, ClothShape, ClothSpec, Demonstrator, PickPlace, PickPlaceConfig, Renderer, Sim, SimConfig, Task,
+    keypoints, pick_and_place,
 };
 use nalgebra::{Vector2, Vector3};
 use rand::{Rng, SeedableRng};
@@ -89,18 +89,20 @@ pub fn trajectory_rng(seed: u64, index: u64) -> StdRng {
     StdRng::seed_from_u64(z ^ (z >> 31))
 }
 
-fn random_side(rng: &mut StdRng, min_side: usize, max_side: usize) -> usize {
-    rng.random_range(min_side..=max_side.max(min_side))
-}
-
-fn grid_shape(rng: &mut StdRng, square: bool, min_side: usize, max_side: usize) -> ClothShape {
-    let n = random_side(rng, min_side, max_side);
-    if square {
-        ClothShape::Square { n }
-    } else {
-        let ny = ((n as f64 * rng.random_range(0.7..0.9)) as usize).max(2);
-        ClothShape::Rect { nx: n, ny }
-    }
+/// A random cloth of `kind`, flat, centred, rotated by U(-45, 45) deg: grids
+/// get a side of `min_side..=max_side` particles (a rectangle's other side
+/// `int(side x U(0.7, 0.9))`), garments their one size.
+fn random_cloth(rng: &mut StdRng, kind: ClothKind, plan: &RandomPlan) -> ClothSpec {
+    let side = |rng: &mut StdRng| rng.random_range(plan.min_side..=plan.max_side.max(plan.min_side));
+    let shape = match kind {
+        ClothKind::Square => ClothShape::Square { n: side(rng) },
+        ClothKind::Rect => {
+            let nx = side(rng);
+            ClothShape::Rect { nx, ny: ((nx as f64 * rng.random_range(0.7..0.9)) as usize).max(2) }
+        }
+        ClothKind::Garment(garment) => ClothShape::Garment { garment },
+    };
+    ClothSpec::new(shape).rotated(rng.random_range(-45.0..45.0))
 }
 
 struct Recorder {
@@ -150,8 +152,7 @@ pub fn random_trajectory(
 ) -> Result<Trajectory, LabError> {
     let mut rng = trajectory_rng(seed, index);
     let square = rng.random_bool(0.5);
-    let shape = grid_shape(&mut rng, square, plan.min_side, plan.max_side);
-    let cloth = ClothSpec::new(shape).rotated(rng.random_range(-45.0..45.0));
+    let cloth = random_cloth(&mut rng, if square { ClothKind::Square } else { ClothKind::Rect }, plan);
     let mut rec = Recorder::new(None, cloth, sim, camera)?;
     let half_view = camera.height_m * camera.center_px() / camera.focal_px() - 0.01;
     for _ in 0..plan.horizon {
@@ -184,12 +185,7 @@ pub fn expert_trajectory(
     camera: Camera,
 ) -> Result<Trajectory, LabError> {
     let mut rng = trajectory_rng(seed, index);
-    let shape = match task.demo_cloth().shape {
-        ClothShape::Square { .. } => grid_shape(&mut rng, true, plan.min_side, plan.max_side),
-        ClothShape::Rect { .. } => grid_shape(&mut rng, false, plan.min_side, plan.max_side),
-        garment => garment,
-    };
-    let cloth = ClothSpec::new(shape).rotated(rng.random_range(-45.0..45.0));
+    let cloth = random_cloth(&mut rng, task.cloth_kind(), plan);
     let mut rec = Recorder::new(Some(task), cloth, sim, camera)?;
     let mut expert = Demonstrator::new(task);
     for step in 0..task.steps() {

@@ -27,7 +27,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::RecordError;
-use crate::images::DEPTH_PNG_UNITS_PER_M;
+use crate::images::{DEPTH_PNG_UNITS_PER_M, encode_depth_png};
 
 const MAGIC: &[u8; 8] = b"FSEPISO1";
 
@@ -126,13 +126,7 @@ pub fn encode_episode(
     out.extend_from_slice(&(json.len() as u32).to_le_bytes());
     out.extend_from_slice(&json);
     for depth in &traj.depth_m {
-        let units: Vec<u16> =
-            depth.iter().map(|d| (d * DEPTH_PNG_UNITS_PER_M).round().clamp(0.0, 65535.0) as u16).collect();
-        let mut png = Vec::new();
-        let img = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(traj.width_px, traj.width_px, units)
-            .ok_or_else(|| RecordError::invalid("episode", "depth size"))?;
-        img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-            .map_err(|e| RecordError::invalid("episode", e.to_string()))?;
+        let png = encode_depth_png(depth, traj.width_px).map_err(|why| RecordError::invalid("episode", why))?;
         out.extend_from_slice(&(png.len() as u32).to_le_bytes());
         out.extend_from_slice(&png);
     }

@@ -12,11 +12,20 @@ pub const DEPTH_PNG_UNITS_PER_M: f32 = 10_000.0;
 
 /// Writes a depth image (m) as a 16-bit PNG in 0.1 mm units.
 pub fn write_depth_png(path: &Path, depth_m: &[f32], width_px: u32) -> Result<(), RecordError> {
+    let png = encode_depth_png(depth_m, width_px).map_err(|why| RecordError::invalid(path, why))?;
+    std::fs::write(path, png).map_err(RecordError::io(path))
+}
+
+/// Encodes a depth image (m) as the bytes of a 16-bit PNG in 0.1 mm units.
+pub fn encode_depth_png(depth_m: &[f32], width_px: u32) -> Result<Vec<u8>, String> {
     let units: Vec<u16> =
         depth_m.iter().map(|d| (d * DEPTH_PNG_UNITS_PER_M).round().clamp(0.0, 65535.0) as u16).collect();
     let img = ImageBuffer::<Luma<u16>, _>::from_raw(width_px, width_px, units)
-        .ok_or_else(|| RecordError::invalid(path, "depth image size does not match its width"))?;
-    img.save(path).map_err(|e| RecordError::invalid(path, format!("cannot write: {e}")))
+        .ok_or_else(|| "depth image size does not match its width".to_string())?;
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| format!("cannot encode: {e}"))?;
+    Ok(png)
 }
 
 /// Reads a 16-bit depth PNG back to metres; it must be `width_px` square.

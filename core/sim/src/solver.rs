@@ -132,6 +132,23 @@ impl Sleep {
         self.w[i]
     }
 
+    /// Wakes whichever of `i` and `j` sleeps; returns both inverse masses.
+    pub fn wake_pair(
+        &mut self,
+        i: usize,
+        j: usize,
+        x: &[Vector3<f32>],
+        prev: &mut [Vector3<f32>],
+        v: &mut [Vector3<f32>],
+    ) -> (f32, f32) {
+        for k in [i, j] {
+            if self.asleep[k] {
+                self.wake(k, x, prev, v);
+            }
+        }
+        (self.w[i], self.w[j])
+    }
+
     /// Puts particle `i` to sleep, remembering its constraints' errors.
     pub fn sleep(&mut self, i: usize, x: &[Vector3<f32>], v: &mut [Vector3<f32>]) {
         self.asleep[i] = true;
@@ -217,12 +234,7 @@ pub(crate) fn constraints(
         let err = len - c.rest_m;
         let (mut wi, mut wj) = (sleep.w[i], sleep.w[j]);
         if (wi == 0.0 || wj == 0.0) && (err - sleep.sleep_err[ci]).abs() > wake_m {
-            if sleep.asleep[i] {
-                wi = sleep.wake(i, x, prev, v);
-            }
-            if sleep.asleep[j] {
-                wj = sleep.wake(j, x, prev, v);
-            }
+            (wi, wj) = sleep.wake_pair(i, j, x, prev, v);
         }
         let wsum = wi + wj;
         if wsum == 0.0 {
@@ -270,12 +282,7 @@ pub(crate) fn pairs(
         let dist = dist2.sqrt();
         let pen = d0 - dist;
         if (wi == 0.0 || wj == 0.0) && pen > k.wake_m {
-            if sleep.asleep[i] {
-                wi = sleep.wake(i, x, prev, v);
-            }
-            if sleep.asleep[j] {
-                wj = sleep.wake(j, x, prev, v);
-            }
+            (wi, wj) = sleep.wake_pair(i, j, x, prev, v);
         }
         let wsum = wi + wj;
         if wsum == 0.0 {
