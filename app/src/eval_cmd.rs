@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use foldsformer_lab::policies::{Oracle, RandomCorner, Replay};
+use foldsformer_lab::policies::{Learned, Oracle, RandomCorner, Replay};
 use foldsformer_lab::{EvalCase, Policy, Setup, evaluate, paper_cases};
 use foldsformer_sim::Task;
 
@@ -41,12 +41,14 @@ fn make_policy(name: &str) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
         path => {
             if !Path::new(path).exists() {
                 bail!(
-                    "--policy {path:?}: not a policy name (oracle, random-corner, replay) and no such checkpoint file"
+                    "--policy {path:?}: not a policy name (oracle, random-corner, replay) and no such checkpoint (a run folder of `foldsformer train`)"
                 );
             }
-            bail!(
-                "--policy {path}: Foldsformer checkpoints are not available yet (the network lands with the network issue); use oracle, random-corner or replay"
-            )
+            let (model, ckpt) = foldsformer_record::checkpoint::load_model(Path::new(path))
+                .with_context(|| format!("--policy {path}"))?;
+            let model = std::sync::Arc::new(model);
+            let name = format!("foldsformer:{path}@{}", &ckpt.state.weights_digest);
+            Box::new(move || Box::new(Learned::new(model.clone(), name.clone())) as Box<dyn Policy>)
         }
     })
 }

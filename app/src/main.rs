@@ -14,6 +14,7 @@ mod demo_cmd;
 mod eval_cmd;
 mod progress;
 mod sim_cmd;
+mod train_cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -44,6 +45,8 @@ enum Command {
         #[command(subcommand)]
         command: bench_cmd::BenchCommand,
     },
+    /// Trains Foldsformer on dataset folders.
+    Train(train_cmd::TrainArgs),
     /// Training data: random and expert trajectories.
     Datagen {
         #[command(subcommand)]
@@ -70,6 +73,7 @@ fn main() {
         Command::Eval(args) => eval_cmd::run(args),
         Command::Datagen { command } => datagen_cmd::run(command),
         Command::Bench { command } => bench_cmd::run(command),
+        Command::Train(args) => train_cmd::run(args),
     };
     match result {
         Err(err) if is_broken_pipe(&err) => {}

@@ -36,8 +36,9 @@ pub struct FoldsformerConfig {
     pub heads: usize,
     /// MLP hidden width.
     pub mlp_hidden: usize,
-    /// Decoder widths after the first four 1x1 convolutions (each followed
-    /// by a bilinear x2 upsampling); a last convolution gives 1 channel.
+    /// Decoder widths after the first 1x1 convolutions, one per bilinear x2
+    /// upsampling (log2(patch_px) of them: four for patch 16); a last
+    /// convolution gives 1 channel.
     pub decoder_channels: Vec<usize>,
     /// LayerNorm epsilon.
     pub ln_eps: f64,
@@ -93,6 +94,11 @@ impl FoldsformerConfig {
         self.img_px / self.patch_px
     }
 
+    /// Upsampling stages of the decoder: log2(patch_px).
+    pub fn decoder_stages(&self) -> usize {
+        self.patch_px.trailing_zeros() as usize
+    }
+
     /// Patches per frame.
     pub fn patches(&self) -> usize {
         self.grid() * self.grid()
@@ -121,15 +127,20 @@ impl FoldsformerConfig {
                 "needs the observation and the sub-goals (6; 2 for goal-conditioned)",
             );
         }
-        if self.decoder_channels.len() != 4 || self.decoder_channels.contains(&0) {
+        if !self.patch_px.is_power_of_two() || self.patch_px < 2 {
+            return bad(
+                "patch_px",
+                self.patch_px.to_string(),
+                "a power of two of at least 2: the decoder upsamples by 2 per stage back to the image",
+            );
+        }
+        let stages = self.decoder_stages();
+        if self.decoder_channels.len() != stages || self.decoder_channels.contains(&0) {
             return bad(
                 "decoder_channels",
                 format!("{:?}", self.decoder_channels),
-                "four positive widths (x16 upsampling)",
+                &format!("{stages} positive widths, one per x2 upsampling (log2 of patch_px {})", self.patch_px),
             );
-        }
-        if self.grid() * 16 != self.img_px {
-            return bad("patch_px", self.patch_px.to_string(), "the decoder upsamples 16 times: patch_px must be 16");
         }
         if self.dim == 0 || self.blocks == 0 || self.mlp_hidden == 0 || !(self.ln_eps > 0.0) {
             return bad("dim", self.dim.to_string(), "dim, blocks, mlp_hidden and ln_eps must be positive");

@@ -2,15 +2,25 @@
 //! seeded RNG (candle's own initialisers use the thread RNG and cannot be
 //! seeded).
 //!
-//! Initial values: linear, convolution and embedding weights from a normal
-//! distribution of standard deviation 0.02 truncated at two deviations
-//! (timm's ViT convention, which the published code uses); biases 0;
-//! LayerNorm weights 1 and biases 0; `temporal_fc` weight and bias 0, as in
-//! the published code, so that each time branch starts as the identity.
+//! Initial values: linear and embedding weights from a normal distribution
+//! of standard deviation 0.02 truncated at two deviations (timm's ViT
+//! convention, which the published code uses); the decoder's 1x1
+//! convolutions as PyTorch initialises a convolution (uniform in
+//! +-1/sqrt(fan_in), weight and bias), since timm's initialiser touches
+//! linear layers only; other biases 0; LayerNorm weights 1 and biases 0.
+//! Each time branch starts as the identity: `temporal_fc` weight and bias
+//! 0, as in the published code, and, our one departure, the cross-
+//! attention's output LayerNorm `fusion_norm` with weight 0. With the
+//! published weight of 1 that branch adds a unit-scale mix of the sub-goal
+//! tokens to every observation token at step 0, drowning the observation's
+//! own features: a tiny model then learns a constant heatmap for thousands
+//! of steps, while with weight 0 it localises rectangle corners to a pixel
+//! in a few hundred (core/policy/tests/train.rs). The weight still learns
+//! (its gradient is not zero), and the branch opens as training needs it.
 
 use candle_core::{DType, Device, Tensor, Var};
 use candle_nn::VarMap;
-use rand::rngs::StdRng;
+use rand_chacha::ChaCha8Rng;
 use rand::{Rng, SeedableRng};
 
 use crate::config::{FoldsformerConfig, Variant};
@@ -25,6 +35,9 @@ pub enum Init {
     Zeros,
     /// All ones.
     Ones,
+    /// Uniform in [-bound, bound] (PyTorch's default for convolutions:
+    /// bound 1 / sqrt(fan_in), for weight and bias alike).
+    Uniform(f32),
 }
 
 /// Every parameter: name (as the checkpoint's), shape, initial values.
@@ -58,7 +71,9 @@ pub fn param_specs(cfg: &FoldsformerConfig) -> Vec<(String, Vec<usize>, Init)> {
             }
             push(b("fusion_attn.fc_o.weight"), vec![d, d], Init::Normal);
             push(b("fusion_attn.fc_o.bias"), vec![d], Init::Zeros);
-            norm("fusion_norm", &mut push);
+            // Zero, unlike the published code's 1: see the module docs.
+            push(b("fusion_norm.weight"), vec![d], Init::Zeros);
+            push(b("fusion_norm.bias"), vec![d], Init::Zeros);
         }
         norm("norm2", &mut push);
         push(b("mlp.fc1.weight"), vec![m, d], Init::Normal);
@@ -71,8 +86,9 @@ pub fn param_specs(cfg: &FoldsformerConfig) -> Vec<(String, Vec<usize>, Init)> {
     for head in ["decoder_pick", "decoder_place"] {
         let mut c = 2 * d;
         for (k, &w) in cfg.decoder_channels.iter().chain(std::iter::once(&1)).enumerate() {
-            push(format!("{head}.net.{}.weight", 2 * k), vec![w, c, 1, 1], Init::Normal);
-            push(format!("{head}.net.{}.bias", 2 * k), vec![w], Init::Zeros);
+            let bound = 1.0 / (c as f32).sqrt();
+            push(format!("{head}.net.{}.weight", 2 * k), vec![w, c, 1, 1], Init::Uniform(bound));
+            push(format!("{head}.net.{}.bias", 2 * k), vec![w], Init::Uniform(bound));
             c = w;
         }
     }
@@ -85,7 +101,7 @@ pub fn param_count(cfg: &FoldsformerConfig) -> usize {
 }
 
 /// A standard normal draw (Box-Muller).
-fn normal(rng: &mut StdRng) -> f32 {
+fn normal(rng: &mut ChaCha8Rng) -> f32 {
     let u1: f32 = rng.random_range(f32::EPSILON..1.0);
     let u2: f32 = rng.random_range(0.0..1.0);
     (-2.0 * u1.ln()).sqrt() * (2.0 * std::f32::consts::PI * u2).cos()
@@ -94,7 +110,7 @@ fn normal(rng: &mut StdRng) -> f32 {
 /// A VarMap holding every parameter, drawn from `seed` in `param_specs` order.
 pub fn init_varmap(cfg: &FoldsformerConfig, seed: u64, device: &Device) -> Result<VarMap, PolicyError> {
     cfg.validate()?;
-    let mut rng = StdRng::seed_from_u64(seed);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let varmap = VarMap::new();
     {
         let mut data = varmap.data().lock().map_err(|_| PolicyError::Input("the parameter map is poisoned".into()))?;
@@ -103,6 +119,7 @@ pub fn init_varmap(cfg: &FoldsformerConfig, seed: u64, device: &Device) -> Resul
             let values: Vec<f32> = match init {
                 Init::Zeros => vec![0.0; len],
                 Init::Ones => vec![1.0; len],
+                Init::Uniform(bound) => (0..len).map(|_| rng.random_range(-bound..=bound)).collect(),
                 Init::Normal => (0..len)
                     .map(|_| {
                         loop {

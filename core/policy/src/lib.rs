@@ -8,6 +8,7 @@ pub mod inference;
 pub mod init;
 pub mod layers;
 pub mod model;
+pub mod train;
 pub mod upsample;
 
 pub use config::{FoldsformerConfig, Variant};

@@ -30,8 +30,10 @@ pub fn upsample2x(x: &Tensor) -> Result<Tensor, PolicyError> {
     let dims = x.dims();
     let (h, w) = (dims[dims.len() - 2], dims[dims.len() - 1]);
     let dev: &Device = x.device();
-    let ah = Tensor::from_vec(upsample_matrix(h), (2 * h, h), dev).ctx("upsample matrix")?;
-    let aw = Tensor::from_vec(upsample_matrix(w), (2 * w, w), dev).ctx("upsample matrix")?;
+    let matrix = |n: usize| {
+        Tensor::from_vec(upsample_matrix(n), (2 * n, n), dev).and_then(|m| m.to_dtype(x.dtype())).ctx("upsample matrix")
+    };
+    let (ah, aw) = (matrix(h)?, matrix(w)?);
     let aw_t = aw.t().ctx("upsample")?;
     ah.broadcast_matmul(x).and_then(|y| y.broadcast_matmul(&aw_t)).ctx("upsample")
 }

@@ -2,10 +2,12 @@
 //! image files. The MCAP archives and Rerun streams of the recording issue
 //! will live here too.
 
+pub mod checkpoint;
 pub mod dataset;
 pub mod demo;
 pub mod error;
 pub mod images;
+pub mod training_data;
 
 pub use demo::{read_demo, write_demo};
 pub use error::RecordError;

@@ -1,9 +1,12 @@
-//! The policies that need no network: `oracle`, `random-corner`, `replay`.
+//! The policies: `oracle`, `random-corner` and `replay`, which need no
+//! network, and `Learned`, a trained Foldsformer.
 
+mod foldsformer;
 mod oracle;
 mod random_corner;
 mod replay;
 
+pub use foldsformer::Learned;
 pub use oracle::Oracle;
 pub use random_corner::RandomCorner;
 pub use replay::Replay;

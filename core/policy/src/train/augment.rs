@@ -1,0 +1,94 @@
+//! Augmentation of the observation frame (SPEC section 8): a rotation by
+//! a whole number of degrees about the image centre and a shift by whole
+//! pixels, with the labels moved alike; and the Gaussian targets.
+
+use rand::Rng;
+
+use crate::train::samples::Label;
+
+/// A rigid image motion: rotate by `deg` about the centre, then shift.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion {
+    /// Rotation (degrees, counter-clockwise as seen in the image with rows going down).
+    pub deg: f32,
+    /// Shift (px, columns then rows).
+    pub shift: [f32; 2],
+}
+
+impl Motion {
+    /// No motion.
+    pub const IDENTITY: Motion = Motion { deg: 0.0, shift: [0.0, 0.0] };
+
+    /// A draw: integer degrees in [-max_deg, max_deg], integer shifts in
+    /// [-max_shift, max_shift].
+    pub fn draw(rng: &mut impl Rng, max_deg: u32, max_shift: u32) -> Self {
+        let (d, s) = (max_deg as i32, max_shift as i32);
+        Self {
+            deg: rng.random_range(-d..=d) as f32,
+            shift: [rng.random_range(-s..=s) as f32, rng.random_range(-s..=s) as f32],
+        }
+    }
+
+    /// Where pixel `p` of the source lands.
+    pub fn apply(&self, p: [f32; 2], n: usize) -> [f32; 2] {
+        let c = (n as f32 - 1.0) / 2.0;
+        let (s, co) = self.deg.to_radians().sin_cos();
+        let (x, y) = (p[0] - c, p[1] - c);
+        [co * x - s * y + c + self.shift[0], s * x + co * y + c + self.shift[1]]
+    }
+
+    /// Where pixel `q` of the result came from.
+    fn invert(&self, q: [f32; 2], n: usize) -> [f32; 2] {
+        let c = (n as f32 - 1.0) / 2.0;
+        let (s, co) = self.deg.to_radians().sin_cos();
+        let (x, y) = (q[0] - self.shift[0] - c, q[1] - self.shift[1] - c);
+        [co * x + s * y + c, -s * x + co * y + c]
+    }
+
+    /// The frame (`n` square, row-major) moved: bilinear sampling, the
+    /// table (0) outside the source. The identity returns the frame unchanged.
+    pub fn warp(&self, frame: &[f32], n: usize) -> Vec<f32> {
+        if *self == Self::IDENTITY {
+            return frame.to_vec();
+        }
+        let at = |u: isize, v: isize| {
+            if u < 0 || v < 0 || u >= n as isize || v >= n as isize { 0.0 } else { frame[v as usize * n + u as usize] }
+        };
+        let mut out = vec![0.0; n * n];
+        for v in 0..n {
+            for u in 0..n {
+                let [x, y] = self.invert([u as f32, v as f32], n);
+                let (x0, y0) = (x.floor(), y.floor());
+                let (fx, fy) = (x - x0, y - y0);
+                let (i, j) = (x0 as isize, y0 as isize);
+                out[v * n + u] = (1.0 - fy) * ((1.0 - fx) * at(i, j) + fx * at(i + 1, j))
+                    + fy * ((1.0 - fx) * at(i, j + 1) + fx * at(i + 1, j + 1));
+            }
+        }
+        out
+    }
+
+    /// The label moved alike, kept inside the image.
+    pub fn label(&self, l: &Label, n: usize) -> Label {
+        let clamp = |p: [f32; 2]| p.map(|c| c.clamp(0.0, n as f32 - 1.0));
+        Label { pick_px: clamp(self.apply(l.pick_px, n)), place_px: clamp(self.apply(l.place_px, n)) }
+    }
+}
+
+/// A target heatmap: a Gaussian of peak 1 and standard deviation `sigma_px`
+/// centred on `p`, `n` square, row-major.
+pub fn gaussian(p: [f32; 2], sigma_px: f32, n: usize) -> Vec<f32> {
+    let k = -0.5 / (sigma_px * sigma_px);
+    let gx: Vec<f32> = (0..n).map(|u| ((u as f32 - p[0]).powi(2) * k).exp()).collect();
+    let gy: Vec<f32> = (0..n).map(|v| ((v as f32 - p[1]).powi(2) * k).exp()).collect();
+    let mut out = Vec::with_capacity(n * n);
+    for y in &gy {
+        out.extend(gx.iter().map(|x| x * y));
+    }
+    out
+}
+
+/// A length at 224 px scaled to `n` px.
+pub fn scaled(px_at_224: f64, n: usize) -> f64 {
+    px_at_224 * n as f64 / 224.0
+}

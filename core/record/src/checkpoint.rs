@@ -1,0 +1,137 @@
+//! Training checkpoints on disk: a run folder holding
+//! - `train.toml`: the configuration, as run;
+//! - `checkpoint.json`: the run's state (`TrainState`: step, epoch, data
+//!   order, every loss, the network), written last, atomically;
+//! - `step-NNNNNNNN.weights.safetensors`: the weights at that step;
+//! - `step-NNNNNNNN.optimizer.safetensors`: Adam's moments (not needed to
+//!   run the policy, only to resume).
+//!
+//! The state names its step, so a kill between writes leaves the previous
+//! complete checkpoint in force; older step files are deleted once the new
+//! state is written. A shipped checkpoint needs `checkpoint.json` and its
+//! weights file only.
+
+use std::collections::HashMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use candle_core::Tensor;
+use foldsformer_policy::train::checkpoint::{fnv1a, from_safetensors, model_from};
+use foldsformer_policy::train::{TrainConfig, TrainState, Trainer};
+use foldsformer_policy::{Foldsformer, FoldsformerConfig};
+
+use crate::dataset::write_atomically;
+use crate::error::RecordError;
+
+/// The state file of a run folder.
+pub const STATE_FILE: &str = "checkpoint.json";
+/// The configuration file of a run folder.
+pub const CONFIG_FILE: &str = "train.toml";
+
+/// The weights file of step `step`.
+pub fn weights_file(step: u64) -> String {
+    format!("step-{step:08}.weights.safetensors")
+}
+
+/// The optimiser file of step `step`.
+pub fn optimizer_file(step: u64) -> String {
+    format!("step-{step:08}.optimizer.safetensors")
+}
+
+/// Writes the trainer's checkpoint into `dir` (created if missing).
+pub fn write_checkpoint(dir: &Path, trainer: &Trainer) -> Result<(), RecordError> {
+    fs::create_dir_all(dir).map_err(RecordError::io(dir))?;
+    let bad = |e: foldsformer_policy::PolicyError| RecordError::invalid(dir, e.to_string());
+    let weights = trainer.weights_bytes().map_err(bad)?;
+    let optimizer = trainer.optimizer_bytes().map_err(bad)?;
+    let state = trainer.state_for(&weights);
+    write_atomically(&dir.join(weights_file(state.step)), &weights)?;
+    write_atomically(&dir.join(optimizer_file(state.step)), &optimizer)?;
+    write_atomically(&dir.join(CONFIG_FILE), state.config.to_toml().as_bytes())?;
+    let json = serde_json::to_vec_pretty(&state).map_err(|e| RecordError::invalid(dir, e.to_string()))?;
+    write_atomically(&dir.join(STATE_FILE), &json)?;
+    // Older steps are superseded.
+    let keep = [weights_file(state.step), optimizer_file(state.step)];
+    if let Ok(entries) = fs::read_dir(dir) {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with("step-") && name.ends_with(".safetensors") && !keep.contains(&name) {
+                let _ = fs::remove_file(e.path());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A checkpoint read back.
+#[derive(Debug, Clone)]
+pub struct CheckpointFiles {
+    /// The run folder.
+    pub dir: PathBuf,
+    /// The state.
+    pub state: TrainState,
+    /// The weights.
+    pub weights: HashMap<String, Tensor>,
+}
+
+/// `path` is a run folder or its `checkpoint.json`: the folder.
+fn run_dir(path: &Path) -> PathBuf {
+    if path.is_dir() { path.to_path_buf() } else { path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf) }
+}
+
+/// Reads the state and weights of the checkpoint at `path` (a run folder
+/// or its `checkpoint.json`), checking the weights against the state's
+/// digest and network.
+pub fn read_checkpoint(path: &Path) -> Result<CheckpointFiles, RecordError> {
+    let dir = run_dir(path);
+    let state_path = dir.join(STATE_FILE);
+    if !state_path.exists() {
+        return Err(RecordError::invalid(
+            path,
+            format!("no {STATE_FILE} here: a checkpoint is a run folder written by `foldsformer train`"),
+        ));
+    }
+    let text = fs::read(&state_path).map_err(RecordError::io(&state_path))?;
+    let state: TrainState = serde_json::from_slice(&text).map_err(|e| {
+        RecordError::invalid(&state_path, format!("not a Foldsformer checkpoint state ({e}); was it written by `foldsformer train`?"))
+    })?;
+    let wpath = dir.join(weights_file(state.step));
+    let bytes = fs::read(&wpath).map_err(RecordError::io(&wpath))?;
+    if fnv1a(&[&bytes]) != state.weights_digest {
+        return Err(RecordError::invalid(
+            &wpath,
+            format!("does not match the digest in {STATE_FILE}: the file is damaged or from another run"),
+        ));
+    }
+    let origin = wpath.display().to_string();
+    let weights = from_safetensors(&bytes, &origin).map_err(|e| RecordError::invalid(&wpath, e.to_string()))?;
+    foldsformer_policy::train::checkpoint::check_weights(&state.network, &weights, &origin)
+        .map_err(|e| RecordError::invalid(&wpath, e.to_string()))?;
+    Ok(CheckpointFiles { dir, state, weights })
+}
+
+/// The optimiser moments of a checkpoint (for `--resume`).
+pub fn read_moments(ckpt: &CheckpointFiles) -> Result<HashMap<String, Tensor>, RecordError> {
+    let p = ckpt.dir.join(optimizer_file(ckpt.state.step));
+    let bytes = fs::read(&p).map_err(RecordError::io(&p))?;
+    from_safetensors(&bytes, &p.display().to_string()).map_err(|e| RecordError::invalid(&p, e.to_string()))
+}
+
+/// The network of a checkpoint, ready for inference.
+pub fn load_model(path: &Path) -> Result<(Foldsformer, CheckpointFiles), RecordError> {
+    let ckpt = read_checkpoint(path)?;
+    let model = model_from(&ckpt.state.network, &ckpt.weights, &path.display().to_string())
+        .map_err(|e| RecordError::invalid(path, e.to_string()))?;
+    Ok((model, ckpt))
+}
+
+/// Reads a training configuration file.
+pub fn read_train_config(path: &Path) -> Result<TrainConfig, RecordError> {
+    let text = fs::read_to_string(path).map_err(RecordError::io(path))?;
+    TrainConfig::from_toml(&text, &path.display().to_string()).map_err(|e| RecordError::invalid(path, e.to_string()))
+}
+
+/// The network a checkpoint holds.
+pub fn checkpoint_network(path: &Path) -> Result<FoldsformerConfig, RecordError> {
+    Ok(read_checkpoint(path)?.state.network)
+}
