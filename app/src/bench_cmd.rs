@@ -4,9 +4,11 @@ use std::time::Instant;
 
 use anyhow::{Result, bail};
 use candle_core::{DType, Device, Tensor};
-use candle_nn::{Optimizer, VarBuilder};
+use candle_nn::VarBuilder;
 use clap::Subcommand;
 use foldsformer_policy::init::{init_varmap, param_count};
+use foldsformer_policy::train::OptimizerConfig;
+use foldsformer_policy::train::adam::{Adam, bce_with_logits};
 use foldsformer_policy::{Foldsformer, FoldsformerConfig};
 use serde::Serialize;
 
@@ -15,7 +17,7 @@ pub enum BenchCommand {
     /// Times the forward pass (with and without attention capture) and one
     /// training step (forward, BCE on both heads, backward, Adam).
     Model {
-        /// paper or cpu.
+        /// paper, cpu, or a training configuration (TOML) whose [model] to time.
         #[arg(long, default_value = "cpu")]
         preset: String,
         /// Batch size of the training step (the forward passes use 1).
@@ -46,7 +48,10 @@ pub fn run(command: BenchCommand) -> Result<()> {
     let cfg = match preset.as_str() {
         "paper" => FoldsformerConfig::paper(),
         "cpu" => FoldsformerConfig::cpu(),
-        other => bail!("--preset {other:?}: use paper or cpu"),
+        path if std::path::Path::new(path).is_file() => {
+            foldsformer_record::checkpoint::read_train_config(std::path::Path::new(path))?.network()?
+        }
+        other => bail!("--preset {other:?}: use paper, cpu or the path of a training configuration"),
     };
     if runs < 5 {
         bail!("--runs must be at least 5 (got {runs})");
@@ -94,16 +99,20 @@ pub fn run(command: BenchCommand) -> Result<()> {
     }
     let xb = Tensor::rand(0f32, 1f32, (batch, cfg.frames, n, n), &dev)?;
     let target = Tensor::rand(0f32, 1f32, (batch, 1, n, n), &dev)?;
-    let mut opt = candle_nn::AdamW::new(
-        varmap.all_vars(),
-        candle_nn::ParamsAdamW { lr: 1e-4, weight_decay: 0.0, ..Default::default() },
-    )?;
+    // The trainer's own step: stable BCE on both heads, backward, Adam.
+    let vars = varmap
+        .data()
+        .lock()
+        .map_err(|_| anyhow::anyhow!("poisoned parameters"))?
+        .iter()
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    let mut opt = Adam::new(OptimizerConfig::default(), vars)?;
     let mut step = || -> Result<f64> {
         let t = Instant::now();
         let out = model.forward(&xb, false)?;
-        let loss = (candle_nn::loss::binary_cross_entropy_with_logit(&out.pick_logits, &target)?
-            + candle_nn::loss::binary_cross_entropy_with_logit(&out.place_logits, &target)?)?;
-        opt.backward_step(&loss)?;
+        let loss = (bce_with_logits(&out.pick_logits, &target)? + bce_with_logits(&out.place_logits, &target)?)?;
+        opt.update(&loss.backward()?)?;
         Ok(t.elapsed().as_secs_f64() * 1000.0)
     };
     step()?; // warm-up

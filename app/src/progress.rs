@@ -1,6 +1,8 @@
 //! Progress of long commands: a bar on a terminal, plain lines otherwise.
 
 use std::io::IsTerminal;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -9,6 +11,8 @@ pub struct Progress {
     bar: Option<ProgressBar>,
     what: &'static str,
     total: u64,
+    /// Without a terminal, a line at most every few seconds (and the last).
+    last_line: Mutex<Option<Instant>>,
 }
 
 impl Progress {
@@ -24,14 +28,23 @@ impl Progress {
             bar.set_message(what);
             bar
         });
-        Self { bar, what, total }
+        Self { bar, what, total, last_line: Mutex::new(None) }
     }
 
     /// One more item is done; `done` counts them.
     pub fn tick(&self, done: u64, detail: &str) {
         match &self.bar {
-            Some(bar) => bar.set_position(done),
-            None => eprintln!("{done} of {} {} done{detail}", self.total, self.what),
+            Some(bar) => {
+                bar.set_position(done);
+                bar.set_message(format!("{}{detail}", self.what));
+            }
+            None => {
+                let mut last = self.last_line.lock().unwrap_or_else(|e| e.into_inner());
+                if done >= self.total || last.is_none_or(|t| t.elapsed() >= Duration::from_secs(5)) {
+                    *last = Some(Instant::now());
+                    eprintln!("{done} of {} {} done{detail}", self.total, self.what);
+                }
+            }
         }
     }
 

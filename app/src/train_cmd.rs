@@ -115,13 +115,14 @@ pub fn run(args: TrainArgs) -> Result<()> {
     };
     let (train, val) = trainer.samples();
     eprintln!(
-        "training {:?} ({} px, {} parameters) on {} trajectories: {} training and {} validation samples; run folder {}",
+        "training {:?} ({} px, {} parameters) on {} trajectories: {} training and {} validation samples ({} left out: label out of view); run folder {}",
         net.variant,
         net.img_px,
         foldsformer_policy::init::param_count(&net),
         set.trajectories.len(),
         train.len(),
         val.len(),
+        trainer.samples_outside(),
         args.out.display()
     );
     let total_steps = (cfg.epochs * train.len().div_ceil(cfg.batch)) as u64;

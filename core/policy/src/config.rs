@@ -113,10 +113,10 @@ impl FoldsformerConfig {
     pub fn validate(&self) -> Result<(), PolicyError> {
         let bad =
             |field: &'static str, value: String, why: &str| Err(PolicyError::Config { field, value, why: why.into() });
-        if self.patch_px == 0 || self.img_px == 0 || self.img_px % self.patch_px != 0 {
+        if self.patch_px == 0 || self.img_px == 0 || !self.img_px.is_multiple_of(self.patch_px) {
             return bad("img_px", self.img_px.to_string(), "must be a positive multiple of patch_px");
         }
-        if self.heads == 0 || self.dim % self.heads != 0 {
+        if self.heads == 0 || !self.dim.is_multiple_of(self.heads) {
             return bad("heads", self.heads.to_string(), "must divide dim");
         }
         let min_frames = if self.variant == Variant::GoalConditioned { 2 } else { 3 };

@@ -44,7 +44,7 @@ impl Preprocess {
         if src_px == dst_px {
             return Ok(height);
         }
-        if src_px % dst_px == 0 {
+        if src_px.is_multiple_of(dst_px) {
             let k = src_px / dst_px;
             let mut out = vec![0.0; dst_px * dst_px];
             for v in 0..dst_px {
@@ -60,7 +60,7 @@ impl Preprocess {
             }
             return Ok(out);
         }
-        if dst_px % src_px == 0 {
+        if dst_px.is_multiple_of(src_px) {
             let k = dst_px / src_px;
             return Ok((0..dst_px * dst_px).map(|i| height[(i / dst_px / k) * src_px + (i % dst_px) / k]).collect());
         }

@@ -76,9 +76,8 @@ fn rectangles() -> TrainingSet {
 /// A 9-observation random trajectory of noise frames.
 fn random_trajectory(k: usize) -> TrainTrajectory {
     let frames = (0..9).map(|i| (0..N * N).map(|p| ((p * 31 + i * 17 + k * 7) % 97) as f32 / 97.0).collect()).collect();
-    let labels = (0..8)
-        .map(|i| Label { pick_px: [(4 + i + k) as f32, 20.0], place_px: [28.0, (8 + 2 * i) as f32] })
-        .collect();
+    let labels =
+        (0..8).map(|i| Label { pick_px: [(4 + i + k) as f32, 20.0], place_px: [28.0, (8 + 2 * i) as f32] }).collect();
     TrainTrajectory { name: format!("random-{k}"), frames, labels, subgoals: Subgoals::Windows }
 }
 
@@ -316,11 +315,14 @@ fn the_whole_networks_gradient_matches_finite_differences() {
             for (k, v) in src.iter() {
                 // Larger values than the 0.02 initialisation, so every path carries signal.
                 let t = (v.as_tensor().to_dtype(DType::F64).unwrap() * 20.0).unwrap();
-                let t = if k.ends_with("bias") || k.contains("norm") { (t.ones_like().unwrap() * 0.3).unwrap() } else { t };
+                let t =
+                    if k.ends_with("bias") || k.contains("norm") { (t.ones_like().unwrap() * 0.3).unwrap() } else { t };
                 dst.insert(k.clone(), Var::from_tensor(&t).unwrap());
             }
         }
-        let model = foldsformer_policy::Foldsformer::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F64, &Device::Cpu)).unwrap();
+        let model =
+            foldsformer_policy::Foldsformer::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F64, &Device::Cpu))
+                .unwrap();
         let x = Tensor::rand(0f64, 1f64, (2, cfg.frames, 32, 32), &Device::Cpu).unwrap();
         let target = Tensor::rand(0f64, 1f64, (2, 1, 32, 32), &Device::Cpu).unwrap();
         let loss = || {
@@ -348,7 +350,11 @@ fn the_whole_networks_gradient_matches_finite_differences() {
                 let fd = (at(h) - at(-h)) / (2.0 * h);
                 at(0.0);
                 let tol = 1e-6 + 1e-4 * fd.abs().max(g[k].abs());
-                assert!((fd - g[k]).abs() <= tol, "{variant:?} {name}[{k}]: backward {} vs finite difference {fd}", g[k]);
+                assert!(
+                    (fd - g[k]).abs() <= tol,
+                    "{variant:?} {name}[{k}]: backward {} vs finite difference {fd}",
+                    g[k]
+                );
             }
         }
     }

@@ -93,7 +93,10 @@ pub fn read_checkpoint(path: &Path) -> Result<CheckpointFiles, RecordError> {
     }
     let text = fs::read(&state_path).map_err(RecordError::io(&state_path))?;
     let state: TrainState = serde_json::from_slice(&text).map_err(|e| {
-        RecordError::invalid(&state_path, format!("not a Foldsformer checkpoint state ({e}); was it written by `foldsformer train`?"))
+        RecordError::invalid(
+            &state_path,
+            format!("not a Foldsformer checkpoint state ({e}); was it written by `foldsformer train`?"),
+        )
     })?;
     let wpath = dir.join(weights_file(state.step));
     let bytes = fs::read(&wpath).map_err(RecordError::io(&wpath))?;

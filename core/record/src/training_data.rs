@@ -43,7 +43,11 @@ pub fn episode_trajectory(ep: &EpisodeData, name: &str, img_px: usize) -> Result
 
 /// Every episode of the dataset folders `dirs`, at `img_px`; `on_read`
 /// hears of each one read (for progress).
-pub fn load_training_set(dirs: &[&Path], img_px: usize, on_read: &dyn Fn(usize, usize)) -> Result<TrainingSet, RecordError> {
+pub fn load_training_set(
+    dirs: &[&Path],
+    img_px: usize,
+    on_read: &dyn Fn(usize, usize),
+) -> Result<TrainingSet, RecordError> {
     let mut files = Vec::new();
     for dir in dirs {
         files.extend(dataset_episodes(dir)?);

@@ -30,7 +30,7 @@ impl Learned {
 /// A network-resolution map at `src` px, by repeating pixels (the network's
 /// sizes divide the camera's).
 fn to_image(map: &[f32], n: usize, src: usize) -> Vec<f32> {
-    if n == src || src % n != 0 {
+    if n == src || !src.is_multiple_of(n) {
         return map.to_vec();
     }
     let k = src / n;
@@ -62,8 +62,9 @@ impl Policy for Learned {
             demo.subgoals().map_err(|e| fail(e.to_string()))?.to_vec()
         };
         let src = ctx.observation.width_px as usize;
-        let out = infer(&self.model, ctx.observation.depth_m, &goals, ctx.observation.mask, src, self.capture_attention)
-            .map_err(|e| fail(e.to_string()))?;
+        let out =
+            infer(&self.model, ctx.observation.depth_m, &goals, ctx.observation.mask, src, self.capture_attention)
+                .map_err(|e| fail(e.to_string()))?;
         let n = out.heatmap_px;
         let mut attention = Vec::new();
         if let Some(blocks) = &out.attention {

@@ -75,9 +75,8 @@ impl Adam {
         for (k, (name, var)) in self.vars.iter().enumerate() {
             for (prefix, slot) in [("m", &mut self.m[k]), ("v", &mut self.v[k])] {
                 let key = format!("{prefix}.{name}");
-                let t = moments
-                    .get(&key)
-                    .ok_or_else(|| PolicyError::Input(format!("the optimiser state has no {key}")))?;
+                let t =
+                    moments.get(&key).ok_or_else(|| PolicyError::Input(format!("the optimiser state has no {key}")))?;
                 if t.dims() != var.as_tensor().dims() {
                     return Err(PolicyError::Input(format!(
                         "the optimiser state's {key} has shape {:?}, the parameter {:?}",
@@ -100,6 +99,12 @@ impl Adam {
 pub fn bce_with_logits(logits: &Tensor, target: &Tensor) -> Result<Tensor, PolicyError> {
     let relu = logits.relu().ctx("bce")?;
     let xz = (logits * target).ctx("bce")?;
-    let soft = logits.abs().and_then(|a| a.neg()).and_then(|a| a.exp()).and_then(|e| e + 1.0).and_then(|e| e.log()).ctx("bce")?;
+    let soft = logits
+        .abs()
+        .and_then(|a| a.neg())
+        .and_then(|a| a.exp())
+        .and_then(|e| e + 1.0)
+        .and_then(|e| e.log())
+        .ctx("bce")?;
     ((relu - xz).ctx("bce")? + soft).and_then(|l| l.mean_all()).ctx("bce")
 }

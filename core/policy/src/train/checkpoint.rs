@@ -127,7 +127,11 @@ pub fn varmap_tensors(varmap: &VarMap) -> Result<HashMap<String, Tensor>, Policy
 
 /// Checks that `weights` hold exactly the parameters of `cfg` with their
 /// shapes; the error names the first mismatch and says what it means.
-pub fn check_weights(cfg: &FoldsformerConfig, weights: &HashMap<String, Tensor>, origin: &str) -> Result<(), PolicyError> {
+pub fn check_weights(
+    cfg: &FoldsformerConfig,
+    weights: &HashMap<String, Tensor>,
+    origin: &str,
+) -> Result<(), PolicyError> {
     for (name, shape, _) in param_specs(cfg) {
         let t = weights.get(&name).ok_or_else(|| {
             PolicyError::Input(format!(
@@ -151,7 +155,11 @@ pub fn check_weights(cfg: &FoldsformerConfig, weights: &HashMap<String, Tensor>,
 }
 
 /// A VarMap holding `weights` (checked against `cfg`).
-pub fn varmap_from(cfg: &FoldsformerConfig, weights: &HashMap<String, Tensor>, origin: &str) -> Result<VarMap, PolicyError> {
+pub fn varmap_from(
+    cfg: &FoldsformerConfig,
+    weights: &HashMap<String, Tensor>,
+    origin: &str,
+) -> Result<VarMap, PolicyError> {
     check_weights(cfg, weights, origin)?;
     let varmap = VarMap::new();
     {
@@ -165,7 +173,12 @@ pub fn varmap_from(cfg: &FoldsformerConfig, weights: &HashMap<String, Tensor>, o
 }
 
 /// Overwrites the values of `varmap` with `weights` (checked against `cfg`).
-pub fn load_into(varmap: &VarMap, cfg: &FoldsformerConfig, weights: &HashMap<String, Tensor>, origin: &str) -> Result<(), PolicyError> {
+pub fn load_into(
+    varmap: &VarMap,
+    cfg: &FoldsformerConfig,
+    weights: &HashMap<String, Tensor>,
+    origin: &str,
+) -> Result<(), PolicyError> {
     check_weights(cfg, weights, origin)?;
     let data = varmap.data().lock().map_err(|_| PolicyError::Input("the parameter map is poisoned".into()))?;
     for (name, var) in data.iter() {
@@ -176,7 +189,11 @@ pub fn load_into(varmap: &VarMap, cfg: &FoldsformerConfig, weights: &HashMap<Str
 }
 
 /// A network built on `weights`, for inference.
-pub fn model_from(cfg: &FoldsformerConfig, weights: &HashMap<String, Tensor>, origin: &str) -> Result<Foldsformer, PolicyError> {
+pub fn model_from(
+    cfg: &FoldsformerConfig,
+    weights: &HashMap<String, Tensor>,
+    origin: &str,
+) -> Result<Foldsformer, PolicyError> {
     let varmap = varmap_from(cfg, weights, origin)?;
     Foldsformer::new(cfg, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu))
 }

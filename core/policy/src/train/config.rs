@@ -176,7 +176,13 @@ pub struct DataConfig {
 
 impl Default for DataConfig {
     fn default() -> Self {
-        Self { val_fraction: 0.1, sigma_px_at_224: 5.0, rotate_deg: 5, shift_px_at_224: 5, expert_demo: ExpertDemo::Same }
+        Self {
+            val_fraction: 0.1,
+            sigma_px_at_224: 5.0,
+            rotate_deg: 5,
+            shift_px_at_224: 5,
+            expert_demo: ExpertDemo::Same,
+        }
     }
 }
 
@@ -254,9 +260,8 @@ impl TrainConfig {
 
     /// Checks the fields.
     pub fn validate(&self) -> Result<(), PolicyError> {
-        let bad = |field: &'static str, value: String, why: &str| {
-            Err(PolicyError::Config { field, value, why: why.into() })
-        };
+        let bad =
+            |field: &'static str, value: String, why: &str| Err(PolicyError::Config { field, value, why: why.into() });
         self.model.resolve()?;
         if self.batch == 0 {
             return bad("batch", "0".into(), "at least 1 sample per step");
@@ -274,7 +279,7 @@ impl TrainConfig {
         if !(0.0..1.0).contains(&o.beta1) || !(0.0..1.0).contains(&o.beta2) {
             return bad("optimizer.beta1", format!("{} / {}", o.beta1, o.beta2), "beta1 and beta2 in [0, 1)");
         }
-        if !(o.eps > 0.0) {
+        if o.eps.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return bad("optimizer.eps", o.eps.to_string(), "positive, for example 1e-8");
         }
         let d = &self.data;

@@ -103,9 +103,8 @@ impl TrainingSet {
             if let Some(f) = t.frames.iter().find(|f| f.len() != n * n) {
                 return bad(format!("a frame of {} values, expected {n} x {n}", f.len()));
             }
-            let inside = |p: [f32; 2]| p.iter().all(|c| c.is_finite() && *c >= -0.5 && *c <= n as f32 - 0.5);
-            if let Some(l) = t.labels.iter().find(|l| !inside(l.pick_px) || !inside(l.place_px)) {
-                return bad(format!("a label outside the {n} px image: {l:?}"));
+            if let Some(l) = t.labels.iter().find(|l| l.pick_px.iter().chain(&l.place_px).any(|c| !c.is_finite())) {
+                return bad(format!("a label that is not a number: {l:?}"));
             }
             match &t.subgoals {
                 Subgoals::Windows if t.frames.len() < SUBGOALS => {
@@ -126,10 +125,32 @@ fn pattern_steps(frames: &[usize; SUBGOALS]) -> usize {
     frames.iter().copied().max().unwrap_or(0)
 }
 
-/// Every sample of the trajectories `ids`. For `ExpertDemo::Other` the
+impl Label {
+    /// Whether both pixels lie in an `n` px image (random actions can
+    /// place the cloth partly out of view; such labels cannot be targets).
+    pub fn inside(&self, n: usize) -> bool {
+        let ok = |c: f32| (-0.5..=n as f32 - 0.5).contains(&c);
+        self.pick_px.iter().chain(&self.place_px).all(|c| ok(*c))
+    }
+}
+
+/// Every sample of the trajectories `ids` whose label lies in the image
+/// (the others are left out: `count_outside` counts them). For `ExpertDemo::Other` the
 /// sub-goal trajectory is drawn, per sample, among the other trajectories
 /// of `ids` in the same group with at least as many observations (seeded).
 pub fn cut_samples(set: &TrainingSet, ids: &[u32], demo: ExpertDemo, seed: u64) -> Vec<Sample> {
+    let mut out = all_samples(set, ids, demo, seed);
+    out.retain(|s| set.trajectories[s.traj as usize].labels[s.action as usize].inside(set.img_px));
+    out
+}
+
+/// Samples of `ids` left out because their label lies outside the image.
+pub fn count_outside(set: &TrainingSet, ids: &[u32], demo: ExpertDemo, seed: u64) -> usize {
+    let all = all_samples(set, ids, demo, seed);
+    all.iter().filter(|s| !set.trajectories[s.traj as usize].labels[s.action as usize].inside(set.img_px)).count()
+}
+
+fn all_samples(set: &TrainingSet, ids: &[u32], demo: ExpertDemo, seed: u64) -> Vec<Sample> {
     let mut out = Vec::new();
     for &id in ids {
         let t = &set.trajectories[id as usize];
@@ -183,7 +204,7 @@ pub fn cut_samples(set: &TrainingSet, ids: &[u32], demo: ExpertDemo, seed: u64) 
 /// positive and there are 2 or more) go to validation. Both lists sorted.
 pub fn split_by_trajectory(n: usize, val_fraction: f64, seed: u64) -> (Vec<u32>, Vec<u32>) {
     let mut ids: Vec<u32> = (0..n as u32).collect();
-    let mut rng: ChaCha8Rng = stream(seed, &[0x5350_4c49_54]);
+    let mut rng: ChaCha8Rng = stream(seed, &[0x0053_504c_4954]);
     ids.shuffle(&mut rng);
     let mut n_val = (val_fraction * n as f64).round() as usize;
     if val_fraction > 0.0 && n >= 2 {

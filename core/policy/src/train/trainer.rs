@@ -24,7 +24,7 @@ use crate::train::rng::stream;
 use crate::train::samples::{SUBGOALS, Sample, TrainingSet, cut_samples, split_by_trajectory};
 
 /// Stream tags.
-const ORDER: u64 = 0x4f52_4445_52;
+const ORDER: u64 = 0x004f_5244_4552;
 const AUGMENT: u64 = 0x4155_474d;
 
 /// One step, for progress displays.
@@ -228,6 +228,12 @@ impl<'a> Trainer<'a> {
         &self.model
     }
 
+    /// Samples left out because their label lies outside the image.
+    pub fn samples_outside(&self) -> usize {
+        let all: Vec<u32> = (0..self.set.trajectories.len() as u32).collect();
+        crate::train::samples::count_outside(self.set, &all, self.state.config.data.expert_demo, self.state.config.seed)
+    }
+
     /// Training and validation samples.
     pub fn samples(&self) -> (&[Sample], &[Sample]) {
         (&self.train, &self.val)
@@ -360,7 +366,9 @@ impl<'a> Trainer<'a> {
                     samples_per_s: samples.len() as f64 / secs.max(1e-9),
                 });
                 let stop = hooks.stop();
-                if self.state.batch_in_epoch < batches && (stop || self.state.step % cfg.checkpoint_every as u64 == 0) {
+                if self.state.batch_in_epoch < batches
+                    && (stop || self.state.step.is_multiple_of(cfg.checkpoint_every as u64))
+                {
                     hooks.save(self)?;
                 }
                 if stop && self.state.batch_in_epoch < batches {

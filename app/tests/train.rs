@@ -1,0 +1,186 @@
+//! `foldsformer train` end to end on a tiny dataset: the run folder, a
+//! resume that continues exactly, Ctrl-C leaving a checkpoint that resumes,
+//! refusals, and `eval --policy RUN` using the checkpoint.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn foldsformer(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_foldsformer")).args(args).output().unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("foldsformer-train-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A tiny network at 56 px (7 x 7 tokens of 8 px).
+fn config(dir: &Path, name: &str, epochs: usize) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(
+        &p,
+        format!(
+            "seed = 3\nepochs = {epochs}\nbatch = 4\nthreads = 1\ncheckpoint_every = 2\n\n[model]\npreset = \"cpu\"\n\
+             img_px = 56\npatch_px = 8\ndim = 16\nheads = 2\nblocks = 1\nmlp_hidden = 32\ndecoder_channels = [8, 8, 8]\n\n\
+             [data]\nval_fraction = 0.25\n"
+        ),
+    )
+    .unwrap();
+    p
+}
+
+/// 4 random trajectories of 4 actions on small cloths: 4 samples each.
+fn dataset(dir: &Path) -> PathBuf {
+    let data = dir.join("data");
+    let o = foldsformer(&[
+        "datagen",
+        "random",
+        "--configs",
+        "4",
+        "--horizon",
+        "4",
+        "--seed",
+        "5",
+        "--min-side",
+        "14",
+        "--max-side",
+        "18",
+        "--out",
+        data.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    data
+}
+
+fn state(run: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(run.join("checkpoint.json")).unwrap()).unwrap()
+}
+
+fn losses(run: &Path) -> Vec<f64> {
+    state(run)["history"].as_array().unwrap().iter().map(|r| r["loss"].as_f64().unwrap()).collect()
+}
+
+fn train(cfg: &Path, data: &Path, run: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "train",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--data",
+        data.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    foldsformer(&args)
+}
+
+#[test]
+fn train_resume_interrupt_and_evaluate() {
+    let dir = tmp("all");
+    let data = dataset(&dir);
+    let (two, one) = (config(&dir, "two.toml", 2), config(&dir, "one.toml", 1));
+
+    // Two epochs straight through: 3 training trajectories x 4 samples / batch 4 = 3 steps an epoch.
+    let whole = dir.join("whole");
+    let o = train(&two, &data, &whole, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = state(&whole);
+    assert_eq!((s["step"].as_u64(), s["complete"].as_bool()), (Some(6), Some(true)));
+    assert!(whole.join("train.toml").exists() && whole.join("step-00000006.weights.safetensors").exists());
+    assert_eq!(s["epochs"].as_array().unwrap().len(), 2);
+    assert!(s["epochs"][1]["val_loss"].as_f64().is_some(), "validation loss each epoch");
+
+    // One epoch, then --resume with two: the same losses and weights.
+    let resumed = dir.join("resumed");
+    assert!(train(&one, &data, &resumed, &[]).status.success());
+    let o = train(&two, &data, &resumed, &["--resume"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(losses(&resumed), losses(&whole), "a resumed run continues exactly");
+    assert_eq!(
+        std::fs::read(resumed.join("step-00000006.weights.safetensors")).unwrap(),
+        std::fs::read(whole.join("step-00000006.weights.safetensors")).unwrap()
+    );
+
+    // Refusals: an existing run without --resume, --resume of nothing, other data.
+    let o = train(&two, &data, &whole, &[]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    let o = train(&two, &data, &dir.join("nothing"), &["--resume"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("holds no checkpoint"));
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "epochs = 2\nlearning_rate = 3\n").unwrap();
+    let o = train(&bad, &data, &dir.join("bad"), &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("bad.toml") && err.contains("learning_rate"), "{err}");
+
+    // Ctrl-C: a checkpoint that --resume finishes.
+    let long = config(&dir, "long.toml", 400);
+    let run = dir.join("interrupted");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+        .args([
+            "train",
+            "--config",
+            long.to_str().unwrap(),
+            "--data",
+            data.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+        ])
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !(run.join("checkpoint.json").exists() && state(&run)["step"].as_u64().unwrap_or(0) >= 2) {
+        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint after 2 minutes");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "an interrupted run exits 130");
+    let s = state(&run);
+    assert_eq!(s["complete"].as_bool(), Some(false));
+    let stopped_at = s["step"].as_u64().unwrap();
+    assert!(stopped_at < 1200, "it stopped early");
+    // Epochs may change on --resume: two epochs end the interrupted run.
+    let o = train(&two, &data, &run, &["--resume"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = state(&run);
+    assert_eq!(s["complete"].as_bool(), Some(true));
+    assert!(s["step"].as_u64().unwrap() >= stopped_at);
+
+    // eval --policy with the run folder: the checkpoint's network folds the cloth.
+    let configs = dir.join("configs.json");
+    std::fs::write(&configs, r#"[{"cloth": {"kind": "square", "n": 30}, "rotate_deg": 10}]"#).unwrap();
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../demos/double-triangle");
+    let report = dir.join("report.json");
+    let eval = |policy: &Path| {
+        foldsformer(&[
+            "eval",
+            "--task",
+            "double-triangle",
+            "--policy",
+            policy.to_str().unwrap(),
+            "--demo",
+            demo.to_str().unwrap(),
+            "--configs",
+            configs.to_str().unwrap(),
+            "--out",
+            report.to_str().unwrap(),
+        ])
+    };
+    let o = eval(&whole);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert!(r["policy"].as_str().unwrap().starts_with("foldsformer:"), "{}", r["policy"]);
+    assert!(r["mean_mm"].as_f64().unwrap().is_finite());
+
+    // A damaged weights file: one clear error naming it.
+    std::fs::write(whole.join("step-00000006.weights.safetensors"), b"not safetensors").unwrap();
+    let o = eval(&whole);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("step-00000006.weights.safetensors") && !err.contains("panicked"),
+        "{err}"
+    );
+}
