@@ -89,6 +89,28 @@ impl Episode {
     }
 }
 
+/// Watches an episode as it runs: an archive, a live stream.
+pub trait EpisodeObserver {
+    /// Before the first step: the start state and its view.
+    fn start(&mut self, _sim: &Sim, _frame: &Frame) -> Result<(), String> {
+        Ok(())
+    }
+    /// After each step: what happened, the state and the new view.
+    fn step(&mut self, _step: usize, _record: &StepRecord, _sim: &Sim, _frame: &Frame) -> Result<(), String> {
+        Ok(())
+    }
+    /// Asked before each step: stop here (the completed steps stand)?
+    fn stop(&mut self) -> bool {
+        false
+    }
+}
+
+/// Watches nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoObserver;
+
+impl EpisodeObserver for NoObserver {}
+
 /// Runs `policy` on `config` for the task's step count.
 pub fn run_episode(
     task: Task,
@@ -96,6 +118,20 @@ pub fn run_episode(
     policy: &mut dyn Policy,
     demonstration: &Demonstration,
     setup: &Setup,
+) -> Result<Episode, LabError> {
+    run_episode_observed(task, config, policy, demonstration, setup, &mut NoObserver)
+}
+
+/// `run_episode`, telling `observer` about every step as it happens. An
+/// observer's error ends the episode with `LabError::Observer`; its `stop`
+/// with `LabError::Interrupted`.
+pub fn run_episode_observed(
+    task: Task,
+    config: &EpisodeConfig,
+    policy: &mut dyn Policy,
+    demonstration: &Demonstration,
+    setup: &Setup,
+    observer: &mut dyn EpisodeObserver,
 ) -> Result<Episode, LabError> {
     if demonstration.task != task {
         return Err(LabError::Demonstration(format!("it shows {}, not {task}", demonstration.task)));
@@ -109,9 +145,13 @@ pub fn run_episode(
     let mut sim = Sim::new(setup.sim.clone(), &config.cloth)?;
     let mut renderer = Renderer::new(setup.camera);
     let mut frame = renderer.render(sim.cloth());
+    observer.start(&sim, &frame).map_err(LabError::Observer)?;
     policy.begin_episode(task, config.seed);
     let mut steps = Vec::with_capacity(task.steps());
     for step in 0..task.steps() {
+        if observer.stop() {
+            return Err(LabError::Interrupted { steps: step });
+        }
         let decision = {
             let ctx = StepContext {
                 step,
@@ -151,6 +191,9 @@ pub fn run_episode(
             positions_after: sim.cloth().positions.clone(),
             diagnostics: decision.diagnostics,
         });
+        if let Some(last) = steps.last() {
+            observer.step(step, last, &sim, &frame).map_err(LabError::Observer)?;
+        }
     }
     Ok(Episode { task, config: config.clone(), policy: policy.name(), steps, final_frame: frame })
 }

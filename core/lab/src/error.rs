@@ -22,6 +22,15 @@ pub enum LabError {
     /// A demonstration does not fit the task or the camera.
     #[error("demonstration: {0}")]
     Demonstration(String),
+    /// Whoever watched an episode (an archive, a stream) failed.
+    #[error("{0}")]
+    Observer(String),
+    /// The run was interrupted (Ctrl-C) after the completed steps.
+    #[error("interrupted after {steps} steps")]
+    Interrupted {
+        /// Steps completed.
+        steps: usize,
+    },
     /// An evaluation configuration is unusable.
     #[error("configuration {index}: {why}")]
     Config {

@@ -25,7 +25,10 @@ pub mod policy;
 pub mod symmetry;
 
 pub use demonstration::{DemoAction, Demonstration};
-pub use episode::{Episode, EpisodeConfig, Setup, StepMetrics, StepRecord, expert_final, run_episode};
+pub use episode::{
+    Episode, EpisodeConfig, EpisodeObserver, NoObserver, Setup, StepMetrics, StepRecord, expert_final, run_episode,
+    run_episode_observed,
+};
 pub use error::LabError;
 pub use eval::{CaseResult, EvalCase, Report, check_cases, evaluate, paper_cases};
 pub use policy::{Decision, Diagnostics, NamedMap, Observation, Policy, StepContext};

@@ -2,6 +2,7 @@
 //! image files. The MCAP archives and Rerun streams of the recording issue
 //! will live here too.
 
+pub mod archive;
 pub mod checkpoint;
 pub mod dataset;
 pub mod demo;

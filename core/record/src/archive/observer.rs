@@ -1,0 +1,61 @@
+//! An `EpisodeObserver` that archives the episode as it runs.
+
+use std::path::{Path, PathBuf};
+
+use foldsformer_lab::{EpisodeObserver, StepRecord};
+use foldsformer_sim::{Camera, Frame, Sim};
+
+use super::write::{ActionRecord, EpisodeArchive, RunInfo};
+use crate::error::RecordError;
+
+/// Archives every step into one MCAP file.
+#[derive(Debug)]
+pub struct ArchiveObserver {
+    archive: Option<EpisodeArchive>,
+    path: PathBuf,
+    run: RunInfo,
+    camera: Camera,
+    last_t: f64,
+}
+
+impl ArchiveObserver {
+    /// Will write `path` (as `path.part` until `finish`).
+    pub fn new(path: &Path, run: RunInfo, camera: Camera) -> Self {
+        Self { archive: None, path: path.to_path_buf(), run, camera, last_t: 0.0 }
+    }
+
+    /// Closes the archive with the steps completed so far (also after an
+    /// error or an interruption): the file then reads as a whole archive.
+    pub fn finish(self) -> Result<Option<PathBuf>, RecordError> {
+        self.archive.map(EpisodeArchive::finish).transpose()
+    }
+}
+
+impl EpisodeObserver for ArchiveObserver {
+    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), String> {
+        let mut a = EpisodeArchive::create(&self.path, &self.run, &self.camera).map_err(|e| e.to_string())?;
+        self.last_t = sim.time_s();
+        a.observation(0, self.last_t, frame, &sim.cloth().positions).map_err(|e| e.to_string())?;
+        self.archive = Some(a);
+        Ok(())
+    }
+
+    fn step(&mut self, step: usize, r: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), String> {
+        let Some(a) = self.archive.as_mut() else { return Err("the archive was not started".into()) };
+        let action =
+            ActionRecord { step, pick_px: r.pick_px, place_px: r.place_px, action: r.action, grasped: r.grasped };
+        let d = &r.diagnostics;
+        let attention: Vec<(String, u32, Vec<f32>)> =
+            d.attention.iter().map(|m| (m.name.clone(), m.width, m.values.clone())).collect();
+        a.action(self.last_t, &action, [d.pick_heatmap.as_deref(), d.place_heatmap.as_deref()], &attention)
+            .map_err(|e| e.to_string())?;
+        self.last_t = sim.time_s();
+        a.observation(step + 1, self.last_t, frame, &sim.cloth().positions).map_err(|e| e.to_string())?;
+        let mut metrics = serde_json::to_value(r.metrics).map_err(|e| e.to_string())?;
+        if let Some(m) = metrics.as_object_mut() {
+            m.insert("frames".into(), r.frames.into());
+            m.insert("policy_ms".into(), d.policy_ms.into());
+        }
+        a.end_step(step, self.last_t, metrics).map_err(|e| e.to_string())
+    }
+}

@@ -1,0 +1,315 @@
+//! Writing an episode archive, step by step.
+
+use std::collections::BTreeMap;
+use std::fs::{self, File};
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use foldsformer_sim::{Camera, Frame, PickPlace};
+use foxglove::Encode;
+use foxglove::messages::packed_element_field::NumericType;
+use foxglove::messages::{CameraCalibration, PackedElementField, PointCloud, RawImage, Timestamp};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use super::{RUN_METADATA, topics};
+use crate::error::RecordError;
+
+/// The run an episode belongs to, stored as MCAP metadata (every value a string).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunInfo {
+    /// What made it: `eval`, `demo`, `datagen`, `run`, `sim-fold`.
+    pub command: String,
+    /// The task, if any.
+    pub task: Option<String>,
+    /// The cloth (its JSON).
+    pub cloth: String,
+    /// The episode's seed.
+    pub seed: u64,
+    /// The policy's name.
+    pub policy: String,
+    /// The checkpoint's weights digest, for learned policies.
+    pub checkpoint: Option<String>,
+    /// This program's version.
+    pub program_version: String,
+    /// Anything else (the simulator and picker settings as JSON, ...).
+    pub extra: BTreeMap<String, String>,
+}
+
+impl RunInfo {
+    /// As a string map.
+    pub fn to_map(&self) -> BTreeMap<String, String> {
+        let mut m = self.extra.clone();
+        m.insert("command".into(), self.command.clone());
+        if let Some(t) = &self.task {
+            m.insert("task".into(), t.clone());
+        }
+        m.insert("cloth".into(), self.cloth.clone());
+        m.insert("seed".into(), self.seed.to_string());
+        m.insert("policy".into(), self.policy.clone());
+        if let Some(c) = &self.checkpoint {
+            m.insert("checkpoint".into(), c.clone());
+        }
+        m.insert("program_version".into(), self.program_version.clone());
+        m
+    }
+
+    /// From a string map (unknown keys go to `extra`).
+    pub fn from_map(mut m: BTreeMap<String, String>) -> Self {
+        let mut take = |k: &str| m.remove(k);
+        Self {
+            command: take("command").unwrap_or_default(),
+            task: take("task"),
+            cloth: take("cloth").unwrap_or_default(),
+            seed: take("seed").and_then(|s| s.parse().ok()).unwrap_or(0),
+            policy: take("policy").unwrap_or_default(),
+            checkpoint: take("checkpoint"),
+            program_version: take("program_version").unwrap_or_default(),
+            extra: m,
+        }
+    }
+}
+
+/// One action, as the `/actions` channel stores it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ActionRecord {
+    /// The step (0-based).
+    pub step: usize,
+    /// Pick pixel (column, row) in the observation.
+    pub pick_px: [f32; 2],
+    /// Place pixel.
+    pub place_px: [f32; 2],
+    /// The executed action on the table (m).
+    pub action: PickPlace,
+    /// The grasped particle; `None` for a miss.
+    pub grasped: Option<usize>,
+}
+
+const ACTION_SCHEMA: &str = r#"{"title":"foldsformer.Action","type":"object","properties":{"step":{"type":"integer"},"pick_px":{"type":"array","items":{"type":"number"},"description":"pick pixel (column, row)"},"place_px":{"type":"array","items":{"type":"number"}},"action":{"type":"object","description":"pick and place points on the table (m)"},"grasped":{"type":["integer","null"],"description":"grasped particle index; null for a miss"}},"required":["step","pick_px","place_px","action"]}"#;
+const METRICS_SCHEMA: &str = r#"{"title":"foldsformer.StepMetrics","type":"object","properties":{"step":{"type":"integer"},"metrics":{"type":"object","description":"per-step measures: mask_area_px, max_height_m, settled, and any the command adds (mean_mm, ...)"}},"required":["step","metrics"]}"#;
+
+/// An archive being written (to `NAME.part`, renamed on `finish`).
+pub struct EpisodeArchive {
+    writer: mcap::Writer<BufWriter<File>>,
+    path: PathBuf,
+    part: PathBuf,
+    channels: BTreeMap<&'static str, u16>,
+    seq: u32,
+    width_px: u32,
+    steps: usize,
+}
+
+impl std::fmt::Debug for EpisodeArchive {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EpisodeArchive").field("path", &self.path).field("steps", &self.steps).finish_non_exhaustive()
+    }
+}
+
+fn stamp(t_ns: u64) -> Option<Timestamp> {
+    Some(Timestamp::new((t_ns / 1_000_000_000) as u32, (t_ns % 1_000_000_000) as u32))
+}
+
+impl EpisodeArchive {
+    /// Starts the archive `path` with the run's metadata and the camera.
+    pub fn create(path: &Path, run: &RunInfo, camera: &Camera) -> Result<Self, RecordError> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            fs::create_dir_all(dir).map_err(RecordError::io(dir))?;
+        }
+        let part = path.with_extension("mcap.part");
+        let file = File::create(&part).map_err(RecordError::io(&part))?;
+        let mcap_err = |e: mcap::McapError| RecordError::invalid(&part, format!("cannot write MCAP: {e}"));
+        let mut writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("")
+            .library(format!("foldsformer {}", env!("CARGO_PKG_VERSION")))
+            .chunk_size(None)
+            .create(BufWriter::new(file))
+            .map_err(mcap_err)?;
+        writer
+            .write_metadata(&mcap::records::Metadata { name: RUN_METADATA.into(), metadata: run.to_map() })
+            .map_err(mcap_err)?;
+        let mut channels = BTreeMap::new();
+        let mut add_proto = |writer: &mut mcap::Writer<BufWriter<File>>,
+                             topic: &'static str,
+                             schema: Option<foxglove::Schema>|
+         -> Result<(), RecordError> {
+            let schema = schema.ok_or_else(|| RecordError::invalid(&part, "a Foxglove schema is missing"))?;
+            let sid = writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(mcap_err)?;
+            let cid = writer.add_channel(sid, topic, "protobuf", &BTreeMap::new()).map_err(mcap_err)?;
+            channels.insert(topic, cid);
+            Ok(())
+        };
+        add_proto(&mut writer, topics::CALIBRATION, CameraCalibration::get_schema())?;
+        for t in
+            [topics::DEPTH, topics::MASK, topics::RGB, topics::PICK_HEATMAP, topics::PLACE_HEATMAP, topics::ATTENTION]
+        {
+            add_proto(&mut writer, t, RawImage::get_schema())?;
+        }
+        add_proto(&mut writer, topics::PARTICLES, PointCloud::get_schema())?;
+        for (topic, name, schema) in [
+            (topics::ACTIONS, "foldsformer.Action", ACTION_SCHEMA),
+            (topics::METRICS, "foldsformer.StepMetrics", METRICS_SCHEMA),
+        ] {
+            let sid = writer.add_schema(name, "jsonschema", schema.as_bytes()).map_err(mcap_err)?;
+            let cid = writer.add_channel(sid, topic, "json", &BTreeMap::new()).map_err(mcap_err)?;
+            channels.insert(topic, cid);
+        }
+        let mut a =
+            Self { writer, path: path.to_path_buf(), part, channels, seq: 0, width_px: camera.width_px, steps: 0 };
+        let (f, c) = (f64::from(camera.focal_px()), f64::from(camera.center_px()));
+        let calib = CameraCalibration {
+            timestamp: stamp(0),
+            frame_id: "camera".into(),
+            width: camera.width_px,
+            height: camera.width_px,
+            distortion_model: String::new(),
+            d: vec![],
+            k: vec![f, 0.0, c, 0.0, f, c, 0.0, 0.0, 1.0],
+            r: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            p: vec![f, 0.0, c, 0.0, 0.0, f, c, 0.0, 0.0, 0.0, 1.0, 0.0],
+        };
+        a.proto(topics::CALIBRATION, 0, &calib)?;
+        Ok(a)
+    }
+
+    fn raw(&mut self, topic: &'static str, t_ns: u64, data: &[u8]) -> Result<(), RecordError> {
+        let channel_id = self.channels[topic];
+        self.seq += 1;
+        let header =
+            mcap::records::MessageHeader { channel_id, sequence: self.seq, log_time: t_ns, publish_time: t_ns };
+        self.writer
+            .write_to_known_channel(&header, data)
+            .map_err(|e| RecordError::invalid(&self.part, format!("cannot write MCAP: {e}")))
+    }
+
+    fn proto<M: Encode>(&mut self, topic: &'static str, t_ns: u64, msg: &M) -> Result<(), RecordError> {
+        let mut buf = Vec::with_capacity(msg.encoded_len().unwrap_or(1024));
+        msg.encode(&mut buf).map_err(|e| RecordError::invalid(&self.part, format!("cannot encode {topic}: {e}")))?;
+        self.raw(topic, t_ns, &buf)
+    }
+
+    fn image(
+        &mut self,
+        topic: &'static str,
+        t_ns: u64,
+        frame_id: &str,
+        w: u32,
+        encoding: &str,
+        bpp: u32,
+        data: Vec<u8>,
+    ) -> Result<(), RecordError> {
+        let img = RawImage {
+            timestamp: stamp(t_ns),
+            frame_id: frame_id.into(),
+            width: w,
+            height: data.len() as u32 / (w * bpp).max(1),
+            encoding: encoding.into(),
+            step: w * bpp,
+            data: data.into(),
+        };
+        self.proto(topic, t_ns, &img)
+    }
+
+    /// Observation `k` (the view before action `k`) at simulated time `t_s`.
+    pub fn observation(
+        &mut self,
+        k: usize,
+        t_s: f64,
+        frame: &Frame,
+        positions: &[Vector3<f32>],
+    ) -> Result<(), RecordError> {
+        let t = (t_s.max(0.0) * 1e9).round() as u64;
+        let w = frame.width_px;
+        let id = format!("observation {k}");
+        self.image(topics::DEPTH, t, &id, w, "32FC1", 4, frame.depth_m.iter().flat_map(|d| d.to_le_bytes()).collect())?;
+        self.image(topics::MASK, t, &id, w, "mono8", 1, frame.mask.iter().map(|&m| if m { 255 } else { 0 }).collect())?;
+        self.image(topics::RGB, t, &id, w, "rgb8", 3, frame.rgb.clone())?;
+        let field = |name: &str, offset: u32| PackedElementField {
+            name: name.into(),
+            offset,
+            r#type: NumericType::Float32 as i32,
+        };
+        let cloud = PointCloud {
+            timestamp: stamp(t),
+            frame_id: "world".into(),
+            pose: None,
+            point_stride: 12,
+            fields: vec![field("x", 0), field("y", 4), field("z", 8)],
+            data: positions.iter().flat_map(|p| [p.x, p.y, p.z]).flat_map(f32::to_le_bytes).collect::<Vec<u8>>().into(),
+        };
+        self.proto(topics::PARTICLES, t, &cloud)
+    }
+
+    /// Action `a.step`, chosen at simulated time `t_s`, with the policy's
+    /// heatmaps (image-sized probabilities) and attention maps.
+    pub fn action(
+        &mut self,
+        t_s: f64,
+        a: &ActionRecord,
+        heatmaps: [Option<&[f32]>; 2],
+        attention: &[(String, u32, Vec<f32>)],
+    ) -> Result<(), RecordError> {
+        let t = (t_s.max(0.0) * 1e9).round() as u64;
+        let json = serde_json::to_vec(a).map_err(|e| RecordError::invalid(&self.part, e.to_string()))?;
+        self.raw(topics::ACTIONS, t, &json)?;
+        let w = self.width_px;
+        for (topic, map) in [(topics::PICK_HEATMAP, heatmaps[0]), (topics::PLACE_HEATMAP, heatmaps[1])] {
+            if let Some(map) = map {
+                let side = (map.len() as f64).sqrt().round() as u32;
+                let bytes = map.iter().map(|p| (p.clamp(0.0, 1.0) * 255.0).round() as u8).collect();
+                self.image(
+                    topic,
+                    t,
+                    &format!("step {}", a.step),
+                    if side * side == map.len() as u32 { side } else { w },
+                    "mono8",
+                    1,
+                    bytes,
+                )?;
+            }
+        }
+        for (name, width, values) in attention {
+            self.image(
+                topics::ATTENTION,
+                t,
+                name,
+                *width,
+                "32FC1",
+                4,
+                values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Ends step `step` with its metrics (any JSON object), at simulated
+    /// time `t_s`, and closes the chunk: the step is now readable even if
+    /// the program dies.
+    pub fn end_step(&mut self, step: usize, t_s: f64, metrics: serde_json::Value) -> Result<(), RecordError> {
+        let t = (t_s.max(0.0) * 1e9).round() as u64;
+        let json = serde_json::to_vec(&serde_json::json!({ "step": step, "metrics": metrics }))
+            .map_err(|e| RecordError::invalid(&self.part, e.to_string()))?;
+        self.raw(topics::METRICS, t, &json)?;
+        self.writer.flush().map_err(|e| RecordError::invalid(&self.part, format!("cannot write MCAP: {e}")))?;
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// Completed steps.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// Writes the summary and footer and gives the file its name.
+    pub fn finish(mut self) -> Result<PathBuf, RecordError> {
+        self.writer.finish().map_err(|e| RecordError::invalid(&self.part, format!("cannot finish MCAP: {e}")))?;
+        let inner = self.writer.into_inner();
+        inner
+            .into_inner()
+            .map_err(|e| RecordError::Io { path: self.part.clone(), source: e.into_error() })?
+            .sync_all()
+            .map_err(RecordError::io(&self.part))?;
+        fs::rename(&self.part, &self.path).map_err(RecordError::io(&self.path))?;
+        Ok(self.path)
+    }
+}

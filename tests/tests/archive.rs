@@ -1,0 +1,183 @@
+//! Episode archives (MCAP): lossless round trip, a readable prefix from a
+//! file cut anywhere, the size of a 5-step episode, and Python's own MCAP
+//! reader decoding every channel.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Arc;
+
+use candle_core::{DType, Device};
+use candle_nn::VarBuilder;
+use foldsformer_lab::policies::Oracle;
+use foldsformer_lab::{Demonstration, EpisodeConfig, Setup, run_episode_observed};
+use foldsformer_policy::{Foldsformer, FoldsformerConfig, infer};
+use foldsformer_record::archive::{ActionRecord, ArchiveObserver, EpisodeArchive, RunInfo, read_archive};
+use foldsformer_sim::{ClothSpec, PickPlace, Renderer, Sim, Task, pick_and_place};
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("foldsformer-archive-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run_info(task: Task) -> RunInfo {
+    RunInfo {
+        command: "test".into(),
+        task: Some(task.name().into()),
+        cloth: "square:30".into(),
+        seed: 4,
+        policy: "oracle".into(),
+        checkpoint: None,
+        program_version: env!("CARGO_PKG_VERSION").into(),
+        extra: Default::default(),
+    }
+}
+
+/// An oracle episode of all-corners-inward archived as it runs.
+fn archived_episode(dir: &Path) -> (PathBuf, foldsformer_lab::Episode) {
+    let setup = Setup::default();
+    let task = Task::AllCornersInward;
+    let demo = Demonstration::record(task, &ClothSpec::square(30), &setup.sim, &setup.pick, setup.camera).unwrap();
+    let config = EpisodeConfig { cloth: ClothSpec { rotate_deg: 20.0, ..ClothSpec::square(30) }, seed: 4 };
+    let path = dir.join("episode.mcap");
+    let mut obs = ArchiveObserver::new(&path, run_info(task), setup.camera);
+    let ep = run_episode_observed(task, &config, &mut Oracle::default(), &demo, &setup, &mut obs).unwrap();
+    assert!(!path.exists(), "the archive keeps its .part name until it is finished");
+    assert_eq!(obs.finish().unwrap().as_deref(), Some(path.as_path()));
+    (path, ep)
+}
+
+#[test]
+fn the_round_trip_is_lossless() {
+    let dir = tmp("roundtrip");
+    let (path, ep) = archived_episode(&dir);
+    let a = read_archive(&path).unwrap();
+    assert_eq!(a.truncated, None);
+    assert_eq!(a.run, run_info(Task::AllCornersInward));
+    assert_eq!(a.actions.len(), 4);
+    assert_eq!(a.observations.len(), 5);
+    let start = Sim::new(Setup::default().sim, &ep.config.cloth).unwrap();
+    assert_eq!(a.observations[0].positions, start.cloth().positions, "start state bit for bit");
+    for (k, step) in ep.steps.iter().enumerate() {
+        assert_eq!(a.observations[k].depth_m, step.observation_depth_m, "depth {k} bit for bit");
+        assert_eq!(a.observations[k + 1].positions, step.positions_after, "particles {} bit for bit", k + 1);
+        assert_eq!(
+            a.actions[k],
+            ActionRecord {
+                step: k,
+                pick_px: step.pick_px,
+                place_px: step.place_px,
+                action: step.action,
+                grasped: step.grasped
+            }
+        );
+        assert_eq!(a.metrics[k]["mask_area_px"].as_u64(), Some(step.metrics.mask_area_px as u64));
+    }
+    assert_eq!(a.observations[4].depth_m, ep.final_frame.depth_m);
+    assert_eq!(a.observations[4].mask, ep.final_frame.mask);
+    assert_eq!(a.observations[4].rgb, ep.final_frame.rgb);
+    assert!(a.observations.windows(2).all(|w| w[1].t_s > w[0].t_s), "simulated time runs forward");
+}
+
+#[test]
+fn a_cut_archive_gives_its_completed_steps_or_a_clear_error() {
+    let dir = tmp("cut");
+    let (path, _) = archived_episode(&dir);
+    let full = read_archive(&path).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let mut seen_steps = std::collections::BTreeSet::new();
+    for k in 1..40 {
+        let cut = bytes.len() * k / 40;
+        let p = dir.join(format!("cut-{k}.mcap"));
+        std::fs::write(&p, &bytes[..cut]).unwrap();
+        match read_archive(&p) {
+            Ok(a) => {
+                assert!(a.truncated.is_some(), "cut at {cut} of {} reads as whole", bytes.len());
+                let n = a.actions.len();
+                seen_steps.insert(n);
+                assert!(n <= 4 && a.observations.len() == n + 1 && a.metrics.len() == n);
+                assert_eq!(a.observations[..], full.observations[..=n], "the prefix is the file's own");
+                assert_eq!(a.actions[..], full.actions[..n]);
+            }
+            Err(e) => {
+                let msg = e.to_string();
+                assert!(msg.contains(&format!("cut-{k}.mcap")), "{msg}");
+            }
+        }
+    }
+    assert!(seen_steps.len() >= 3, "cuts across the file give several prefixes: {seen_steps:?}");
+    std::fs::write(dir.join("junk.mcap"), b"this is not mcap at all").unwrap();
+    let e = read_archive(&dir.join("junk.mcap")).unwrap_err().to_string();
+    assert!(e.contains("junk.mcap") && e.contains("not an MCAP file"), "{e}");
+}
+
+#[test]
+fn a_five_step_episode_at_224_px_takes_less_than_a_megabyte() {
+    // Five corner pick-and-places with an (untrained) cpu-preset network's
+    // heatmaps, so the file holds what a learned policy's episode holds.
+    let dir = tmp("size");
+    let setup = Setup::default();
+    let cfg = FoldsformerConfig::cpu();
+    let varmap = foldsformer_policy::init::init_varmap(&cfg, 1, &Device::Cpu).unwrap();
+    let model = Arc::new(Foldsformer::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap());
+    let spec = ClothSpec { rotate_deg: 15.0, ..ClothSpec::square(54) };
+    let mut sim = Sim::new(setup.sim.clone(), &spec).unwrap();
+    let mut renderer = Renderer::new(setup.camera);
+    let mut frame = renderer.render(sim.cloth());
+    let path = dir.join("five.mcap");
+    let mut a = EpisodeArchive::create(&path, &run_info(Task::AllCornersInward), &setup.camera).unwrap();
+    a.observation(0, sim.time_s(), &frame, &sim.cloth().positions).unwrap();
+    let goals = vec![frame.depth_m.clone(); 5];
+    for step in 0..5 {
+        let refs: Vec<&[f32]> = goals.iter().map(Vec::as_slice).collect();
+        let inf = infer(&model, &frame.depth_m, &refs, &frame.mask, 224, false).unwrap();
+        let up = |m: &[f32]| -> Vec<f32> { (0..224 * 224).map(|i| m[(i / 224 / 2) * 112 + (i % 224) / 2]).collect() };
+        let corner = foldsformer_tests::keypoint(&sim, step % 4);
+        let action = PickPlace::new(corner.xy(), corner.xy() * 0.3);
+        let t = sim.time_s();
+        let report = pick_and_place(&mut sim, &action, &setup.pick).unwrap();
+        renderer.render_into(sim.cloth(), &mut frame);
+        let rec = ActionRecord { step, pick_px: inf.pick_px, place_px: inf.place_px, action, grasped: report.grasped };
+        a.action(t, &rec, [Some(&up(&inf.pick_heatmap)), Some(&up(&inf.place_heatmap))], &[]).unwrap();
+        a.observation(step + 1, sim.time_s(), &frame, &sim.cloth().positions).unwrap();
+        a.end_step(step, sim.time_s(), serde_json::json!({ "mask_area_px": frame.mask_area_px() })).unwrap();
+    }
+    let path = a.finish().unwrap();
+    let size = std::fs::metadata(&path).unwrap().len();
+    eprintln!("5-step episode: {size} bytes");
+    assert!(size < 1_000_000, "{size} bytes");
+    assert_eq!(read_archive(&path).unwrap().actions.len(), 5);
+}
+
+#[test]
+fn python_reads_every_channel_without_our_code() {
+    let dir = tmp("python");
+    let (path, _) = archived_episode(&dir);
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/read_archive.py");
+    let have = Command::new("python3").args(["-c", "import mcap, mcap_protobuf"]).status().is_ok_and(|s| s.success());
+    if !have {
+        // .ci/run installs the packages and sets this, so there the test cannot skip.
+        assert!(
+            std::env::var_os("FOLDSFORMER_REQUIRE_PYTHON").is_none(),
+            "python3 with mcap and mcap-protobuf-support is required (pip install mcap mcap-protobuf-support)"
+        );
+        eprintln!("skipped: python3 -m pip install mcap mcap-protobuf-support to run this check");
+        return;
+    }
+    let o = Command::new("python3").arg(&script).arg(&path).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for (topic, n) in [
+        ("/camera/depth", 5),
+        ("/camera/mask", 5),
+        ("/camera/rgb", 5),
+        ("/cloth/particles", 5),
+        ("/actions", 4),
+        ("/metrics", 4),
+        ("/camera/calibration", 1),
+    ] {
+        assert_eq!(v["counts"][topic].as_u64(), Some(n), "{topic}: {v}");
+    }
+    assert_eq!(v["metadata"]["task"], "all-corners-inward");
+}
