@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use foldsformer_lab::policies::{Learned, Oracle, RandomCorner, Replay};
-use foldsformer_lab::{EvalCase, Policy, Setup, evaluate, paper_cases};
+use foldsformer_lab::{EpisodeObserver, EvalCase, LabError, NoObserver, Policy, Setup, evaluate_observed, paper_cases};
+use foldsformer_record::archive::{ArchiveObserver, RunInfo};
 use foldsformer_sim::Task;
 
 /// Runs each configuration closed loop for the task's step count and
@@ -31,6 +32,8 @@ pub struct EvalArgs {
     /// Where the JSON report goes.
     #[arg(long)]
     out: PathBuf,
+    #[command(flatten)]
+    archive: crate::recording::ArchiveArgs,
 }
 
 fn make_policy(name: &str) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
@@ -98,10 +101,47 @@ pub fn run(args: EvalArgs) -> Result<()> {
         let d = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
         bar.tick(d as u64, &format!(" (configuration {k})"));
     };
+    let setup = Setup::default();
+    let run_id = crate::recording::run_id("eval", args.task.name());
+    let archive_dir = args.archive.dir(&run_id);
+    let interrupt = crate::recording::interrupt_flag()?;
+    let policy_name = factory().name();
+    let observe = |k: usize| -> Box<dyn EpisodeObserver> {
+        match &archive_dir {
+            None => Box::new(NoObserver),
+            Some(dir) => {
+                let case = &cases[k];
+                let run = RunInfo {
+                    command: "eval".into(),
+                    task: Some(args.task.name().into()),
+                    cloth: serde_json::to_string(&case.spec()).unwrap_or_default(),
+                    seed: case.seed,
+                    policy: policy_name.clone(),
+                    checkpoint: policy_name.rsplit_once('@').map(|(_, d)| d.to_string()),
+                    program_version: env!("CARGO_PKG_VERSION").into(),
+                    extra: [("configuration".to_string(), k.to_string()), ("run_id".to_string(), run_id.clone())]
+                        .into(),
+                };
+                let path = dir.join(format!("{}-{k:03}.mcap", args.task.name()));
+                Box::new(ArchiveObserver::new(&path, run, setup.camera).with_interrupt(interrupt.clone()))
+            }
+        }
+    };
     let started = std::time::Instant::now();
-    let report = evaluate(args.task, factory.as_ref(), &demo, &cases, &Setup::default(), threads, &progress);
+    let report = evaluate_observed(args.task, factory.as_ref(), &demo, &cases, &setup, threads, &progress, &observe);
     bar.finish();
-    let report = report?;
+    let report = match report {
+        Err(LabError::Interrupted { steps }) => {
+            eprintln!(
+                "interrupted after {steps} of {total} configurations; no report written{}",
+                archive_dir
+                    .as_ref()
+                    .map_or(String::new(), |d| format!("; the archives in {} hold the completed steps", d.display()))
+            );
+            std::process::exit(130);
+        }
+        r => r?,
+    };
     std::fs::write(&tmp, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &args.out).with_context(|| format!("writing {}", args.out.display()))?;
@@ -109,10 +149,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
     say!("|---|---|---|---|---|---|---|");
     say!("{}", report.table_row());
     say!(
-        "{} configurations in {:.1} s on {threads} threads; report in {}",
+        "{} configurations in {:.1} s on {threads} threads; report in {}{}",
         total,
         started.elapsed().as_secs_f64(),
-        args.out.display()
+        args.out.display(),
+        archive_dir.map_or(String::new(), |d| format!("; episode archives in {}", d.display()))
     );
     Ok(())
 }

@@ -12,7 +12,9 @@ mod bench_cmd;
 mod datagen_cmd;
 mod demo_cmd;
 mod eval_cmd;
+mod inspect_cmd;
 mod progress;
+mod recording;
 mod sim_cmd;
 mod train_cmd;
 
@@ -45,6 +47,8 @@ enum Command {
         #[command(subcommand)]
         command: bench_cmd::BenchCommand,
     },
+    /// Prints an MCAP archive's channels, message counts and configuration.
+    Inspect(inspect_cmd::InspectArgs),
     /// Trains Foldsformer on dataset folders.
     Train(train_cmd::TrainArgs),
     /// Training data: random and expert trajectories.
@@ -74,6 +78,7 @@ fn main() {
         Command::Datagen { command } => datagen_cmd::run(command),
         Command::Bench { command } => bench_cmd::run(command),
         Command::Train(args) => train_cmd::run(args),
+        Command::Inspect(args) => inspect_cmd::run(args),
     };
     match result {
         Err(err) if is_broken_pipe(&err) => {}

@@ -126,18 +126,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         args.out.display()
     );
     let total_steps = (cfg.epochs * train.len().div_ceil(cfg.batch)) as u64;
-    let interrupted = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupted.clone();
-        ctrlc::set_handler(move || {
-            if flag.swap(true, Ordering::SeqCst) {
-                eprintln!("interrupted twice: stopping without a checkpoint");
-                std::process::exit(130);
-            }
-            eprintln!("interrupted: saving a checkpoint after this step (Ctrl-C again to stop at once)");
-        })
-        .context("cannot install the Ctrl-C handler")?;
-    }
+    let interrupted = crate::recording::interrupt_flag()?;
     let mut hooks = Hooks {
         out: &args.out,
         progress: Progress::new("steps", total_steps),

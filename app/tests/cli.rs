@@ -121,10 +121,24 @@ fn demo_make_then_eval_writes_a_report_and_a_table_row() {
         "2",
         "--out",
         report.to_str().unwrap(),
+        "--archive",
+        dir.join("archive").to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("| oracle | double-triangle | 0.00 +- 0.00 |"), "{stdout}");
+    // One archive per configuration, which `inspect` reads.
+    for k in 0..2 {
+        let a = dir.join(format!("archive/double-triangle-{k:03}.mcap"));
+        let o = foldsformer(&["inspect", a.to_str().unwrap()]);
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success() && out.contains("episode: 2 completed steps, 3 observations"), "{out}");
+        assert!(
+            out.contains("| /camera/depth | foxglove.RawImage | protobuf | 3 |")
+                && out.contains("task = double-triangle"),
+            "{out}"
+        );
+    }
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     for key in ["task", "policy", "mean_mm", "std_mm", "symmetric_mean_mm", "miou", "wrinkle_ratio", "configs"] {
         assert!(r.get(key).is_some(), "report lacks {key}");
@@ -212,7 +226,8 @@ fn eval_and_demo_refuse_bad_input_with_one_clear_line() {
         "--out",
         r,
     ]);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("not available yet"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("no checkpoint.json") && !err.contains("panicked"), "{err}");
 }
 
 #[test]
@@ -230,5 +245,5 @@ fn bench_model_prints_one_json_line_per_figure() {
     }
     assert!(lines[2]["samples_per_s"].as_f64().unwrap() > 0.0);
     let bad = foldsformer(&["bench", "model", "--preset", "huge"]);
-    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("paper or cpu"));
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("use paper, cpu"));
 }

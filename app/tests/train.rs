@@ -167,6 +167,8 @@ fn train_resume_interrupt_and_evaluate() {
             configs.to_str().unwrap(),
             "--out",
             report.to_str().unwrap(),
+            "--archive",
+            "off",
         ])
     };
     let o = eval(&whole);

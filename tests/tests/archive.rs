@@ -43,7 +43,7 @@ fn archived_episode(dir: &Path) -> (PathBuf, foldsformer_lab::Episode) {
     let path = dir.join("episode.mcap");
     let mut obs = ArchiveObserver::new(&path, run_info(task), setup.camera);
     let ep = run_episode_observed(task, &config, &mut Oracle::default(), &demo, &setup, &mut obs).unwrap();
-    assert!(!path.exists(), "the archive keeps its .part name until it is finished");
+    assert!(path.exists() && !path.with_extension("mcap.part").exists(), "the episode's end finishes the archive");
     assert_eq!(obs.finish().unwrap().as_deref(), Some(path.as_path()));
     (path, ep)
 }

@@ -103,6 +103,11 @@ pub trait EpisodeObserver {
     fn stop(&mut self) -> bool {
         false
     }
+    /// After the episode ends, however it ends (once `start` has run):
+    /// close what was opened.
+    fn end(&mut self) -> Result<(), String> {
+        Ok(())
+    }
 }
 
 /// Watches nothing.
@@ -124,7 +129,7 @@ pub fn run_episode(
 
 /// `run_episode`, telling `observer` about every step as it happens. An
 /// observer's error ends the episode with `LabError::Observer`; its `stop`
-/// with `LabError::Interrupted`.
+/// with `LabError::Interrupted`. `observer.end` runs however the episode ends.
 pub fn run_episode_observed(
     task: Task,
     config: &EpisodeConfig,
@@ -132,6 +137,26 @@ pub fn run_episode_observed(
     demonstration: &Demonstration,
     setup: &Setup,
     observer: &mut dyn EpisodeObserver,
+) -> Result<Episode, LabError> {
+    let mut started = false;
+    let result = run_steps(task, config, policy, demonstration, setup, observer, &mut started);
+    if started {
+        let ended = observer.end().map_err(LabError::Observer);
+        if result.is_ok() {
+            ended?;
+        }
+    }
+    result
+}
+
+fn run_steps(
+    task: Task,
+    config: &EpisodeConfig,
+    policy: &mut dyn Policy,
+    demonstration: &Demonstration,
+    setup: &Setup,
+    observer: &mut dyn EpisodeObserver,
+    started: &mut bool,
 ) -> Result<Episode, LabError> {
     if demonstration.task != task {
         return Err(LabError::Demonstration(format!("it shows {}, not {task}", demonstration.task)));
@@ -145,6 +170,7 @@ pub fn run_episode_observed(
     let mut sim = Sim::new(setup.sim.clone(), &config.cloth)?;
     let mut renderer = Renderer::new(setup.camera);
     let mut frame = renderer.render(sim.cloth());
+    *started = true;
     observer.start(&sim, &frame).map_err(LabError::Observer)?;
     policy.begin_episode(task, config.seed);
     let mut steps = Vec::with_capacity(task.steps());

@@ -12,7 +12,7 @@ use foldsformer_sim::{ClothKind, ClothShape, ClothSpec, Task};
 use serde::{Deserialize, Serialize};
 
 use crate::demonstration::Demonstration;
-use crate::episode::{EpisodeConfig, Setup, expert_final, run_episode};
+use crate::episode::{EpisodeConfig, EpisodeObserver, NoObserver, Setup, expert_final, run_episode_observed};
 use crate::error::LabError;
 use crate::policy::Policy;
 use crate::symmetry::{cloth_symmetries, mapped_state};
@@ -165,10 +165,11 @@ fn evaluate_case(
     policy: &mut dyn Policy,
     demonstration: &Demonstration,
     setup: &Setup,
+    observer: &mut dyn EpisodeObserver,
 ) -> Result<CaseResult, LabError> {
     let cloth = case.spec();
-    let episode =
-        run_episode(task, &EpisodeConfig { cloth: cloth.clone(), seed: case.seed }, policy, demonstration, setup)?;
+    let config = EpisodeConfig { cloth: cloth.clone(), seed: case.seed };
+    let episode = run_episode_observed(task, &config, policy, demonstration, setup, observer)?;
     let (expert, frame) = expert_final(task, &cloth, setup)?;
     let mean_mm = mean_particle_distance_mm(episode.final_positions(), &expert)?;
     let iou = iou(&episode.final_frame.mask, &frame.mask)?;
@@ -202,6 +203,23 @@ pub fn evaluate(
     threads: usize,
     on_done: &(dyn Fn(usize) + Sync),
 ) -> Result<Report, LabError> {
+    evaluate_observed(task, make_policy, demonstration, cases, setup, threads, on_done, &|_| Box::new(NoObserver))
+}
+
+/// `evaluate`, with `observe(k)` watching the policy's episode of case k
+/// (an archive, a stream). An interruption (`EpisodeObserver::stop`) ends
+/// the evaluation with `LabError::Interrupted` once the running episodes end.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_observed(
+    task: Task,
+    make_policy: &(dyn Fn() -> Box<dyn Policy> + Sync),
+    demonstration: &Demonstration,
+    cases: &[EvalCase],
+    setup: &Setup,
+    threads: usize,
+    on_done: &(dyn Fn(usize) + Sync),
+    observe: &(dyn Fn(usize) -> Box<dyn EpisodeObserver> + Sync),
+) -> Result<Report, LabError> {
     demonstration.validate()?;
     check_cases(task, cases)?;
     let next = AtomicUsize::new(0);
@@ -217,16 +235,27 @@ pub fn evaluate(
                     if k >= cases.len() {
                         break;
                     }
-                    let result = evaluate_case(task, &cases[k], policy.as_mut(), demonstration, setup);
+                    let mut observer = observe(k);
+                    let result =
+                        evaluate_case(task, &cases[k], policy.as_mut(), demonstration, setup, observer.as_mut());
+                    let interrupted = matches!(result, Err(LabError::Interrupted { .. }));
                     if let Ok(mut r) = results.lock() {
                         r[k] = Some(result);
                     }
                     on_done(k);
+                    if interrupted {
+                        next.store(cases.len(), Ordering::SeqCst);
+                        break;
+                    }
                 }
             });
         }
     });
     let results = results.into_inner().map_err(|_| LabError::Config { index: 0, why: "a worker panicked".into() })?;
+    let done = results.iter().filter(|r| matches!(r, Some(Ok(_)))).count();
+    if results.iter().any(|r| matches!(r, Some(Err(LabError::Interrupted { .. })))) {
+        return Err(LabError::Interrupted { steps: done });
+    }
     let mut configs = Vec::with_capacity(cases.len());
     for (index, r) in results.into_iter().enumerate() {
         match r {

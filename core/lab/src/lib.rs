@@ -30,5 +30,5 @@ pub use episode::{
     run_episode_observed,
 };
 pub use error::LabError;
-pub use eval::{CaseResult, EvalCase, Report, check_cases, evaluate, paper_cases};
+pub use eval::{CaseResult, EvalCase, Report, check_cases, evaluate, evaluate_observed, paper_cases};
 pub use policy::{Decision, Diagnostics, NamedMap, Observation, Policy, StepContext};

@@ -1,6 +1,8 @@
 //! An `EpisodeObserver` that archives the episode as it runs.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use foldsformer_lab::{EpisodeObserver, StepRecord};
 use foldsformer_sim::{Camera, Frame, Sim};
@@ -13,21 +15,32 @@ use crate::error::RecordError;
 pub struct ArchiveObserver {
     archive: Option<EpisodeArchive>,
     path: PathBuf,
+    finished: Option<PathBuf>,
     run: RunInfo,
     camera: Camera,
     last_t: f64,
+    interrupt: Option<Arc<AtomicBool>>,
 }
 
 impl ArchiveObserver {
     /// Will write `path` (as `path.part` until `finish`).
     pub fn new(path: &Path, run: RunInfo, camera: Camera) -> Self {
-        Self { archive: None, path: path.to_path_buf(), run, camera, last_t: 0.0 }
+        Self { archive: None, path: path.to_path_buf(), finished: None, run, camera, last_t: 0.0, interrupt: None }
     }
 
-    /// Closes the archive with the steps completed so far (also after an
-    /// error or an interruption): the file then reads as a whole archive.
-    pub fn finish(self) -> Result<Option<PathBuf>, RecordError> {
-        self.archive.map(EpisodeArchive::finish).transpose()
+    /// Stops the episode before its next step once `flag` is set (Ctrl-C).
+    pub fn with_interrupt(mut self, flag: Arc<AtomicBool>) -> Self {
+        self.interrupt = Some(flag);
+        self
+    }
+
+    /// Closes the archive with the steps completed so far (`end` does this
+    /// when the episode ends): the file then reads as a whole archive.
+    pub fn finish(&mut self) -> Result<Option<PathBuf>, RecordError> {
+        if let Some(a) = self.archive.take() {
+            self.finished = Some(a.finish()?);
+        }
+        Ok(self.finished.clone())
     }
 }
 
@@ -57,5 +70,13 @@ impl EpisodeObserver for ArchiveObserver {
             m.insert("policy_ms".into(), d.policy_ms.into());
         }
         a.end_step(step, self.last_t, metrics).map_err(|e| e.to_string())
+    }
+
+    fn stop(&mut self) -> bool {
+        self.interrupt.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
+    }
+
+    fn end(&mut self) -> Result<(), String> {
+        self.finish().map(|_| ()).map_err(|e| e.to_string())
     }
 }

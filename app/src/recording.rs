@@ -1,0 +1,68 @@
+//! What every command that runs episodes shares: where its archives go,
+//! its run id, and Ctrl-C.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+/// `--archive DIR|off`.
+#[derive(Debug, Clone, Args)]
+pub struct ArchiveArgs {
+    /// Folder for the MCAP archive of every episode run (`off`: none)
+    /// [default: recordings/RUN-ID/].
+    #[arg(long)]
+    pub archive: Option<String>,
+}
+
+impl ArchiveArgs {
+    /// The archive folder for `run_id`, or `None` when off.
+    pub fn dir(&self, run_id: &str) -> Option<PathBuf> {
+        match self.archive.as_deref() {
+            Some("off") => None,
+            Some(dir) => Some(PathBuf::from(dir)),
+            None => Some(PathBuf::from("recordings").join(run_id)),
+        }
+    }
+}
+
+/// A run id: the command, what it ran, and the time (UTC, to the second).
+pub fn run_id(command: &str, what: &str) -> String {
+    let secs = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{command}-{what}-{y:04}{m:02}{d:02}-{:02}{:02}{:02}", rem / 3600, rem / 60 % 60, rem % 60)
+}
+
+static INTERRUPT: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+
+/// The Ctrl-C flag: the first Ctrl-C sets it (the command finishes its
+/// step and saves what it has), a second one exits at once.
+pub fn interrupt_flag() -> Result<Arc<AtomicBool>> {
+    if let Some(f) = INTERRUPT.get() {
+        return Ok(f.clone());
+    }
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            eprintln!("interrupted twice: stopping at once");
+            std::process::exit(130);
+        }
+        eprintln!("interrupted: finishing the current step and saving (Ctrl-C again to stop at once)");
+    })
+    .context("cannot install the Ctrl-C handler")?;
+    Ok(INTERRUPT.get_or_init(|| flag).clone())
+}
