@@ -101,9 +101,9 @@ fn demo_make_then_eval_writes_a_report_and_a_table_row() {
     let demo = dir.join("demo");
     let o = foldsformer(&["demo", "make", "--task", "double-triangle", "--out", demo.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    for f in ["demo.json", "frame_0.png", "frame_1.png", "frame_2.png"] {
-        assert!(demo.join(f).exists(), "{f}");
-    }
+    let o = foldsformer(&["inspect", demo.join("demo.mcap").to_str().unwrap()]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("command = demo") && out.contains("episode: 2 completed steps, 3 observations"), "{out}");
     let configs = dir.join("configs.json");
     std::fs::write(&configs, r#"[{"cloth": {"kind": "square", "n": 30}, "rotate_deg": 0}, {"cloth": {"kind": "square", "n": 28}, "rotate_deg": 30, "seed": 3}]"#).unwrap();
     let report = dir.join("out/report.json");
@@ -158,7 +158,7 @@ fn eval_and_demo_refuse_bad_input_with_one_clear_line() {
     );
     let broken = dir.join("broken");
     std::fs::create_dir_all(&broken).unwrap();
-    std::fs::write(broken.join("demo.json"), "{ not json").unwrap();
+    std::fs::write(broken.join("demo.mcap"), "not an archive").unwrap();
     let bad_configs = dir.join("bad.json");
     std::fs::write(&bad_configs, r#"[{"cloth": {"kind": "rect", "nx": 30, "ny": 20}, "rotate_deg": 0}]"#).unwrap();
     let not_a_list = dir.join("not-a-list.json");
@@ -184,7 +184,7 @@ fn eval_and_demo_refuse_bad_input_with_one_clear_line() {
             with(with(acw(&[]), "--demo", Path::new("/nonexistent/demo")), "--out", &report),
             "no such demonstration folder",
         ),
-        (with(with(acw(&[]), "--demo", &broken), "--out", &report), "not a demonstration manifest"),
+        (with(with(acw(&[]), "--demo", &broken), "--out", &report), "not an MCAP file"),
         (
             owned(&["eval", "--task", "double-triangle", "--policy", "oracle", "--demo", d, "--out", r]),
             "demonstrates all-corners-inward",

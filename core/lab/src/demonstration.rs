@@ -7,8 +7,9 @@ use foldsformer_sim::{
 };
 use serde::{Deserialize, Serialize};
 
+use crate::episode::{EpisodeObserver, NoObserver, StepMetrics, StepRecord};
 use crate::error::LabError;
-use crate::policy::pixel_of;
+use crate::policy::{Diagnostics, pixel_of};
 
 /// One action of a demonstration, in pixels and on the table.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -48,6 +49,18 @@ impl Demonstration {
         pick_config: &PickPlaceConfig,
         camera: Camera,
     ) -> Result<Self, LabError> {
+        Self::record_observed(task, cloth, sim_config, pick_config, camera, &mut NoObserver)
+    }
+
+    /// `record`, telling `observer` about every step (to archive it).
+    pub fn record_observed(
+        task: Task,
+        cloth: &ClothSpec,
+        sim_config: &SimConfig,
+        pick_config: &PickPlaceConfig,
+        camera: Camera,
+        observer: &mut dyn EpisodeObserver,
+    ) -> Result<Self, LabError> {
         if !task.accepts(&cloth.shape) {
             return Err(LabError::Demonstration(format!(
                 "{task} folds {:?} cloths, not {}",
@@ -61,20 +74,45 @@ impl Demonstration {
         let mut frame = renderer.render(sim.cloth());
         let mut frames_m = vec![frame.depth_m.clone()];
         let mut actions = Vec::new();
-        for step in 0..task.steps() {
-            let action = expert.action(step, &sim)?;
-            let pick = nalgebra::Vector2::new(action.pick_m[0], action.pick_m[1]);
-            let place = nalgebra::Vector2::new(action.place_m[0], action.place_m[1]);
-            actions.push(DemoAction {
-                pick_px: pixel_of(&camera, &frame.depth_m, pick),
-                place_px: pixel_of(&camera, &frame.depth_m, place),
-                pick_m: action.pick_m,
-                place_m: action.place_m,
-            });
-            pick_and_place(&mut sim, &action, pick_config)?;
-            renderer.render_into(sim.cloth(), &mut frame);
-            frames_m.push(frame.depth_m.clone());
-        }
+        observer.start(&sim, &frame).map_err(LabError::Observer)?;
+        let result = (|| -> Result<(), LabError> {
+            for step in 0..task.steps() {
+                let action = expert.action(step, &sim)?;
+                let pick = nalgebra::Vector2::new(action.pick_m[0], action.pick_m[1]);
+                let place = nalgebra::Vector2::new(action.place_m[0], action.place_m[1]);
+                actions.push(DemoAction {
+                    pick_px: pixel_of(&camera, &frame.depth_m, pick),
+                    place_px: pixel_of(&camera, &frame.depth_m, place),
+                    pick_m: action.pick_m,
+                    place_m: action.place_m,
+                });
+                let report = pick_and_place(&mut sim, &action, pick_config)?;
+                let observation_depth_m = std::mem::take(&mut frame.depth_m);
+                renderer.render_into(sim.cloth(), &mut frame);
+                frames_m.push(frame.depth_m.clone());
+                let a = &actions[step];
+                let record = StepRecord {
+                    observation_depth_m,
+                    pick_px: a.pick_px,
+                    place_px: a.place_px,
+                    action,
+                    grasped: report.grasped,
+                    frames: report.frames,
+                    positions_after: sim.cloth().positions.clone(),
+                    metrics: StepMetrics {
+                        mask_area_px: frame.mask_area_px(),
+                        max_height_m: sim.cloth().positions.iter().map(|p| p.z).fold(0.0, f32::max),
+                        settled: report.settled,
+                    },
+                    diagnostics: Diagnostics::default(),
+                };
+                observer.step(step, &record, &sim, &frame).map_err(LabError::Observer)?;
+            }
+            Ok(())
+        })();
+        let ended = observer.end().map_err(LabError::Observer);
+        result?;
+        ended?;
         Ok(Self { task, cloth: cloth.clone(), width_px: camera.width_px, frames_m, actions })
     }
 

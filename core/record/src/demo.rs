@@ -1,121 +1,98 @@
-//! General demonstrations on disk (interim format, until the MCAP archive
-//! of the recording issue replaces it): a folder with `frame_K.png` for
-//! K = 0..=steps (16-bit depth, 0.1 mm units) and `demo.json`:
-//!
-//! ```json
-//! { "format": "foldsformer-demo", "version": 1, "task": "double-triangle",
-//!   "cloth": { "shape": {"kind": "square", "n": 55}, "spacing_m": 0.00625, "rotate_deg": 0, "center_xy_m": [0, 0] },
-//!   "width_px": 224, "depth_png_units_per_m": 10000,
-//!   "frames": ["frame_0.png", "frame_1.png", "frame_2.png"],
-//!   "subgoal_frames": [0, 1, 1, 2, 2],
-//!   "actions": [{ "pick_px": [..], "place_px": [..], "pick_m": [..], "place_m": [..] }, ..],
-//!   "program_version": "0.1.0" }
-//! ```
-//!
-//! `demo.json` is written last, through a temporary file: a folder without
-//! it is an unfinished demonstration.
+//! General demonstrations on disk: an episode archive (`archive`), the
+//! demonstrator's run on the demonstration cloth, usually `demo.mcap` in a
+//! folder such as `demos/double-triangle/`. Its depth frames are the
+//! sub-goal frames, bit for bit; its actions are the demonstration's.
+//! Metadata `foldsformer.run` says `command = demo`, the task, the cloth
+//! (JSON) and `subgoal_frames`.
 
-use std::fs;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use foldsformer_lab::{DemoAction, Demonstration};
+use foldsformer_lab::{DemoAction, Demonstration, Setup};
 use foldsformer_sim::{ClothSpec, Task};
-use serde::{Deserialize, Serialize};
 
+use crate::archive::{ArchiveObserver, RunInfo, read_archive};
 use crate::error::RecordError;
-use crate::images::{DEPTH_PNG_UNITS_PER_M, read_depth_png, write_depth_png};
 
-const FORMAT: &str = "foldsformer-demo";
-const VERSION: u32 = 1;
+/// The archive's file name in a demonstration folder.
+pub const DEMO_FILE: &str = "demo.mcap";
 
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Manifest {
-    format: String,
-    version: u32,
+/// A folder's demonstration archive, or the file itself.
+pub fn demo_path(path: &Path) -> PathBuf {
+    if path.extension().is_some_and(|e| e == "mcap") { path.to_path_buf() } else { path.join(DEMO_FILE) }
+}
+
+/// Records the task's demonstrator on `cloth` and archives it to `path`
+/// (a folder, which gets `demo.mcap`, or an `.mcap` file).
+pub fn make_demo(
+    path: &Path,
     task: Task,
-    cloth: ClothSpec,
-    width_px: u32,
-    depth_png_units_per_m: f32,
-    frames: Vec<String>,
-    subgoal_frames: Vec<usize>,
-    actions: Vec<DemoAction>,
-    program_version: String,
-}
-
-/// Writes a demonstration into `dir` (created if missing).
-pub fn write_demo(dir: &Path, demo: &Demonstration) -> Result<(), RecordError> {
-    demo.validate().map_err(|e| RecordError::invalid(dir, e.to_string()))?;
-    fs::create_dir_all(dir).map_err(RecordError::io(dir))?;
-    // Until the new manifest is in place the folder is visibly unfinished.
-    let manifest_path = dir.join("demo.json");
-    if manifest_path.exists() {
-        fs::remove_file(&manifest_path).map_err(RecordError::io(&manifest_path))?;
-    }
-    let mut frames = Vec::new();
-    for (k, f) in demo.frames_m.iter().enumerate() {
-        let name = format!("frame_{k}.png");
-        write_depth_png(&dir.join(&name), f, demo.width_px)?;
-        frames.push(name);
-    }
-    let manifest = Manifest {
-        format: FORMAT.into(),
-        version: VERSION,
-        task: demo.task,
-        cloth: demo.cloth.clone(),
-        width_px: demo.width_px,
-        depth_png_units_per_m: DEPTH_PNG_UNITS_PER_M,
-        frames,
-        subgoal_frames: demo.task.subgoal_frames().to_vec(),
-        actions: demo.actions.clone(),
+    cloth: &ClothSpec,
+    setup: &Setup,
+) -> Result<(Demonstration, PathBuf), RecordError> {
+    let file = demo_path(path);
+    let run = RunInfo {
+        command: "demo".into(),
+        task: Some(task.name().into()),
+        cloth: serde_json::to_string(cloth).map_err(|e| RecordError::invalid(&file, e.to_string()))?,
+        seed: 0,
+        policy: "demonstrator".into(),
+        checkpoint: None,
         program_version: env!("CARGO_PKG_VERSION").into(),
+        extra: [("subgoal_frames".to_string(), format!("{:?}", task.subgoal_frames()))].into(),
     };
-    let json = serde_json::to_string_pretty(&manifest).map_err(|e| RecordError::invalid(dir, e.to_string()))?;
-    let tmp = dir.join("demo.json.tmp");
-    fs::write(&tmp, json).map_err(RecordError::io(&tmp))?;
-    fs::rename(&tmp, dir.join("demo.json")).map_err(RecordError::io(dir.join("demo.json")))
+    let mut observer = ArchiveObserver::new(&file, run, setup.camera);
+    let demo = Demonstration::record_observed(task, cloth, &setup.sim, &setup.pick, setup.camera, &mut observer)
+        .map_err(|e| RecordError::invalid(&file, e.to_string()))?;
+    observer.finish()?;
+    Ok((demo, file))
 }
 
-/// Reads a demonstration folder written by `write_demo`.
-pub fn read_demo(dir: &Path) -> Result<Demonstration, RecordError> {
-    let path = dir.join("demo.json");
-    if !dir.is_dir() {
-        return Err(RecordError::invalid(dir, "no such demonstration folder: make one with `foldsformer demo make`"));
+/// Reads a demonstration: a folder holding `demo.mcap`, or the file.
+pub fn read_demo(path: &Path) -> Result<Demonstration, RecordError> {
+    let file = demo_path(path);
+    if !file.exists() {
+        let why = if path.join("demo.json").exists() {
+            "this folder holds a demonstration in the old PNG + demo.json format: make it again with `foldsformer demo make`"
+        } else if path.is_dir() || path.extension().is_some_and(|e| e == "mcap") {
+            "missing: no demonstration archive here (`foldsformer demo make --task T --out FOLDER` writes one)"
+        } else {
+            "no such demonstration folder: make one with `foldsformer demo make`"
+        };
+        return Err(RecordError::invalid(&file, why));
     }
-    let text = fs::read_to_string(&path).map_err(|_| {
-        RecordError::invalid(
-            &path,
-            "missing: this folder holds no finished demonstration (`foldsformer demo make` writes one)",
-        )
-    })?;
-    let m: Manifest = serde_json::from_str(&text)
-        .map_err(|e| RecordError::invalid(&path, format!("not a demonstration manifest: {e}")))?;
-    if m.format != FORMAT || m.version != VERSION {
-        return Err(RecordError::invalid(
-            &path,
-            format!("format {:?} version {}, expected {FORMAT:?} version {VERSION}", m.format, m.version),
-        ));
+    let a = read_archive(&file)?;
+    if let Some(why) = &a.truncated {
+        return Err(RecordError::invalid(&file, format!("an incomplete demonstration ({why}): make it again")));
     }
-    if m.depth_png_units_per_m != DEPTH_PNG_UNITS_PER_M {
-        return Err(RecordError::invalid(
-            &path,
-            format!("depth units {} per m, expected {DEPTH_PNG_UNITS_PER_M}", m.depth_png_units_per_m),
-        ));
+    let bad = |why: String| RecordError::invalid(&file, why);
+    let task: Task = a
+        .run
+        .task
+        .as_deref()
+        .ok_or_else(|| bad("the archive names no task: not a demonstration".into()))?
+        .parse()
+        .map_err(|e| bad(format!("its task: {e}")))?;
+    if a.run.command != "demo" {
+        return Err(bad(format!("an archive of `{}`, not a demonstration (`demo make` writes those)", a.run.command)));
     }
-    if m.subgoal_frames != m.task.subgoal_frames() {
-        return Err(RecordError::invalid(
-            &path,
-            format!("subgoal_frames {:?}, but {} uses {:?}", m.subgoal_frames, m.task, m.task.subgoal_frames()),
-        ));
-    }
-    let mut frames_m = Vec::with_capacity(m.frames.len());
-    for name in &m.frames {
-        if name.contains('/') || name.contains('\\') || name.contains("..") {
-            return Err(RecordError::invalid(&path, format!("frame name {name:?} must be a plain file name")));
-        }
-        frames_m.push(read_depth_png(&dir.join(name), m.width_px)?);
-    }
-    let demo = Demonstration { task: m.task, cloth: m.cloth, width_px: m.width_px, frames_m, actions: m.actions };
-    demo.validate().map_err(|e| RecordError::invalid(&path, e.to_string()))?;
+    let cloth: ClothSpec =
+        serde_json::from_str(&a.run.cloth).map_err(|e| bad(format!("its cloth is not a cloth description: {e}")))?;
+    let demo = Demonstration {
+        task,
+        cloth,
+        width_px: a.width_px,
+        frames_m: a.observations.into_iter().map(|o| o.depth_m).collect(),
+        actions: a
+            .actions
+            .iter()
+            .map(|r| DemoAction {
+                pick_px: r.pick_px,
+                place_px: r.place_px,
+                pick_m: r.action.pick_m,
+                place_m: r.action.place_m,
+            })
+            .collect(),
+    };
+    demo.validate().map_err(|e| bad(e.to_string()))?;
     Ok(demo)
 }

@@ -10,5 +10,5 @@ pub mod error;
 pub mod images;
 pub mod training_data;
 
-pub use demo::{read_demo, write_demo};
+pub use demo::{make_demo, read_demo};
 pub use error::RecordError;
