@@ -96,7 +96,7 @@ pub fn run(command: DatagenCommand) -> Result<()> {
     }
     let manifest = Manifest {
         format: "foldsformer-dataset".into(),
-        version: 1,
+        version: foldsformer_record::dataset::DATASET_VERSION,
         kind: kind.into(),
         task,
         seed: common.seed,

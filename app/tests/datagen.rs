@@ -61,12 +61,12 @@ fn same_seed_same_bytes_whatever_the_threads_and_shards() {
     }
     let (a, b) = (contents(&one), contents(&sharded));
     let episodes = |m: &BTreeMap<String, Vec<u8>>| {
-        m.iter().filter(|(k, _)| k.ends_with(".fsep")).map(|(k, v)| (k.clone(), v.clone())).collect::<Vec<_>>()
+        m.iter().filter(|(k, _)| k.ends_with(".mcap")).map(|(k, v)| (k.clone(), v.clone())).collect::<Vec<_>>()
     };
     assert_eq!(episodes(&a), episodes(&b), "shards put together are the whole dataset");
     assert_eq!(episodes(&a).len(), 8);
     // The files read back: 3 actions, 4 observations, exact positions.
-    let ep = foldsformer_record::dataset::read_episode(&one.join("episode-000003.fsep")).unwrap();
+    let ep = foldsformer_record::dataset::read_episode(&one.join("episode-000003.mcap")).unwrap();
     assert_eq!(ep.header.actions.len(), 3);
     assert_eq!(ep.depth_m.len(), 4);
     assert_eq!(ep.positions[0].len(), ep.header.particles);
@@ -106,7 +106,7 @@ fn a_killed_run_resumed_equals_an_uninterrupted_run() {
     let started = Instant::now();
     loop {
         let made = std::fs::read_dir(&killed)
-            .map(|d| d.flatten().filter(|e| e.file_name().to_string_lossy().ends_with(".fsep")).count())
+            .map(|d| d.flatten().filter(|e| e.file_name().to_string_lossy().ends_with(".mcap")).count())
             .unwrap_or(0);
         if made >= 2 || started.elapsed() > Duration::from_secs(60) {
             break;
@@ -119,7 +119,7 @@ fn a_killed_run_resumed_equals_an_uninterrupted_run() {
     assert!(!partial.keys().any(|k| k.starts_with("manifest")), "no manifest: the run is visibly unfinished");
     assert!(bin().args(args(&killed)).status().unwrap().success());
     let mut resumed = contents(&killed);
-    resumed.retain(|k, _| !k.ends_with(".tmp"));
+    resumed.retain(|k, _| !k.ends_with(".tmp") && !k.ends_with(".part"));
     assert_eq!(contents(&whole), resumed);
 }
 

@@ -74,6 +74,10 @@ pub struct Trajectory {
     pub width_px: u32,
     /// Depth observations (m), one more than actions.
     pub depth_m: Vec<Vec<f32>>,
+    /// Cloth masks with each observation.
+    pub masks: Vec<Vec<bool>>,
+    /// Shaded colour images (3 bytes a pixel) with each observation.
+    pub rgb: Vec<Vec<u8>>,
     /// Particle positions (m) with each observation.
     pub positions: Vec<Vec<Vector3<f32>>>,
     /// The actions.
@@ -122,6 +126,8 @@ impl Recorder {
             cloth,
             width_px: camera.width_px,
             depth_m: vec![frame.depth_m],
+            masks: vec![frame.mask],
+            rgb: vec![frame.rgb],
             positions: vec![sim.cloth().positions.clone()],
             actions: Vec::new(),
         };
@@ -135,7 +141,10 @@ impl Recorder {
         let place_px = pixel_of(&self.camera, depth, xy(action.place_m));
         let report = pick_and_place(&mut self.sim, &action, pick)?;
         self.traj.actions.push(TrajectoryAction { pick_px, place_px, action, grasped: report.grasped });
-        self.traj.depth_m.push(self.renderer.render(self.sim.cloth()).depth_m);
+        let frame = self.renderer.render(self.sim.cloth());
+        self.traj.depth_m.push(frame.depth_m);
+        self.traj.masks.push(frame.mask);
+        self.traj.rgb.push(frame.rgb);
         self.traj.positions.push(self.sim.cloth().positions.clone());
         Ok(())
     }

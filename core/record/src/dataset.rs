@@ -1,11 +1,12 @@
-//! Datasets on disk (interim format, until MCAP): a folder of episode
-//! files `episode-NNNNNN.fsep` and one manifest per shard,
-//! `manifest-shard-I-of-N.json`.
+//! Datasets on disk: a folder of episode archives `episode-NNNNNN.mcap`
+//! (MCAP, the `archive` format: exact float depth, masks, shaded views,
+//! particles, actions; metadata `foldsformer.run` with `command =
+//! datagen` and the episode's index, kind and plan) and one manifest per
+//! shard, `manifest-shard-I-of-N.json` (format version 2).
 //!
-//! An episode file is `FSEPISO1`, a little-endian u32 length and a JSON
-//! header (`EpisodeHeader`), then for each observation a u32 length and a
-//! 16-bit depth PNG (0.1 mm units), then for each observation the particle
-//! positions as little-endian f32 triples (lossless).
+//! Version 1 datasets (`episode-NNNNNN.fsep`: `FSEPISO1`, a u32 length and
+//! a JSON header, 16-bit depth PNGs in 0.1 mm units, then f32 particle
+//! triples) are still read, never written.
 //!
 //! Writing is resumable and safe to kill: each episode is written to a
 //! `.tmp` file and renamed when complete, so a rerun skips the episodes
@@ -22,10 +23,11 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use foldsformer_lab::datagen::{Trajectory, TrajectoryAction};
-use foldsformer_sim::{ClothSpec, Task};
+use foldsformer_sim::{Camera, ClothSpec, Frame, Task};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+use crate::archive::{ActionRecord, EpisodeArchive, RunInfo, read_archive};
 use crate::error::RecordError;
 use crate::images::{DEPTH_PNG_UNITS_PER_M, encode_depth_png};
 
@@ -49,7 +51,8 @@ pub struct EpisodeHeader {
     pub cloth: ClothSpec,
     /// Image width and height (px).
     pub width_px: u32,
-    /// Depth PNG units per metre.
+    /// Depth PNG units per metre (version 1 files); 0 for archives, whose depth is exact.
+    #[serde(default)]
     pub depth_png_units_per_m: f32,
     /// Particles.
     pub particles: usize,
@@ -95,9 +98,113 @@ pub struct Manifest {
     pub program_version: String,
 }
 
+/// The dataset format version this program writes.
+pub const DATASET_VERSION: u32 = 2;
+
 /// The file name of episode `index`.
 pub fn episode_name(index: u64) -> String {
-    format!("episode-{index:06}.fsep")
+    format!("episode-{index:06}.mcap")
+}
+
+/// Writes trajectory `index` of a run as an episode archive at `path`.
+pub fn write_episode(
+    path: &Path,
+    index: u64,
+    seed: u64,
+    plan: &serde_json::Value,
+    traj: &Trajectory,
+) -> Result<(), RecordError> {
+    let kind = if traj.task.is_some() { "expert" } else { "random" };
+    let bad = |why: String| RecordError::invalid(path, why);
+    let run = RunInfo {
+        command: "datagen".into(),
+        task: traj.task.map(|t| t.name().to_string()),
+        cloth: serde_json::to_string(&traj.cloth).map_err(|e| bad(e.to_string()))?,
+        seed,
+        policy: if traj.task.is_some() { "demonstrator".into() } else { "random".into() },
+        checkpoint: None,
+        program_version: env!("CARGO_PKG_VERSION").into(),
+        extra: [
+            ("index".to_string(), index.to_string()),
+            ("kind".to_string(), kind.to_string()),
+            ("plan".to_string(), plan.to_string()),
+        ]
+        .into(),
+    };
+    let camera = Camera::new(traj.width_px).map_err(|e| bad(e.to_string()))?;
+    let n = traj.depth_m.len();
+    if traj.masks.len() != n || traj.rgb.len() != n || traj.positions.len() != n || traj.actions.len() + 1 != n {
+        return Err(bad("a trajectory whose observations, masks, images, states and actions do not line up".into()));
+    }
+    let mut a = EpisodeArchive::create(path, &run, &camera)?;
+    let frame = |k: usize| Frame {
+        width_px: traj.width_px,
+        depth_m: traj.depth_m[k].clone(),
+        mask: traj.masks[k].clone(),
+        grey: Vec::new(),
+        rgb: traj.rgb[k].clone(),
+    };
+    // Observation k at k seconds: trajectories do not keep simulated time.
+    a.observation(0, 0.0, &frame(0), &traj.positions[0])?;
+    for (k, act) in traj.actions.iter().enumerate() {
+        let rec = ActionRecord {
+            step: k,
+            pick_px: act.pick_px,
+            place_px: act.place_px,
+            action: act.action,
+            grasped: act.grasped,
+        };
+        a.action(k as f64, &rec, [None, None], &[])?;
+        a.observation(k + 1, (k + 1) as f64, &frame(k + 1), &traj.positions[k + 1])?;
+        a.end_step(k, (k + 1) as f64, serde_json::json!({}))?;
+    }
+    a.finish().map(|_| ())
+}
+
+/// Reads an episode archive of a dataset.
+fn read_episode_archive(path: &Path) -> Result<EpisodeData, RecordError> {
+    let a = read_archive(path)?;
+    let bad = |why: String| {
+        RecordError::invalid(path, format!("{why}: not a complete dataset episode; delete it to have it made again"))
+    };
+    if let Some(why) = &a.truncated {
+        return Err(bad(why.clone()));
+    }
+    if a.run.command != "datagen" {
+        return Err(bad(format!("an archive of `{}`", a.run.command)));
+    }
+    let get = |k: &str| a.run.extra.get(k).cloned().ok_or_else(|| bad(format!("no {k} in its metadata")));
+    let index: u64 = get("index")?.parse().map_err(|_| bad("a bad index".into()))?;
+    let plan: serde_json::Value = serde_json::from_str(&get("plan")?).map_err(|e| bad(format!("a bad plan: {e}")))?;
+    let task = match &a.run.task {
+        Some(t) => Some(t.parse::<Task>().map_err(|e| bad(e.to_string()))?),
+        None => None,
+    };
+    let cloth: ClothSpec = serde_json::from_str(&a.run.cloth).map_err(|e| bad(format!("a bad cloth: {e}")))?;
+    let header = EpisodeHeader {
+        index,
+        seed: a.run.seed,
+        plan,
+        kind: get("kind")?,
+        task,
+        cloth,
+        width_px: a.width_px,
+        depth_png_units_per_m: 0.0,
+        particles: a.observations.first().map_or(0, |o| o.positions.len()),
+        observations: a.observations.len(),
+        actions: a
+            .actions
+            .iter()
+            .map(|r| TrajectoryAction {
+                pick_px: r.pick_px,
+                place_px: r.place_px,
+                action: r.action,
+                grasped: r.grasped,
+            })
+            .collect(),
+    };
+    let (depth_m, positions) = a.observations.into_iter().map(|o| (o.depth_m, o.positions)).unzip();
+    Ok(EpisodeData { header, depth_m, positions })
 }
 
 /// Encodes an episode file.
@@ -160,8 +267,11 @@ fn read_header(path: &Path) -> Result<(EpisodeHeader, Vec<u8>, usize), RecordErr
     Ok((header, bytes, 12 + len))
 }
 
-/// Reads an episode file.
+/// Reads an episode file: an archive, or a version 1 `.fsep` file.
 pub fn read_episode(path: &Path) -> Result<EpisodeData, RecordError> {
+    if path.extension().is_some_and(|e| e == "mcap") {
+        return read_episode_archive(path);
+    }
     let (header, bytes, mut at) = read_header(path)?;
     let bad = |why: &str| RecordError::invalid(path, format!("{why}: not a complete episode file"));
     // Every count is bounded by the bytes that are there before anything is allocated.
@@ -249,7 +359,7 @@ pub fn run_shard(
             continue;
         }
         // An episode already there must come from this very run.
-        let (h, _, _) = read_header(&path)?;
+        let h = read_episode_archive(&path)?.header;
         if h.index != k
             || h.seed != manifest.seed
             || h.plan != manifest.plan
@@ -277,10 +387,10 @@ pub fn run_shard(
                         break;
                     }
                     let index = todo[k];
+                    let path = dir.join(episode_name(index));
                     let result = make(index)
-                        .map_err(|why| RecordError::invalid(dir.join(episode_name(index)), why))
-                        .and_then(|traj| encode_episode(index, manifest.seed, &manifest.plan, &traj))
-                        .and_then(|bytes| write_atomically(&dir.join(episode_name(index)), &bytes));
+                        .map_err(|why| RecordError::invalid(&path, why))
+                        .and_then(|traj| write_episode(&path, index, manifest.seed, &manifest.plan, &traj));
                     match result {
                         Ok(()) => on_done(index, done.fetch_add(1, Ordering::SeqCst) + 1, todo.len()),
                         Err(e) => {
@@ -305,6 +415,15 @@ pub fn run_shard(
 /// Refuses a folder whose shard manifests describe another run.
 fn check_same_run(dir: &Path, manifest: &Manifest) -> Result<(), RecordError> {
     for (path, m) in read_manifests(dir)? {
+        if m.version != manifest.version {
+            return Err(RecordError::invalid(
+                path,
+                format!(
+                    "a dataset of format version {} (this program writes version {}): use a new --out folder",
+                    m.version, manifest.version
+                ),
+            ));
+        }
         let same = m.format == manifest.format
             && m.kind == manifest.kind
             && m.task == manifest.task
