@@ -15,6 +15,7 @@ mod eval_cmd;
 mod inspect_cmd;
 mod progress;
 mod recording;
+mod run_cmd;
 mod sim_cmd;
 mod train_cmd;
 
@@ -30,6 +31,8 @@ struct Args {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The main job: a trained Foldsformer folds a cloth, prompted by the task's demonstration.
+    Run(run_cmd::RunArgs),
     /// The cloth simulator on its own.
     Sim {
         #[command(subcommand)]
@@ -72,6 +75,7 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
 fn main() {
     let args = Args::parse();
     let result = match args.command {
+        Command::Run(args) => run_cmd::run(args),
         Command::Sim { command } => sim_cmd::run(command),
         Command::Demo { command } => demo_cmd::run(command),
         Command::Eval(args) => eval_cmd::run(args),

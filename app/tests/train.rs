@@ -177,6 +177,48 @@ fn train_resume_interrupt_and_evaluate() {
     assert!(r["policy"].as_str().unwrap().starts_with("foldsformer:"), "{}", r["policy"]);
     assert!(r["mean_mm"].as_f64().unwrap().is_finite());
 
+    // The main job with this checkpoint: each step printed, the final distance, an archive.
+    let arch = dir.join("run-archive");
+    let o = foldsformer(&[
+        "run",
+        "--task",
+        "double-triangle",
+        "--cloth",
+        "square:30",
+        "--rotate-deg",
+        "20",
+        "--checkpoint",
+        whole.to_str().unwrap(),
+        "--demo",
+        demo.to_str().unwrap(),
+        "--archive",
+        arch.to_str().unwrap(),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        out.contains("step 1: pick") && out.contains("step 2: pick") && out.contains("mean particle distance"),
+        "{out}"
+    );
+    let a = arch.join("double-triangle.mcap");
+    let o = foldsformer(&["inspect", a.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("| /policy/pick_heatmap | foxglove.RawImage | protobuf | 2 |"));
+    // A demonstration of another task, a missing checkpoint: one clear error each.
+    let other = Path::new(env!("CARGO_MANIFEST_DIR")).join("../demos/all-corners-inward");
+    for (args, needle) in [
+        (
+            vec!["--checkpoint", whole.to_str().unwrap(), "--demo", other.to_str().unwrap()],
+            "demonstrates all-corners-inward",
+        ),
+        (vec!["--checkpoint", "/nonexistent/run"], "no checkpoint.json"),
+    ] {
+        let mut full = vec!["run", "--task", "double-triangle", "--archive", "off"];
+        full.extend(args);
+        let o = foldsformer(&full);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(needle) && !err.contains("panicked"), "{err}");
+    }
+
     // A damaged weights file: one clear error naming it.
     std::fs::write(whole.join("step-00000006.weights.safetensors"), b"not safetensors").unwrap();
     let o = eval(&whole);

@@ -1,0 +1,139 @@
+//! `foldsformer run`: the main job. A trained Foldsformer, prompted by the
+//! task's shipped general demonstration, folds a cloth closed loop; each
+//! step's action and the final distance to the scripted expert are
+//! printed, and the episode is archived.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use foldsformer_lab::policies::Learned;
+use foldsformer_lab::{EpisodeConfig, LabError, Setup, expert_final, run_episode_observed};
+use foldsformer_record::archive::{ArchiveObserver, RunInfo};
+use foldsformer_sim::metrics::{iou, mean_particle_distance_mm};
+use foldsformer_sim::{ClothShape, ClothSpec, Task};
+
+/// The shipped model, relative to the working directory.
+pub const SHIPPED_MODEL: &str = "demos/model";
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The task.
+    #[arg(long)]
+    task: Task,
+    /// The cloth: square:N, rect:NXxNY (particles per side), tshirt or shorts [default: the task's demonstration cloth].
+    #[arg(long)]
+    cloth: Option<ClothShape>,
+    /// Rotation of the cloth about the vertical axis (deg).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    rotate_deg: f32,
+    /// A checkpoint: a run folder of `foldsformer train` [default: demos/model].
+    #[arg(long)]
+    checkpoint: Option<PathBuf>,
+    /// The general demonstration [default: demos/TASK].
+    #[arg(long)]
+    demo: Option<PathBuf>,
+    /// Seed of anything random in the episode.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[command(flatten)]
+    archive: crate::recording::ArchiveArgs,
+}
+
+pub fn run(args: RunArgs) -> Result<()> {
+    let ckpt = args.checkpoint.clone().unwrap_or_else(|| PathBuf::from(SHIPPED_MODEL));
+    let (model, files) = foldsformer_record::checkpoint::load_model(&ckpt).with_context(|| {
+        format!(
+            "--checkpoint {}{}",
+            ckpt.display(),
+            if args.checkpoint.is_none() {
+                " (the shipped model; run from the repository's root, or pass --checkpoint)"
+            } else {
+                ""
+            }
+        )
+    })?;
+    let demo_dir = args.demo.clone().unwrap_or_else(|| Path::new("demos").join(args.task.name()));
+    let demo = foldsformer_record::read_demo(&demo_dir).with_context(|| format!("--demo {}", demo_dir.display()))?;
+    if demo.task != args.task {
+        bail!("--demo {}: it demonstrates {}, not {}", demo_dir.display(), demo.task, args.task);
+    }
+    if !args.rotate_deg.is_finite() {
+        bail!("--rotate-deg {}: the rotation must be a finite number of degrees", args.rotate_deg);
+    }
+    let shape = args.cloth.clone().unwrap_or_else(|| args.task.demo_cloth().shape);
+    if !args.task.accepts(&shape) {
+        bail!("--cloth {shape}: {} folds {:?} cloths", args.task, args.task.cloth_kind());
+    }
+    let cloth = ClothSpec::new(shape).rotated(args.rotate_deg);
+    let setup = Setup::default();
+    let run_id = crate::recording::run_id("run", args.task.name());
+    let name = format!("foldsformer:{}@{}", ckpt.display(), files.state.weights_digest);
+    let mut policy = Learned::new(Arc::new(model), name.clone());
+    let interrupt = crate::recording::interrupt_flag()?;
+    let archive_path = args.archive.dir(&run_id).map(|d| d.join(format!("{}.mcap", args.task.name())));
+    let run_info = RunInfo {
+        command: "run".into(),
+        task: Some(args.task.name().into()),
+        cloth: serde_json::to_string(&cloth)?,
+        seed: args.seed,
+        policy: name,
+        checkpoint: Some(files.state.weights_digest.clone()),
+        program_version: env!("CARGO_PKG_VERSION").into(),
+        extra: [("run_id".to_string(), run_id.clone()), ("demonstration".to_string(), demo_dir.display().to_string())]
+            .into(),
+    };
+    let config = EpisodeConfig { cloth: cloth.clone(), seed: args.seed };
+    say!(
+        "{}: {} on {} rotated {} deg, {:?} network ({} px) from {}",
+        run_id,
+        args.task,
+        cloth.shape,
+        args.rotate_deg,
+        files.state.network.variant,
+        files.state.network.img_px,
+        ckpt.display()
+    );
+    let episode = match &archive_path {
+        Some(path) => {
+            let mut obs = ArchiveObserver::new(path, run_info, setup.camera).with_interrupt(interrupt);
+            run_episode_observed(args.task, &config, &mut policy, &demo, &setup, &mut obs)
+        }
+        None => foldsformer_lab::run_episode(args.task, &config, &mut policy, &demo, &setup),
+    };
+    let episode = match episode {
+        Err(LabError::Interrupted { steps }) => {
+            eprintln!(
+                "interrupted after {steps} steps{}",
+                archive_path.as_ref().map_or(String::new(), |p| format!("; {} holds them", p.display()))
+            );
+            std::process::exit(130);
+        }
+        e => e?,
+    };
+    for (k, s) in episode.steps.iter().enumerate() {
+        say!(
+            "step {}: pick ({:.0}, {:.0}) -> place ({:.0}, {:.0}) px, table ({:.3}, {:.3}) -> ({:.3}, {:.3}) m, {}, {:.0} ms",
+            k + 1,
+            s.pick_px[0],
+            s.pick_px[1],
+            s.place_px[0],
+            s.place_px[1],
+            s.action.pick_m[0],
+            s.action.pick_m[1],
+            s.action.place_m[0],
+            s.action.place_m[1],
+            s.grasped.map_or("missed the cloth".to_string(), |p| format!("grasped particle {p}")),
+            s.diagnostics.policy_ms
+        );
+    }
+    let (expert, expert_frame) = expert_final(args.task, &cloth, &setup)?;
+    let mean_mm = mean_particle_distance_mm(episode.final_positions(), &expert)?;
+    let miou = iou(&episode.final_frame.mask, &expert_frame.mask)?;
+    say!("final: mean particle distance to the expert's fold {mean_mm:.2} mm, mask IoU {miou:.3}");
+    if let Some(p) = &archive_path {
+        say!("archive: {} (open it in Foxglove or Rerun, or `foldsformer inspect {}`)", p.display(), p.display());
+    }
+    Ok(())
+}
