@@ -181,3 +181,28 @@ fn python_reads_every_channel_without_our_code() {
     }
     assert_eq!(v["metadata"]["task"], "all-corners-inward");
 }
+
+#[test]
+fn the_viser_bridge_replays_an_archive() {
+    let have = Command::new("python3")
+        .args(["-c", "import viser, mcap, mcap_protobuf"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !have {
+        // .ci/run sets this when `pip install viser` succeeded there.
+        assert!(
+            std::env::var_os("FOLDSFORMER_REQUIRE_VISER").is_none(),
+            "viser is required here (pip install viser mcap mcap-protobuf-support)"
+        );
+        eprintln!("skipped: pip install viser mcap mcap-protobuf-support to run this check");
+        return;
+    }
+    let dir = tmp("viser");
+    let (path, _) = archived_episode(&dir);
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/viser/replay.py");
+    let port = (20_000 + std::process::id() % 20_000).to_string();
+    let o = Command::new("python3").arg(&script).arg("--check").arg("--port").arg(&port).arg(&path).output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("ok: 5 observations"), "{out}");
+}
