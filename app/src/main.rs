@@ -13,6 +13,7 @@ mod datagen_cmd;
 mod demo_cmd;
 mod eval_cmd;
 mod inspect_cmd;
+mod plot_cmd;
 mod progress;
 mod recording;
 mod run_cmd;
@@ -52,6 +53,11 @@ enum Command {
     },
     /// Prints an MCAP archive's channels, message counts and configuration.
     Inspect(inspect_cmd::InspectArgs),
+    /// PNG plots: training loss, error per configuration.
+    Plot {
+        #[command(subcommand)]
+        command: plot_cmd::PlotCommand,
+    },
     /// Trains Foldsformer on dataset folders.
     Train(train_cmd::TrainArgs),
     /// Training data: random and expert trajectories.
@@ -83,6 +89,7 @@ fn main() {
         Command::Bench { command } => bench_cmd::run(command),
         Command::Train(args) => train_cmd::run(args),
         Command::Inspect(args) => inspect_cmd::run(args),
+        Command::Plot { command } => plot_cmd::run(command),
     };
     match result {
         Err(err) if is_broken_pipe(&err) => {}

@@ -184,10 +184,8 @@ fn python_reads_every_channel_without_our_code() {
 
 #[test]
 fn the_viser_bridge_replays_an_archive() {
-    let have = Command::new("python3")
-        .args(["-c", "import viser, mcap, mcap_protobuf"])
-        .status()
-        .is_ok_and(|s| s.success());
+    let have =
+        Command::new("python3").args(["-c", "import viser, mcap, mcap_protobuf"]).status().is_ok_and(|s| s.success());
     if !have {
         // .ci/run sets this when `pip install viser` succeeded there.
         assert!(

@@ -8,6 +8,7 @@ pub mod dataset;
 pub mod demo;
 pub mod error;
 pub mod images;
+pub mod plot;
 pub mod training_data;
 
 pub use demo::{make_demo, read_demo};

@@ -1,0 +1,102 @@
+//! `foldsformer plot ...`: the PNG plots of docs/RESULTS.md.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Subcommand;
+use foldsformer_record::checkpoint::read_checkpoint;
+use foldsformer_record::plot::{PALETTE, Plot, Series};
+
+#[derive(Debug, Subcommand)]
+pub enum PlotCommand {
+    /// Training loss of runs laid end to end (each run's steps follow the
+    /// previous run's), smoothed over 50 steps, log scale; validation loss
+    /// per epoch as dots.
+    Loss {
+        /// Run folders of `foldsformer train`, in order.
+        #[arg(long, required = true)]
+        run: Vec<PathBuf>,
+        /// The PNG file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Mean particle distance per configuration of `eval` reports: x is the
+    /// configuration's size index (0..9), one colour per rotation (0, 30,
+    /// 45, 60 deg in the palette's order).
+    Eval {
+        /// A report of `foldsformer eval` (paper configurations).
+        #[arg(long)]
+        report: PathBuf,
+        /// The PNG file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+pub fn run(command: PlotCommand) -> Result<()> {
+    match command {
+        PlotCommand::Loss { run, out } => {
+            let mut plot = Plot { log_y: true, ..Plot::default() };
+            let mut offset = 0.0;
+            for (k, dir) in run.iter().enumerate() {
+                let state = read_checkpoint(dir).with_context(|| format!("--run {}", dir.display()))?.state;
+                let losses: Vec<f64> = state.history.iter().map(|r| f64::from(r.loss)).collect();
+                let smooth: Vec<(f64, f64)> = (0..losses.len())
+                    .map(|i| {
+                        let w = &losses[i.saturating_sub(49)..=i];
+                        (offset + i as f64 + 1.0, w.iter().sum::<f64>() / w.len() as f64)
+                    })
+                    .collect();
+                let color = PALETTE[k % PALETTE.len()];
+                plot.series.push(Series { points: smooth, color, lines: true });
+                let per_epoch = losses.len() as f64 / state.epochs.len().max(1) as f64;
+                let val: Vec<(f64, f64)> = state
+                    .epochs
+                    .iter()
+                    .filter_map(|e| e.val_loss.map(|v| (offset + (e.epoch + 1) as f64 * per_epoch, f64::from(v))))
+                    .collect();
+                plot.series.push(Series { points: val, color, lines: false });
+                say!(
+                    "{}: steps {} to {}, loss {:.4} -> {:.4} (smoothed), validation {:?}",
+                    dir.display(),
+                    offset as u64 + 1,
+                    offset as u64 + losses.len() as u64,
+                    losses.iter().take(50).sum::<f64>() / losses.len().clamp(1, 50) as f64,
+                    losses.iter().rev().take(50).sum::<f64>() / losses.len().clamp(1, 50) as f64,
+                    state.epochs.iter().map(|e| e.val_loss).collect::<Vec<_>>()
+                );
+                offset += losses.len() as f64;
+            }
+            write(&plot, &out)
+        }
+        PlotCommand::Eval { report, out } => {
+            let text = std::fs::read_to_string(&report).with_context(|| format!("--report {}", report.display()))?;
+            let r: serde_json::Value =
+                serde_json::from_str(&text).with_context(|| format!("--report {}: not JSON", report.display()))?;
+            let configs =
+                r["configs"].as_array().with_context(|| format!("--report {}: no configs", report.display()))?;
+            if configs.len() != 40 {
+                bail!(
+                    "--report {}: {} configurations; this plot is of the paper's 40",
+                    report.display(),
+                    configs.len()
+                );
+            }
+            let mut plot = Plot::default();
+            for (j, _) in [0, 30, 45, 60].iter().enumerate() {
+                let points =
+                    (0..10).map(|i| (i as f64, configs[i * 4 + j]["mean_mm"].as_f64().unwrap_or(f64::NAN))).collect();
+                plot.series.push(Series { points, color: PALETTE[j], lines: true });
+            }
+            write(&plot, &out)
+        }
+    }
+}
+
+fn write(plot: &Plot, out: &PathBuf) -> Result<()> {
+    plot.write_png(out, 640, 400)?;
+    if let Some((x0, x1, y0, y1)) = plot.ranges() {
+        say!("wrote {}: x {x0} to {x1}, y {y0:.4} to {y1:.4}{}", out.display(), if plot.log_y { " (log)" } else { "" });
+    }
+    Ok(())
+}
