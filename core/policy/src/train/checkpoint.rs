@@ -93,16 +93,38 @@ pub struct TrainState {
     pub weights_digest: String,
 }
 
-/// FNV-1a 64 over byte slices, as 16 hex digits.
-pub fn fnv1a(parts: &[&[u8]]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in parts {
-        for b in *p {
-            h ^= u64::from(*b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+/// FNV-1a 64, fed piece by piece.
+#[derive(Debug, Clone, Copy)]
+pub struct Fnv1a(u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    /// Adds bytes.
+    pub fn update(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 ^= u64::from(*b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
         }
     }
-    format!("{h:016x}")
+
+    /// The digest as 16 hex digits.
+    pub fn hex(&self) -> String {
+        format!("{:016x}", self.0)
+    }
+}
+
+/// FNV-1a 64 over byte slices, as 16 hex digits.
+pub fn fnv1a(parts: &[&[u8]]) -> String {
+    let mut h = Fnv1a::default();
+    for p in parts {
+        h.update(p);
+    }
+    h.hex()
 }
 
 /// Named tensors as safetensors bytes (names sorted, so the bytes are reproducible).

@@ -16,7 +16,7 @@ use crate::model::Foldsformer;
 use crate::train::adam::{Adam, bce_with_logits};
 use crate::train::augment::{Motion, gaussian, scaled};
 use crate::train::checkpoint::{
-    DataFingerprint, EpochRecord, FORMAT, StepRecord, TrainState, VERSION, fnv1a, load_into, to_safetensors,
+    DataFingerprint, EpochRecord, FORMAT, Fnv1a, StepRecord, TrainState, VERSION, fnv1a, load_into, to_safetensors,
     varmap_tensors,
 };
 use crate::train::config::TrainConfig;
@@ -87,23 +87,24 @@ impl std::fmt::Debug for Trainer<'_> {
 
 /// The data's fingerprint under `cfg`.
 fn fingerprint(set: &TrainingSet, train: &[Sample], val: &[Sample], sources: &[String]) -> DataFingerprint {
-    let mut parts: Vec<Vec<u8>> = Vec::new();
+    let mut h = Fnv1a::default();
     for t in &set.trajectories {
-        let mut b = Vec::new();
         for f in &t.frames {
-            b.extend(f.iter().flat_map(|v| v.to_le_bytes()));
+            for v in f {
+                h.update(&v.to_le_bytes());
+            }
         }
         for l in &t.labels {
-            b.extend(l.pick_px.iter().chain(&l.place_px).flat_map(|v| v.to_le_bytes()));
+            for v in l.pick_px.iter().chain(&l.place_px) {
+                h.update(&v.to_le_bytes());
+            }
         }
-        parts.push(b);
     }
-    let refs: Vec<&[u8]> = parts.iter().map(Vec::as_slice).collect();
     DataFingerprint {
         trajectories: set.trajectories.len(),
         train_samples: train.len(),
         val_samples: val.len(),
-        digest: fnv1a(&refs),
+        digest: h.hex(),
         sources: sources.to_vec(),
     }
 }
