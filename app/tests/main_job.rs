@@ -1,0 +1,88 @@
+//! The main job with the shipped files, as a fresh clone has them:
+//! `foldsformer run` folds end to end and archives the episode, and the
+//! shipped model scores what docs/RESULTS.md says on a fixed subset.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn foldsformer(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_foldsformer")).args(args).current_dir(root()).output().unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("foldsformer-main-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
+    let dir = tmp("run");
+    let o = foldsformer(&[
+        "run",
+        "--task",
+        "all-corners-inward",
+        "--cloth",
+        "square:52",
+        "--rotate-deg",
+        "30",
+        "--archive",
+        dir.to_str().unwrap(),
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for k in 1..=4 {
+        assert!(out.contains(&format!("step {k}: pick")), "{out}");
+    }
+    assert!(out.contains("mean particle distance to the expert's fold"), "{out}");
+    let archive = dir.join("all-corners-inward.mcap");
+    let o = foldsformer(&["inspect", archive.to_str().unwrap()]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success() && out.contains("episode: 4 completed steps, 5 observations"), "{out}");
+    assert!(out.contains("command = run") && !out.contains("incomplete"), "{out}");
+    // A missing demonstration: one clear error.
+    let o = foldsformer(&["run", "--task", "all-corners-inward", "--demo", "/nonexistent/demo", "--archive", "off"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("/nonexistent/demo") && !err.contains("panicked"), "{err}");
+}
+
+/// docs/RESULTS.md: the shipped model on the first 4 paper configurations
+/// of All Corners Inward (50 x 50 particles at 0, 30, 45, 60 deg).
+const SUBSET_MEAN_MM: f64 = 6.71;
+
+#[test]
+fn the_shipped_model_scores_within_ten_percent_of_its_recorded_figure() {
+    let dir = tmp("guard");
+    let configs = dir.join("subset.json");
+    std::fs::write(
+        &configs,
+        r#"[{"cloth": {"kind": "square", "n": 50}, "rotate_deg": 0, "seed": 0},
+            {"cloth": {"kind": "square", "n": 50}, "rotate_deg": 30, "seed": 1},
+            {"cloth": {"kind": "square", "n": 50}, "rotate_deg": 45, "seed": 2},
+            {"cloth": {"kind": "square", "n": 50}, "rotate_deg": 60, "seed": 3}]"#,
+    )
+    .unwrap();
+    let report = dir.join("report.json");
+    let o = foldsformer(&[
+        "eval",
+        "--task",
+        "all-corners-inward",
+        "--policy",
+        "demos/model",
+        "--configs",
+        configs.to_str().unwrap(),
+        "--archive",
+        "off",
+        "--out",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let mean = r["mean_mm"].as_f64().unwrap();
+    assert!((mean - SUBSET_MEAN_MM).abs() <= 0.1 * SUBSET_MEAN_MM, "{mean} mm against {SUBSET_MEAN_MM} mm");
+}
