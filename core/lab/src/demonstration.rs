@@ -99,11 +99,7 @@ impl Demonstration {
                     grasped: report.grasped,
                     frames: report.frames,
                     positions_after: sim.cloth().positions.clone(),
-                    metrics: StepMetrics {
-                        mask_area_px: frame.mask_area_px(),
-                        max_height_m: sim.cloth().positions.iter().map(|p| p.z).fold(0.0, f32::max),
-                        settled: report.settled,
-                    },
+                    metrics: StepMetrics::measure(&sim, &frame, report.settled),
                     diagnostics: Diagnostics::default(),
                 };
                 observer.step(step, &record, &sim, &frame).map_err(LabError::Observer)?;

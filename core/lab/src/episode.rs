@@ -67,6 +67,17 @@ pub struct StepMetrics {
     pub settled: bool,
 }
 
+impl StepMetrics {
+    /// The measures of `sim` seen as `frame`, after an action that `settled` or not.
+    pub fn measure(sim: &Sim, frame: &Frame, settled: bool) -> Self {
+        Self {
+            mask_area_px: frame.mask_area_px(),
+            max_height_m: sim.cloth().positions.iter().map(|p| p.z).fold(0.0, f32::max),
+            settled,
+        }
+    }
+}
+
 /// A whole episode.
 #[derive(Debug, Clone)]
 pub struct Episode {
@@ -201,11 +212,7 @@ fn run_steps(
         let report = pick_and_place(&mut sim, &action, &setup.pick)?;
         let observation_depth_m = std::mem::take(&mut frame.depth_m);
         renderer.render_into(sim.cloth(), &mut frame);
-        let metrics = StepMetrics {
-            mask_area_px: frame.mask_area_px(),
-            max_height_m: sim.cloth().positions.iter().map(|p| p.z).fold(0.0, f32::max),
-            settled: report.settled,
-        };
+        let metrics = StepMetrics::measure(&sim, &frame, report.settled);
         steps.push(StepRecord {
             observation_depth_m,
             metrics,
