@@ -93,7 +93,7 @@ pub fn run(command: PlotCommand) -> Result<()> {
     }
 }
 
-fn write(plot: &Plot, out: &PathBuf) -> Result<()> {
+fn write(plot: &Plot, out: &std::path::Path) -> Result<()> {
     plot.write_png(out, 640, 400)?;
     if let Some((x0, x1, y0, y1)) = plot.ranges() {
         say!("wrote {}: x {x0} to {x1}, y {y0:.4} to {y1:.4}{}", out.display(), if plot.log_y { " (log)" } else { "" });

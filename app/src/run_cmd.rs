@@ -62,7 +62,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     if !args.rotate_deg.is_finite() {
         bail!("--rotate-deg {}: the rotation must be a finite number of degrees", args.rotate_deg);
     }
-    let shape = args.cloth.clone().unwrap_or_else(|| args.task.demo_cloth().shape);
+    let shape = args.cloth.unwrap_or_else(|| args.task.demo_cloth().shape);
     if !args.task.accepts(&shape) {
         bail!("--cloth {shape}: {} folds {:?} cloths", args.task, args.task.cloth_kind());
     }

@@ -39,12 +39,15 @@ pub struct ArchivedEpisode {
     pub actions: Vec<ActionRecord>,
     /// The completed steps' metrics.
     pub metrics: Vec<serde_json::Value>,
-    /// The pick and place heatmaps of each completed step (mono8, side), if any.
-    pub heatmaps: Vec<[Option<(u32, Vec<u8>)>; 2]>,
+    /// The pick and place heatmaps of each completed step, if any.
+    pub heatmaps: Vec<[Option<Heatmap>; 2]>,
     /// `None` for a whole file; otherwise why it ends early (it was cut, or
     /// its writer stopped): the steps above are the ones before the break.
     pub truncated: Option<String>,
 }
+
+/// A heatmap as archived: its side (px) and mono8 values (probability x 255).
+pub type Heatmap = (u32, Vec<u8>);
 
 /// What an MCAP file holds, for `foldsformer inspect`.
 #[derive(Debug, Clone, PartialEq)]
@@ -102,10 +105,8 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecordError> {
                 chans.insert(c.id, c.topic);
             }
             mcap::records::Record::Message { header, .. } => {
-                if let Some(t) = chans.get(&header.channel_id) {
-                    if let Some(e) = out.channels.get_mut(t) {
-                        e.2 += 1;
-                    }
+                if let Some(e) = chans.get(&header.channel_id).and_then(|t| out.channels.get_mut(t)) {
+                    e.2 += 1;
                 }
                 let t = header.log_time;
                 out.time_range_ns = Some(out.time_range_ns.map_or((t, t), |(a, b)| (a.min(t), b.max(t))));
@@ -117,10 +118,8 @@ pub fn inspect(path: &Path) -> Result<Inspection, RecordError> {
         }
         Ok(())
     });
-    if out.channels.is_empty() && out.metadata.is_empty() {
-        if let Some(why) = broke {
-            return Err(RecordError::invalid(path, why));
-        }
+    if let Some(why) = broke.as_ref().filter(|_| out.channels.is_empty() && out.metadata.is_empty()) {
+        return Err(RecordError::invalid(path, why.clone()));
     }
     out.truncated = broke;
     Ok(out)
@@ -144,8 +143,8 @@ pub fn read_archive(path: &Path) -> Result<ArchivedEpisode, RecordError> {
     let mut partial = ArchivedObservation { t_s: 0.0, depth_m: vec![], mask: vec![], rgb: vec![], positions: vec![] };
     let mut actions = Vec::new();
     let mut metrics = Vec::new();
-    let mut heatmaps: Vec<[Option<(u32, Vec<u8>)>; 2]> = Vec::new();
-    let mut current_heat: [Option<(u32, Vec<u8>)>; 2] = [None, None];
+    let mut heatmaps: Vec<[Option<Heatmap>; 2]> = Vec::new();
+    let mut current_heat: [Option<Heatmap>; 2] = [None, None];
     let broke = records(&bytes, |r| {
         match r {
             mcap::records::Record::Channel(c) => {

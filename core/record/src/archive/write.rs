@@ -188,6 +188,7 @@ impl EpisodeArchive {
         self.raw(topic, t_ns, &buf)
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn image(
         &mut self,
         topic: &'static str,
