@@ -142,7 +142,11 @@ impl FoldsformerConfig {
                 &format!("{stages} positive widths, one per x2 upsampling (log2 of patch_px {})", self.patch_px),
             );
         }
-        if self.dim == 0 || self.blocks == 0 || self.mlp_hidden == 0 || self.ln_eps.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        if self.dim == 0
+            || self.blocks == 0
+            || self.mlp_hidden == 0
+            || self.ln_eps.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        {
             return bad("dim", self.dim.to_string(), "dim, blocks, mlp_hidden and ln_eps must be positive");
         }
         Ok(())

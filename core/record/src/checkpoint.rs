@@ -16,9 +16,9 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use candle_core::Tensor;
+use foldsformer_policy::Foldsformer;
 use foldsformer_policy::train::checkpoint::{fnv1a, from_safetensors, model_from};
 use foldsformer_policy::train::{TrainConfig, TrainState, Trainer};
-use foldsformer_policy::{Foldsformer, FoldsformerConfig};
 
 use crate::dataset::write_atomically;
 use crate::error::RecordError;
@@ -132,9 +132,4 @@ pub fn load_model(path: &Path) -> Result<(Foldsformer, CheckpointFiles), RecordE
 pub fn read_train_config(path: &Path) -> Result<TrainConfig, RecordError> {
     let text = fs::read_to_string(path).map_err(RecordError::io(path))?;
     TrainConfig::from_toml(&text, &path.display().to_string()).map_err(|e| RecordError::invalid(path, e.to_string()))
-}
-
-/// The network a checkpoint holds.
-pub fn checkpoint_network(path: &Path) -> Result<FoldsformerConfig, RecordError> {
-    Ok(read_checkpoint(path)?.state.network)
 }

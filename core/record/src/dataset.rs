@@ -29,7 +29,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::archive::{ActionRecord, EpisodeArchive, RunInfo, read_archive};
 use crate::error::RecordError;
-use crate::images::{DEPTH_PNG_UNITS_PER_M, encode_depth_png};
 
 const MAGIC: &[u8; 8] = b"FSEPISO1";
 
@@ -205,46 +204,6 @@ fn read_episode_archive(path: &Path) -> Result<EpisodeData, RecordError> {
     };
     let (depth_m, positions) = a.observations.into_iter().map(|o| (o.depth_m, o.positions)).unzip();
     Ok(EpisodeData { header, depth_m, positions })
-}
-
-/// Encodes an episode file.
-pub fn encode_episode(
-    index: u64,
-    seed: u64,
-    plan: &serde_json::Value,
-    traj: &Trajectory,
-) -> Result<Vec<u8>, RecordError> {
-    let header = EpisodeHeader {
-        index,
-        seed,
-        plan: plan.clone(),
-        kind: if traj.task.is_some() { "expert".into() } else { "random".into() },
-        task: traj.task,
-        cloth: traj.cloth.clone(),
-        width_px: traj.width_px,
-        depth_png_units_per_m: DEPTH_PNG_UNITS_PER_M,
-        particles: traj.positions.first().map_or(0, Vec::len),
-        observations: traj.depth_m.len(),
-        actions: traj.actions.clone(),
-    };
-    let json = serde_json::to_vec(&header).map_err(|e| RecordError::invalid("episode", e.to_string()))?;
-    let mut out = Vec::new();
-    out.extend_from_slice(MAGIC);
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(&json);
-    for depth in &traj.depth_m {
-        let png = encode_depth_png(depth, traj.width_px).map_err(|why| RecordError::invalid("episode", why))?;
-        out.extend_from_slice(&(png.len() as u32).to_le_bytes());
-        out.extend_from_slice(&png);
-    }
-    for state in &traj.positions {
-        for p in state {
-            for c in [p.x, p.y, p.z] {
-                out.extend_from_slice(&c.to_le_bytes());
-            }
-        }
-    }
-    Ok(out)
 }
 
 /// Reads the header of an episode file, and returns it with the bytes and

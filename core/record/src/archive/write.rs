@@ -105,6 +105,11 @@ impl std::fmt::Debug for EpisodeArchive {
     }
 }
 
+/// Simulated seconds as log-time nanoseconds (negative times clamp to 0).
+fn to_ns(t_s: f64) -> u64 {
+    (t_s.max(0.0) * 1e9).round() as u64
+}
+
 fn stamp(t_ns: u64) -> Option<Timestamp> {
     Some(Timestamp::new((t_ns / 1_000_000_000) as u32, (t_ns % 1_000_000_000) as u32))
 }
@@ -219,7 +224,7 @@ impl EpisodeArchive {
         frame: &Frame,
         positions: &[Vector3<f32>],
     ) -> Result<(), RecordError> {
-        let t = (t_s.max(0.0) * 1e9).round() as u64;
+        let t = to_ns(t_s);
         let w = frame.width_px;
         let id = format!("observation {k}");
         self.image(topics::DEPTH, t, &id, w, "32FC1", 4, frame.depth_m.iter().flat_map(|d| d.to_le_bytes()).collect())?;
@@ -250,7 +255,7 @@ impl EpisodeArchive {
         heatmaps: [Option<&[f32]>; 2],
         attention: &[(String, u32, Vec<f32>)],
     ) -> Result<(), RecordError> {
-        let t = (t_s.max(0.0) * 1e9).round() as u64;
+        let t = to_ns(t_s);
         let json = serde_json::to_vec(a).map_err(|e| RecordError::invalid(&self.part, e.to_string()))?;
         self.raw(topics::ACTIONS, t, &json)?;
         let w = self.width_px;
@@ -287,7 +292,7 @@ impl EpisodeArchive {
     /// time `t_s`, and closes the chunk: the step is now readable even if
     /// the program dies.
     pub fn end_step(&mut self, step: usize, t_s: f64, metrics: serde_json::Value) -> Result<(), RecordError> {
-        let t = (t_s.max(0.0) * 1e9).round() as u64;
+        let t = to_ns(t_s);
         let json = serde_json::to_vec(&serde_json::json!({ "step": step, "metrics": metrics }))
             .map_err(|e| RecordError::invalid(&self.part, e.to_string()))?;
         self.raw(topics::METRICS, t, &json)?;
