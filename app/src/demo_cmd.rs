@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use clap::Subcommand;
 use foldsformer_lab::Setup;
 use foldsformer_sim::Task;
+use foldsformer_stream::RerunObserver;
 
 #[derive(Debug, Subcommand)]
 pub enum DemoCommand {
@@ -20,17 +21,30 @@ pub enum DemoCommand {
         /// Output folder, for example demos/double-triangle.
         #[arg(long)]
         out: PathBuf,
+        #[command(flatten)]
+        rerun: crate::recording::RerunArgs,
     },
 }
 
 pub fn run(command: DemoCommand) -> Result<()> {
     match command {
-        DemoCommand::Make { task, out } => {
+        DemoCommand::Make { task, out, rerun } => {
             let setup = Setup::default();
-            let (demo, file) = foldsformer_record::make_demo(&out, task, &task.demo_cloth(), &setup)
-                .with_context(|| format!("writing the demonstration to {}", out.display()))?;
+            let run_id = crate::recording::run_id("demo", task.name());
+            let streamer = rerun.open(&run_id)?;
+            let cloth = task.demo_cloth();
+            let name = format!("demonstration of {task} on {}", cloth.shape);
+            let made = match streamer.recording("", &name)? {
+                Some(rec) => {
+                    let mut obs =
+                        RerunObserver::new(rec, setup.camera, rerun.config(false), format!("{run_id}: {name}"));
+                    foldsformer_record::make_demo_observed(&out, task, &cloth, &setup, &mut obs)
+                }
+                None => foldsformer_record::make_demo(&out, task, &cloth, &setup),
+            };
+            let (demo, file) = made.with_context(|| format!("writing the demonstration to {}", out.display()))?;
             say!("wrote {} ({} steps, {} frames) to {}", task, task.steps(), demo.frames_m.len(), file.display());
-            Ok(())
+            crate::recording::close_stream(streamer, false)
         }
     }
 }

@@ -5,9 +5,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use foldsformer_lab::policies::{Learned, Oracle, RandomCorner, Replay};
-use foldsformer_lab::{EpisodeObserver, EvalCase, LabError, NoObserver, Policy, Setup, evaluate_observed, paper_cases};
+use foldsformer_lab::{EpisodeObserver, EvalCase, LabError, Observers, Policy, Setup, evaluate_observed, paper_cases};
 use foldsformer_record::archive::{ArchiveObserver, RunInfo};
 use foldsformer_sim::Task;
+use foldsformer_stream::RerunObserver;
 
 /// Runs each configuration closed loop for the task's step count and
 /// compares the final cloth with the scripted demonstrator's.
@@ -34,6 +35,8 @@ pub struct EvalArgs {
     out: PathBuf,
     #[command(flatten)]
     archive: crate::recording::ArchiveArgs,
+    #[command(flatten)]
+    rerun: crate::recording::RerunArgs,
 }
 
 fn make_policy(name: &str) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
@@ -106,11 +109,25 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let archive_dir = args.archive.dir(&run_id);
     let interrupt = crate::recording::interrupt_flag()?;
     let policy_name = factory().name();
+    let streamer = args.rerun.open(&run_id)?;
+    let stream_config = args.rerun.config(true);
     let observe = |k: usize| -> Box<dyn EpisodeObserver> {
+        let mut observers = Observers::default();
+        let case = &cases[k];
+        let name = format!("eval {} configuration {k}: {} rotated {} deg", args.task, case.cloth, case.rotate_deg);
+        match streamer.recording(&format!("{k:03}"), &name) {
+            Ok(Some(rec)) => observers.0.push(Box::new(RerunObserver::new(
+                rec,
+                setup.camera,
+                stream_config.clone(),
+                format!("{run_id}: {name}, policy {policy_name}"),
+            ))),
+            Ok(None) => {}
+            Err(e) => eprintln!("configuration {k} is not streamed: {e}"),
+        }
         match &archive_dir {
-            None => Box::new(NoObserver),
+            None => {}
             Some(dir) => {
-                let case = &cases[k];
                 let run = RunInfo {
                     command: "eval".into(),
                     task: Some(args.task.name().into()),
@@ -123,9 +140,12 @@ pub fn run(args: EvalArgs) -> Result<()> {
                         .into(),
                 };
                 let path = dir.join(format!("{}-{k:03}.mcap", args.task.name()));
-                Box::new(ArchiveObserver::new(&path, run, setup.camera).with_interrupt(interrupt.clone()))
+                observers
+                    .0
+                    .push(Box::new(ArchiveObserver::new(&path, run, setup.camera).with_interrupt(interrupt.clone())));
             }
         }
+        Box::new(observers)
     };
     let started = std::time::Instant::now();
     let report = evaluate_observed(args.task, factory.as_ref(), &demo, &cases, &setup, threads, &progress, &observe);
@@ -138,6 +158,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
                     .as_ref()
                     .map_or(String::new(), |d| format!("; the archives in {} hold the completed steps", d.display()))
             );
+            crate::recording::close_stream(streamer, true)?;
             std::process::exit(130);
         }
         r => r?,
@@ -155,5 +176,5 @@ pub fn run(args: EvalArgs) -> Result<()> {
         args.out.display(),
         archive_dir.map_or(String::new(), |d| format!("; episode archives in {}", d.display()))
     );
-    Ok(())
+    crate::recording::close_stream(streamer, false)
 }

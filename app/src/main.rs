@@ -16,6 +16,7 @@ mod inspect_cmd;
 mod plot_cmd;
 mod progress;
 mod recording;
+mod replay_cmd;
 mod run_cmd;
 mod sim_cmd;
 mod train_cmd;
@@ -53,6 +54,8 @@ enum Command {
     },
     /// Prints an MCAP archive's channels, message counts and configuration.
     Inspect(inspect_cmd::InspectArgs),
+    /// Streams episode archives (.mcap) to Rerun.
+    Replay(replay_cmd::ReplayArgs),
     /// PNG plots: training loss, error per configuration.
     Plot {
         #[command(subcommand)]
@@ -89,6 +92,7 @@ fn main() {
         Command::Bench { command } => bench_cmd::run(command),
         Command::Train(args) => train_cmd::run(args),
         Command::Inspect(args) => inspect_cmd::run(args),
+        Command::Replay(args) => replay_cmd::run(args),
         Command::Plot { command } => plot_cmd::run(command),
     };
     match result {

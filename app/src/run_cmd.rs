@@ -9,10 +9,13 @@ use std::sync::Arc;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use foldsformer_lab::policies::Learned;
-use foldsformer_lab::{EpisodeConfig, LabError, Setup, expert_final, run_episode_observed};
+use foldsformer_lab::{
+    EpisodeConfig, EpisodeObserver, LabError, Observers, Setup, expert_states, run_episode_observed,
+};
 use foldsformer_record::archive::{ArchiveObserver, RunInfo};
 use foldsformer_sim::metrics::{iou, mean_particle_distance_mm};
 use foldsformer_sim::{ClothShape, ClothSpec, Task};
+use foldsformer_stream::RerunObserver;
 
 /// The shipped model, relative to the working directory.
 pub const SHIPPED_MODEL: &str = "demos/model";
@@ -39,6 +42,8 @@ pub struct RunArgs {
     seed: u64,
     #[command(flatten)]
     archive: crate::recording::ArchiveArgs,
+    #[command(flatten)]
+    rerun: crate::recording::RerunArgs,
 }
 
 pub fn run(args: RunArgs) -> Result<()> {
@@ -71,6 +76,9 @@ pub fn run(args: RunArgs) -> Result<()> {
     let run_id = crate::recording::run_id("run", args.task.name());
     let name = format!("foldsformer:{}@{}", ckpt.display(), files.state.weights_digest);
     let mut policy = Learned::new(Arc::new(model), name.clone());
+    let streamer = args.rerun.open(&run_id)?;
+    // What the policy attends to is worth its cost when someone is looking.
+    policy.capture_attention = streamer.is_on();
     let interrupt = crate::recording::interrupt_flag()?;
     let archive_path = args.archive.dir(&run_id).map(|d| d.join(format!("{}.mcap", args.task.name())));
     let run_info = RunInfo {
@@ -78,7 +86,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         task: Some(args.task.name().into()),
         cloth: serde_json::to_string(&cloth)?,
         seed: args.seed,
-        policy: name,
+        policy: name.clone(),
         checkpoint: Some(files.state.weights_digest.clone()),
         program_version: env!("CARGO_PKG_VERSION").into(),
         extra: [("run_id".to_string(), run_id.clone()), ("demonstration".to_string(), demo_dir.display().to_string())]
@@ -95,19 +103,27 @@ pub fn run(args: RunArgs) -> Result<()> {
         files.state.network.img_px,
         ckpt.display()
     );
-    let episode = match &archive_path {
-        Some(path) => {
-            let mut obs = ArchiveObserver::new(path, run_info, setup.camera).with_interrupt(interrupt);
-            run_episode_observed(args.task, &config, &mut policy, &demo, &setup, &mut obs)
-        }
-        None => foldsformer_lab::run_episode(args.task, &config, &mut policy, &demo, &setup),
-    };
+    let (mut expert, expert_frame) = expert_states(args.task, &cloth, &setup)?;
+    let mut observers = Observers::default();
+    if let Some(path) = &archive_path {
+        observers
+            .0
+            .push(Box::new(ArchiveObserver::new(path, run_info, setup.camera).with_interrupt(interrupt.clone())));
+    }
+    let title = format!("{run_id}: {} on {} rotated {} deg by {name}", args.task, cloth.shape, args.rotate_deg);
+    if let Some(rec) = streamer.recording("", &format!("run {} {} {} deg", args.task, cloth.shape, args.rotate_deg))? {
+        observers.0.push(Box::new(RerunObserver::new(rec, setup.camera, args.rerun.config(false), title)));
+    }
+    observers.expert(&expert);
+    let episode = run_episode_observed(args.task, &config, &mut policy, &demo, &setup, &mut observers);
+    drop(observers);
     let episode = match episode {
         Err(LabError::Interrupted { steps }) => {
             eprintln!(
                 "interrupted after {steps} steps{}",
                 archive_path.as_ref().map_or(String::new(), |p| format!("; {} holds them", p.display()))
             );
+            crate::recording::close_stream(streamer, true)?;
             std::process::exit(130);
         }
         e => e?,
@@ -128,12 +144,12 @@ pub fn run(args: RunArgs) -> Result<()> {
             s.diagnostics.policy_ms
         );
     }
-    let (expert, expert_frame) = expert_final(args.task, &cloth, &setup)?;
+    let expert = expert.pop().unwrap_or_default();
     let mean_mm = mean_particle_distance_mm(episode.final_positions(), &expert)?;
     let miou = iou(&episode.final_frame.mask, &expert_frame.mask)?;
     say!("final: mean particle distance to the expert's fold {mean_mm:.2} mm, mask IoU {miou:.3}");
     if let Some(p) = &archive_path {
         say!("archive: {} (open it in Foxglove or Rerun, or `foldsformer inspect {}`)", p.display(), p.display());
     }
-    Ok(())
+    crate::recording::close_stream(streamer, false)
 }

@@ -32,6 +32,10 @@ pub struct TrainArgs {
     /// Start from the weights of this checkpoint (a run folder) instead of the seed.
     #[arg(long, conflicts_with = "resume")]
     init: Option<PathBuf>,
+    /// Where the loss curves go (Rerun): off, save[:PATH.rrd], spawn, connect[:URL] or serve
+    /// [default: save to recordings/RUN-ID.rrd; the FOLDSFORMER_RERUN variable sets another].
+    #[arg(long, default_value = "save", env = "FOLDSFORMER_RERUN")]
+    rerun: foldsformer_stream::Target,
 }
 
 /// Progress, checkpoints and Ctrl-C.
@@ -41,11 +45,20 @@ struct Hooks<'a> {
     interrupted: Arc<AtomicBool>,
     start: Instant,
     samples: u64,
+    curves: Option<foldsformer_stream::TrainingLog>,
+    last_step: u64,
 }
 
 impl TrainHooks for Hooks<'_> {
     fn step(&mut self, r: &StepReport) {
         self.samples += 1;
+        self.last_step = r.step;
+        if let Some(c) = &self.curves {
+            if let Err(e) = c.step(r.step, r.loss) {
+                eprintln!("{e}; the loss curves stop here");
+                self.curves = None;
+            }
+        }
         self.progress.tick(
             r.step,
             &format!(
@@ -62,6 +75,12 @@ impl TrainHooks for Hooks<'_> {
     fn epoch(&mut self, r: &EpochRecord) {
         let val = r.val_loss.map_or("no validation data".to_string(), |v| format!("validation loss {v:.4}"));
         eprintln!("epoch {}: training loss {:.4}, {val}, {:.0} s", r.epoch + 1, r.train_loss, r.seconds);
+        if let Some(c) = &self.curves {
+            if let Err(e) = c.epoch(self.last_step, r.epoch, r.train_loss, r.val_loss) {
+                eprintln!("{e}; the loss curves stop here");
+                self.curves = None;
+            }
+        }
     }
 
     fn save(&mut self, trainer: &Trainer) -> Result<(), PolicyError> {
@@ -127,12 +146,35 @@ pub fn run(args: TrainArgs) -> Result<()> {
     );
     let total_steps = (cfg.epochs * train.len().div_ceil(cfg.batch)) as u64;
     let interrupted = crate::recording::interrupt_flag()?;
+    let run_name = args.out.file_name().map_or("run".into(), |n| n.to_string_lossy().into_owned());
+    let streamer = foldsformer_stream::Streamer::open(
+        &args.rerun,
+        &crate::recording::run_id("train", &run_name),
+        Path::new("recordings"),
+    )?;
+    if let Some(url) = streamer.web_viewer() {
+        eprintln!("Rerun web viewer: {url}");
+    }
+    let curves = match streamer.recording("", &format!("training {}", args.out.display()))? {
+        Some(rec) => {
+            let c = foldsformer_stream::TrainingLog::new(rec)?;
+            // A resumed run shows its whole history.
+            let state = trainer.state();
+            for h in &state.history {
+                c.step(h.step, h.loss)?;
+            }
+            Some(c)
+        }
+        None => None,
+    };
     let mut hooks = Hooks {
         out: &args.out,
         progress: Progress::new("steps", total_steps),
         interrupted,
         start: Instant::now(),
         samples: 0,
+        curves,
+        last_step: 0,
     };
     if !args.resume {
         // The first checkpoint before any step: the run folder is complete from the start.
@@ -140,6 +182,11 @@ pub fn run(args: TrainArgs) -> Result<()> {
     }
     let outcome = trainer.run(&mut hooks)?;
     hooks.progress.finish();
+    if let Some(c) = hooks.curves.take() {
+        c.flush();
+    }
+    let stopped = outcome == Outcome::Stopped;
+    crate::recording::close_stream(streamer, stopped)?;
     let state = trainer.state();
     let last = state.epochs.last();
     match outcome {

@@ -5,7 +5,11 @@ use std::path::Path;
 use std::process::Command;
 
 fn foldsformer(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_foldsformer")).args(args).output().expect("the binary runs")
+    Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+        .env("FOLDSFORMER_RERUN", "off")
+        .args(args)
+        .output()
+        .expect("the binary runs")
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {

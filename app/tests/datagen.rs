@@ -8,7 +8,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+    Command::new(env!("CARGO_BIN_EXE_foldsformer")).env("FOLDSFORMER_RERUN", "off")
 }
 
 fn tmp(name: &str) -> PathBuf {

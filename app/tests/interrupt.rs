@@ -15,12 +15,15 @@ fn sigint_leaves_valid_archives_of_the_completed_steps() {
     let archive = dir.join("archive");
     let report = dir.join("report.json");
     let mut child = Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+        .env("FOLDSFORMER_RERUN", "off")
         .args(["eval", "--task", "all-corners-inward", "--policy", "oracle", "--threads", "1", "--demo"])
         .arg(&demo)
         .arg("--out")
         .arg(&report)
         .arg("--archive")
         .arg(&archive)
+        .arg("--rerun")
+        .arg(format!("save:{}", dir.join("eval.rrd").display()))
         .spawn()
         .unwrap();
     // Wait for the first finished archive, then interrupt the second episode.
@@ -43,7 +46,12 @@ fn sigint_leaves_valid_archives_of_the_completed_steps() {
     assert!(files.len() < 40, "it stopped early");
     let mut partial = 0;
     for f in &files {
-        let o = Command::new(env!("CARGO_BIN_EXE_foldsformer")).arg("inspect").arg(f).output().unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+            .env("FOLDSFORMER_RERUN", "off")
+            .arg("inspect")
+            .arg(f)
+            .output()
+            .unwrap();
         let out = String::from_utf8_lossy(&o.stdout);
         assert!(o.status.success() && !out.contains("incomplete"), "{}: {out}", f.display());
         if !out.contains("episode: 4 completed steps") {
@@ -51,4 +59,17 @@ fn sigint_leaves_valid_archives_of_the_completed_steps() {
         }
     }
     assert!(partial <= 1, "only the interrupted episode has fewer steps");
+    // The Rerun recording is closed properly too.
+    let rrd = dir.join("eval.rrd");
+    assert!(rrd.exists(), "the recording is written");
+    if Command::new("rerun").arg("--version").output().is_ok_and(|o| o.status.success()) {
+        let v = Command::new("rerun").arg("rrd").arg("verify").arg(&rrd).output().unwrap();
+        let text = format!("{}{}", String::from_utf8_lossy(&v.stdout), String::from_utf8_lossy(&v.stderr));
+        assert!(v.status.success() && !text.contains("failed"), "rerun rrd verify: {text}");
+    } else {
+        assert!(
+            std::env::var_os("FOLDSFORMER_REQUIRE_RERUN").is_none(),
+            "FOLDSFORMER_REQUIRE_RERUN: no `rerun` on PATH"
+        );
+    }
 }

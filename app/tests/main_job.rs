@@ -10,7 +10,12 @@ fn root() -> PathBuf {
 }
 
 fn foldsformer(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_foldsformer")).args(args).current_dir(root()).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+        .env("FOLDSFORMER_RERUN", "off")
+        .args(args)
+        .current_dir(root())
+        .output()
+        .unwrap()
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -18,6 +23,17 @@ fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// Whether the `rerun` CLI is here (pip install rerun-sdk==0.36.3); with
+/// FOLDSFORMER_REQUIRE_RERUN set (.ci/run) its absence fails the test.
+fn foldsformer_tests_rerun_cli() -> bool {
+    let ok = Command::new("rerun").arg("--version").output().is_ok_and(|o| o.status.success());
+    assert!(
+        ok || std::env::var_os("FOLDSFORMER_REQUIRE_RERUN").is_none(),
+        "FOLDSFORMER_REQUIRE_RERUN: no `rerun` on PATH"
+    );
+    ok
 }
 
 #[test]
@@ -33,9 +49,20 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
         "30",
         "--archive",
         dir.to_str().unwrap(),
+        "--rerun",
+        &format!("save:{}", dir.join("run.rrd").display()),
     ]);
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The recording opens in Rerun (where its CLI is installed).
+    let rrd = dir.join("run.rrd");
+    assert!(out.contains(&format!("recording: {}", rrd.display())), "{out}");
+    assert!(std::fs::metadata(&rrd).unwrap().len() > 100_000, "the recording holds the episode");
+    if foldsformer_tests_rerun_cli() {
+        let v = Command::new("rerun").arg("rrd").arg("verify").arg(&rrd).output().unwrap();
+        let text = format!("{}{}", String::from_utf8_lossy(&v.stdout), String::from_utf8_lossy(&v.stderr));
+        assert!(v.status.success() && !text.contains("failed"), "rerun rrd verify: {text}");
+    }
     for k in 1..=4 {
         assert!(out.contains(&format!("step {k}: pick")), "{out}");
     }

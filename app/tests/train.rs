@@ -7,7 +7,7 @@ use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 fn foldsformer(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_foldsformer")).args(args).output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_foldsformer")).env("FOLDSFORMER_RERUN", "off").args(args).output().unwrap()
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -119,6 +119,7 @@ fn train_resume_interrupt_and_evaluate() {
     let long = config(&dir, "long.toml", 400);
     let run = dir.join("interrupted");
     let mut child = Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+        .env("FOLDSFORMER_RERUN", "off")
         .args([
             "train",
             "--config",

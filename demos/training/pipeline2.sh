@@ -27,3 +27,9 @@ for v in no-time-attn goal-conditioned; do
   fi
 done
 echo ABLATIONS DONE
+for v in no-time-attn goal-conditioned; do
+  for t in double-triangle double-straight all-corners-inward corners-edges-inward; do
+    [ -f runs/eval/$v-$t.json ] || $F eval --task $t --policy runs/finetune-$v --out runs/eval/$v-$t.json --archive off
+  done
+done
+echo ABLATION EVAL DONE

@@ -59,5 +59,20 @@ fn core_crates_depend_on_no_ui_cli_or_io_crate() {
             }
         }
     }
-    assert!(core_seen >= 4, "found the core crates");
+    assert!(core_seen >= 5, "found the core crates");
+    // Rerun (a large stack) is the stream crate's alone among the core crates.
+    for pkg in meta["packages"].as_array().unwrap() {
+        let name = pkg["name"].as_str().unwrap();
+        let uses_rerun = pkg["dependencies"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|d| d["kind"].is_null() && d["name"].as_str() == Some("rerun"));
+        if uses_rerun {
+            assert!(
+                ["foldsformer-stream", "foldsformer-tests"].contains(&name),
+                "{name} depends on rerun: streaming belongs in core/stream"
+            );
+        }
+    }
 }

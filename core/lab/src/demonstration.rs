@@ -2,9 +2,7 @@
 //! task's demonstrator produced on the demonstration cloth, with its actions.
 
 use foldsformer_sim::task::SUBGOAL_FRAMES;
-use foldsformer_sim::{
-    Camera, ClothSpec, Demonstrator, PickPlaceConfig, Renderer, Sim, SimConfig, Task, pick_and_place,
-};
+use foldsformer_sim::{Camera, ClothSpec, Demonstrator, PickPlaceConfig, Renderer, Sim, SimConfig, Task};
 use serde::{Deserialize, Serialize};
 
 use crate::episode::{EpisodeObserver, NoObserver, StepMetrics, StepRecord};
@@ -86,7 +84,7 @@ impl Demonstration {
                     pick_m: action.pick_m,
                     place_m: action.place_m,
                 });
-                let report = pick_and_place(&mut sim, &action, pick_config)?;
+                let report = crate::episode::act_observed(&mut sim, &action, pick_config, step, observer)?;
                 let observation_depth_m = std::mem::take(&mut frame.depth_m);
                 renderer.render_into(sim.cloth(), &mut frame);
                 frames_m.push(frame.depth_m.clone());

@@ -2,7 +2,8 @@
 //! count, with everything that happened recorded.
 
 use foldsformer_sim::{
-    Camera, ClothSpec, Demonstrator, Frame, PickPlace, PickPlaceConfig, Renderer, Sim, SimConfig, Task, pick_and_place,
+    Camera, ClothSpec, Demonstrator, Frame, PickPlace, PickPlaceConfig, PickPlaceReport, PickerFrame, Renderer, Sim,
+    SimConfig, Task, pick_and_place, pick_and_place_with,
 };
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -110,6 +111,14 @@ pub trait EpisodeObserver {
     fn step(&mut self, _step: usize, _record: &StepRecord, _sim: &Sim, _frame: &Frame) -> Result<(), String> {
         Ok(())
     }
+    /// During each step's pick-and-place, after every simulated frame: the
+    /// cloth in motion and where the picker is (for watching the fold).
+    fn motion(&mut self, _step: usize, _sim: &Sim, _picker: &PickerFrame) -> Result<(), String> {
+        Ok(())
+    }
+    /// Before `start`, when known (evaluation, `run`): the scripted expert's
+    /// particle positions after each step on the same cloth.
+    fn expert(&mut self, _states: &[Vec<Vector3<f32>>]) {}
     /// Asked before each step: stop here (the completed steps stand)?
     fn stop(&mut self) -> bool {
         false
@@ -121,11 +130,93 @@ pub trait EpisodeObserver {
     }
 }
 
+impl<T: EpisodeObserver + ?Sized> EpisodeObserver for &mut T {
+    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), String> {
+        (**self).start(sim, frame)
+    }
+    fn step(&mut self, step: usize, record: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), String> {
+        (**self).step(step, record, sim, frame)
+    }
+    fn motion(&mut self, step: usize, sim: &Sim, picker: &PickerFrame) -> Result<(), String> {
+        (**self).motion(step, sim, picker)
+    }
+    fn expert(&mut self, states: &[Vec<Vector3<f32>>]) {
+        (**self).expert(states)
+    }
+    fn stop(&mut self) -> bool {
+        (**self).stop()
+    }
+    fn end(&mut self) -> Result<(), String> {
+        (**self).end()
+    }
+}
+
 /// Watches nothing.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct NoObserver;
 
 impl EpisodeObserver for NoObserver {}
+
+/// Several observers watching one episode (an archive and a Rerun stream),
+/// each told everything in order. `stop` is asked of all of them.
+#[derive(Default)]
+pub struct Observers<'a>(pub Vec<Box<dyn EpisodeObserver + 'a>>);
+
+impl std::fmt::Debug for Observers<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Observers({})", self.0.len())
+    }
+}
+
+impl EpisodeObserver for Observers<'_> {
+    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), String> {
+        self.0.iter_mut().try_for_each(|o| o.start(sim, frame))
+    }
+    fn step(&mut self, step: usize, record: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), String> {
+        self.0.iter_mut().try_for_each(|o| o.step(step, record, sim, frame))
+    }
+    fn motion(&mut self, step: usize, sim: &Sim, picker: &PickerFrame) -> Result<(), String> {
+        self.0.iter_mut().try_for_each(|o| o.motion(step, sim, picker))
+    }
+    fn expert(&mut self, states: &[Vec<Vector3<f32>>]) {
+        self.0.iter_mut().for_each(|o| o.expert(states));
+    }
+    fn stop(&mut self) -> bool {
+        self.0.iter_mut().fold(false, |any, o| o.stop() || any)
+    }
+    fn end(&mut self) -> Result<(), String> {
+        // Every observer closes, even after one fails; the first error stands.
+        let mut first = Ok(());
+        for o in &mut self.0 {
+            let r = o.end();
+            if first.is_ok() {
+                first = r;
+            }
+        }
+        first
+    }
+}
+
+/// One pick-and-place of `step`, telling `observer` of every frame; the
+/// observer's first error ends it.
+pub(crate) fn act_observed(
+    sim: &mut Sim,
+    action: &PickPlace,
+    cfg: &PickPlaceConfig,
+    step: usize,
+    observer: &mut dyn EpisodeObserver,
+) -> Result<PickPlaceReport, LabError> {
+    let mut failed = None;
+    let report = pick_and_place_with(sim, action, cfg, |sim, picker| {
+        if failed.is_none() {
+            failed = observer.motion(step, sim, &picker).err();
+        }
+    })?;
+    match failed {
+        Some(e) => Err(LabError::Observer(e)),
+        None => Ok(report),
+    }
+}
 
 /// Runs `policy` on `config` for the task's step count.
 pub fn run_episode(
@@ -209,7 +300,7 @@ fn run_steps(
             )
             .map_err(|e| LabError::Policy { policy: policy.name(), step, why: e.to_string() })?,
         };
-        let report = pick_and_place(&mut sim, &action, &setup.pick)?;
+        let report = act_observed(&mut sim, &action, &setup.pick, step, observer)?;
         let observation_depth_m = std::mem::take(&mut frame.depth_m);
         renderer.render_into(sim.cloth(), &mut frame);
         let metrics = StepMetrics::measure(&sim, &frame, report.settled);
@@ -234,12 +325,25 @@ fn run_steps(
 /// The final state the task's demonstrator reaches on `cloth`: particle
 /// positions and the view.
 pub fn expert_final(task: Task, cloth: &ClothSpec, setup: &Setup) -> Result<(Vec<Vector3<f32>>, Frame), LabError> {
+    let (mut states, frame) = expert_states(task, cloth, setup)?;
+    Ok((states.pop().unwrap_or_default(), frame))
+}
+
+/// The task's demonstrator on `cloth`: the particle positions after each
+/// step, and the final view.
+pub fn expert_states(
+    task: Task,
+    cloth: &ClothSpec,
+    setup: &Setup,
+) -> Result<(Vec<Vec<Vector3<f32>>>, Frame), LabError> {
     let mut sim = Sim::new(setup.sim.clone(), cloth)?;
     let mut expert = Demonstrator::new(task);
+    let mut states = Vec::with_capacity(task.steps());
     for step in 0..task.steps() {
         let action = expert.action(step, &sim)?;
         pick_and_place(&mut sim, &action, &setup.pick)?;
+        states.push(sim.cloth().positions.clone());
     }
     let frame = Renderer::new(setup.camera).render(sim.cloth());
-    Ok((sim.cloth().positions.clone(), frame))
+    Ok((states, frame))
 }

@@ -12,7 +12,7 @@ use foldsformer_sim::{ClothKind, ClothShape, ClothSpec, Task};
 use serde::{Deserialize, Serialize};
 
 use crate::demonstration::Demonstration;
-use crate::episode::{EpisodeConfig, EpisodeObserver, NoObserver, Setup, expert_final, run_episode_observed};
+use crate::episode::{EpisodeConfig, EpisodeObserver, NoObserver, Setup, expert_states, run_episode_observed};
 use crate::error::LabError;
 use crate::policy::Policy;
 use crate::symmetry::{cloth_symmetries, mapped_state};
@@ -169,8 +169,10 @@ fn evaluate_case(
 ) -> Result<CaseResult, LabError> {
     let cloth = case.spec();
     let config = EpisodeConfig { cloth: cloth.clone(), seed: case.seed };
+    let (mut states, frame) = expert_states(task, &cloth, setup)?;
+    observer.expert(&states);
     let episode = run_episode_observed(task, &config, policy, demonstration, setup, observer)?;
-    let (expert, frame) = expert_final(task, &cloth, setup)?;
+    let expert = states.pop().unwrap_or_default();
     let mean_mm = mean_particle_distance_mm(episode.final_positions(), &expert)?;
     let iou = iou(&episode.final_frame.mask, &frame.mask)?;
     let flat = foldsformer_sim::Cloth::new(&cloth, setup.sim.rest_height_m, setup.sim.total_mass_kg)?;

@@ -26,8 +26,8 @@ pub mod symmetry;
 
 pub use demonstration::{DemoAction, Demonstration};
 pub use episode::{
-    Episode, EpisodeConfig, EpisodeObserver, NoObserver, Setup, StepMetrics, StepRecord, expert_final, run_episode,
-    run_episode_observed,
+    Episode, EpisodeConfig, EpisodeObserver, NoObserver, Observers, Setup, StepMetrics, StepRecord, expert_final,
+    expert_states, run_episode, run_episode_observed,
 };
 pub use error::LabError;
 pub use eval::{CaseResult, EvalCase, Report, check_cases, evaluate, evaluate_observed, paper_cases};

@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use foldsformer_lab::{DemoAction, Demonstration, Setup};
+use foldsformer_lab::{DemoAction, Demonstration, EpisodeObserver, NoObserver, Observers, Setup};
 use foldsformer_sim::{ClothSpec, Task};
 
 use crate::archive::{ArchiveObserver, RunInfo, read_archive};
@@ -29,6 +29,18 @@ pub fn make_demo(
     cloth: &ClothSpec,
     setup: &Setup,
 ) -> Result<(Demonstration, PathBuf), RecordError> {
+    make_demo_observed(path, task, cloth, setup, &mut NoObserver)
+}
+
+/// `make_demo`, with `also` watching the demonstration being made (a
+/// Rerun stream).
+pub fn make_demo_observed(
+    path: &Path,
+    task: Task,
+    cloth: &ClothSpec,
+    setup: &Setup,
+    also: &mut dyn EpisodeObserver,
+) -> Result<(Demonstration, PathBuf), RecordError> {
     let file = demo_path(path);
     let run = RunInfo {
         command: "demo".into(),
@@ -40,10 +52,12 @@ pub fn make_demo(
         program_version: env!("CARGO_PKG_VERSION").into(),
         extra: [("subgoal_frames".to_string(), format!("{:?}", task.subgoal_frames()))].into(),
     };
-    let mut observer = ArchiveObserver::new(&file, run, setup.camera);
-    let demo = Demonstration::record_observed(task, cloth, &setup.sim, &setup.pick, setup.camera, &mut observer)
+    let mut archive = ArchiveObserver::new(&file, run, setup.camera);
+    let mut observers = Observers(vec![Box::new(&mut archive), Box::new(also)]);
+    let demo = Demonstration::record_observed(task, cloth, &setup.sim, &setup.pick, setup.camera, &mut observers)
         .map_err(|e| RecordError::invalid(&file, e.to_string()))?;
-    observer.finish()?;
+    drop(observers);
+    archive.finish()?;
     Ok((demo, file))
 }
 

@@ -8,7 +8,9 @@ use std::path::{Path, PathBuf};
 use foldsformer_sim::{Camera, Frame, PickPlace};
 use foxglove::Encode;
 use foxglove::messages::packed_element_field::NumericType;
-use foxglove::messages::{CameraCalibration, PackedElementField, PointCloud, RawImage, Timestamp};
+use foxglove::messages::{
+    CameraCalibration, PackedElementField, PointCloud, Pose, Quaternion, RawImage, Timestamp, Vector3 as FoxVector3,
+};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -238,7 +240,12 @@ impl EpisodeArchive {
         let cloud = PointCloud {
             timestamp: stamp(t),
             frame_id: "world".into(),
-            pose: None,
+            // The identity pose: without one, `rerun mcap convert` writes
+            // null translations that `rerun rrd verify` rejects.
+            pose: Some(Pose {
+                position: Some(FoxVector3 { x: 0.0, y: 0.0, z: 0.0 }),
+                orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
+            }),
             point_stride: 12,
             fields: vec![field("x", 0), field("y", 4), field("z", 8)],
             data: positions.iter().flat_map(|p| [p.x, p.y, p.z]).flat_map(f32::to_le_bytes).collect::<Vec<u8>>().into(),
