@@ -58,6 +58,10 @@ pub struct Common {
     /// Largest cloth side (particles).
     #[arg(long, default_value_t = 59)]
     max_side: usize,
+    /// Where a Rerun recording of the episodes made goes: off, save[:PATH.rrd], spawn, connect[:URL] or
+    /// serve [default: off: a thousand episodes make gigabytes; the FOLDSFORMER_RERUN variable sets another].
+    #[arg(long, default_value = "off", env = "FOLDSFORMER_RERUN")]
+    rerun: foldsformer_stream::Target,
 }
 
 pub fn run(command: DatagenCommand) -> Result<()> {
@@ -107,12 +111,29 @@ pub fn run(command: DatagenCommand) -> Result<()> {
         program_version: env!("CARGO_PKG_VERSION").into(),
     };
     let seed = common.seed;
+    let run_id = crate::recording::run_id("datagen", task.map_or(kind, |t| t.name()));
+    let streamer = foldsformer_stream::Streamer::open(&common.rerun, &run_id, std::path::Path::new("recordings"))?;
+    if let Some(url) = streamer.web_viewer() {
+        eprintln!("Rerun web viewer: {url}");
+    }
     let make = |index: u64| {
         let traj = match task {
             None => random_trajectory(seed, index, &plan, &setup.sim, &setup.pick, setup.camera),
             Some(task) => expert_trajectory(task, seed, index, &plan, &setup.sim, &setup.pick, setup.camera),
         };
-        traj.map_err(|e| e.to_string())
+        let traj = traj.map_err(|e| e.to_string())?;
+        let name = format!("{kind} episode {index}: {} rotated {} deg", traj.cloth.shape, traj.cloth.rotate_deg);
+        // A failed stream costs the view, not the dataset.
+        match streamer.recording(&format!("{index:06}"), &name) {
+            Ok(Some(rec)) => {
+                if let Err(e) = foldsformer_stream::trajectory(rec, &traj, &format!("{run_id}: {name}")) {
+                    eprintln!("episode {index} is not streamed: {e}");
+                }
+            }
+            Ok(None) => {}
+            Err(e) => eprintln!("episode {index} is not streamed: {e}"),
+        }
+        Ok(traj)
     };
     let started = std::time::Instant::now();
     let mine = (0..total).filter(|k| k % shard.1 == shard.0).count();
@@ -130,5 +151,5 @@ pub fn run(command: DatagenCommand) -> Result<()> {
         shard.1,
         common.out.display()
     );
-    Ok(())
+    crate::recording::close_stream(streamer, false)
 }

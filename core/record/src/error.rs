@@ -8,12 +8,13 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum RecordError {
     /// A file or folder could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {reason}")]
     Io {
         /// The file or folder.
         path: PathBuf,
-        /// The operating system's reason.
-        source: std::io::Error,
+        /// The operating system's reason (in the message, not a separate
+        /// source, so it is printed once).
+        reason: std::io::Error,
     },
     /// A file exists but its content is not what it should be.
     #[error("{path}: {why}")]
@@ -28,7 +29,7 @@ pub enum RecordError {
 impl RecordError {
     pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Self {
         let path = path.into();
-        move |source| RecordError::Io { path, source }
+        move |reason| RecordError::Io { path, reason }
     }
 
     pub(crate) fn invalid(path: impl Into<PathBuf>, why: impl Into<String>) -> Self {

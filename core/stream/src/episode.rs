@@ -190,9 +190,14 @@ impl EpisodeLog {
         self.text(0, 0.0, rerun::TextLogLevel::INFO, title)
     }
 
+    /// Sets `step`, and `sim_time` unless `t_s` is NaN (unknown: dataset
+    /// trajectories keep no times).
     fn at(&self, step: usize, t_s: f64) {
+        self.rec.reset_time();
         self.rec.set_time_sequence(paths::STEP, step as i64);
-        self.rec.set_time(paths::SIM_TIME, std::time::Duration::from_secs_f64(t_s.max(0.0)));
+        if t_s.is_finite() {
+            self.rec.set_time(paths::SIM_TIME, std::time::Duration::from_secs_f64(t_s.max(0.0)));
+        }
     }
 
     fn at_motion(&self, t_s: f64) {
@@ -385,17 +390,30 @@ impl EpisodeLog {
         }
         let (mw, mh) =
             (maps.iter().map(|m| m.width).max().unwrap_or(0), maps.iter().map(|m| m.height).max().unwrap_or(0));
-        let cols = (maps.len() as f64).sqrt().ceil().max(1.0) as u32;
-        let rows = (maps.len() as u32).div_ceil(cols);
-        let (w, h) = (cols * (mw + 1), rows * (mh + 1));
+        // A row per name prefix (`block2/mean/cross`), in order of appearance.
+        let mut rows: Vec<&str> = Vec::new();
+        let mut per_row: Vec<u32> = Vec::new();
+        let mut place = Vec::with_capacity(maps.len());
+        for m in maps {
+            let p = m.name.rsplit_once('/').map_or("", |(p, _)| p);
+            let r = rows.iter().position(|q| *q == p).unwrap_or_else(|| {
+                rows.push(p);
+                per_row.push(0);
+                rows.len() - 1
+            });
+            place.push((r as u32, per_row[r]));
+            per_row[r] += 1;
+        }
+        let cols = per_row.iter().copied().max().unwrap_or(1).max(1);
+        let (w, h) = (cols * (mw + 1), rows.len() as u32 * (mh + 1));
         let mut mosaic = vec![0_u8; (w * h * 4) as usize];
-        for (i, m) in maps.iter().enumerate() {
+        for (m, &(row, col)) in maps.iter().zip(&place) {
             if m.values.len() != (m.width * m.height) as usize {
                 continue;
             }
             let peak = m.values.iter().copied().fold(0.0_f32, f32::max);
             let rgba: Vec<u8> = m.values.iter().flat_map(|&v| colour::attention(v, peak)).collect();
-            let (x0, y0) = ((i as u32 % cols) * (mw + 1), (i as u32 / cols) * (mh + 1));
+            let (x0, y0) = (col * (mw + 1), row * (mh + 1));
             for y in 0..m.height {
                 for x in 0..m.width {
                     let (src, dst) = (((y * m.width + x) * 4) as usize, (((y0 + y) * w + x0 + x) * 4) as usize);

@@ -22,7 +22,7 @@ pub mod training;
 pub use episode::{ActionView, EpisodeLog, Map, StreamConfig};
 pub use error::StreamError;
 pub use observer::RerunObserver;
-pub use replay::replay;
+pub use replay::{replay, trajectory};
 pub use streamer::{APP_ID, Streamer};
 pub use target::Target;
 pub use training::TrainingLog;

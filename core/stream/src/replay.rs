@@ -1,26 +1,40 @@
-//! Replaying an episode archive into a recording: the same entities as the
-//! live stream, less the motion between steps (archives hold the states
-//! between actions) and the expert's colouring (archives do not hold the
+//! Replaying what was written to disk into a recording: an episode archive,
+//! or a dataset trajectory as `datagen` makes it. The same entities as the
+//! live stream, less the motion between steps (files hold the states
+//! between actions) and the expert's colouring (files do not hold the
 //! expert).
 
+use foldsformer_lab::datagen::Trajectory;
 use foldsformer_record::archive::ArchivedEpisode;
 use foldsformer_sim::{Camera, Cloth, ClothSpec, SimConfig};
+use nalgebra::Vector3;
 
 use crate::episode::{ActionView, EpisodeLog, StreamConfig};
 use crate::error::StreamError;
 
-/// Logs `episode` into `rec`. The camera is the reference camera at the
-/// archive's width; the cloth's mesh is rebuilt from its configuration
-/// (without it, particles only).
-pub fn replay(rec: rerun::RecordingStream, episode: &ArchivedEpisode, title: &str) -> Result<(), StreamError> {
-    let camera = Camera::new(episode.width_px)
-        .map_err(|e| StreamError::Rerun { what: "the archive's camera".into(), why: e.to_string() })?;
+/// One step as read back: the action, its heatmaps, its metrics.
+struct Step<'a> {
+    view: ActionView<'a>,
+    metrics: Vec<(String, f64)>,
+}
+
+/// Logs observations (time, depth, particles) with the steps between them.
+fn log_states<'a>(
+    rec: rerun::RecordingStream,
+    width_px: u32,
+    cloth_json: &str,
+    title: &str,
+    observations: &[(f64, &'a [f32], &'a [Vector3<f32>])],
+    steps: &[Step<'a>],
+) -> Result<EpisodeLog, StreamError> {
+    let camera = Camera::new(width_px)
+        .map_err(|e| StreamError::Rerun { what: "the recorded camera".into(), why: e.to_string() })?;
     let sim = SimConfig::default();
-    let cloth = serde_json::from_str::<ClothSpec>(&episode.run.cloth)
+    let cloth = serde_json::from_str::<ClothSpec>(cloth_json)
         .ok()
         .and_then(|spec| Cloth::new(&spec, sim.rest_height_m, sim.total_mass_kg).ok());
     let (triangles, spacing_m) = match &cloth {
-        Some(c) if c.len() == episode.observations.first().map_or(0, |o| o.positions.len()) => {
+        Some(c) if c.len() == observations.first().map_or(0, |o| o.2.len()) => {
             (c.triangles().to_vec(), c.spec().spacing_m)
         }
         _ => (Vec::new(), ClothSpec::square(2).spacing_m),
@@ -28,45 +42,69 @@ pub fn replay(rec: rerun::RecordingStream, episode: &ArchivedEpisode, title: &st
     let mut log =
         EpisodeLog::new(rec, camera, triangles, spacing_m, StreamConfig { motion_fps: 0.0, ..Default::default() });
     log.begin(title)?;
-    for (k, o) in episode.observations.iter().enumerate() {
-        if k > 0 {
-            let (prev, a) = (&episode.observations[k - 1], &episode.actions[k - 1]);
-            let maps: Vec<Option<Vec<f32>>> = episode
-                .heatmaps
-                .get(k - 1)
-                .map(|h| {
-                    h.iter()
-                        .map(|m| m.as_ref().map(|(_, v)| v.iter().map(|&b| f32::from(b) / 255.0).collect()))
-                        .collect()
-                })
-                .unwrap_or_default();
-            let view = ActionView {
+    for (k, &(t_s, depth, positions)) in observations.iter().enumerate() {
+        if let Some(step) = k.checked_sub(1).and_then(|j| steps.get(j)) {
+            log.action(k - 1, observations[k - 1].0, &step.view)?;
+        }
+        log.observation(k, t_s, depth, positions)?;
+        if let Some(step) = k.checked_sub(1).and_then(|j| steps.get(j)) {
+            for (name, x) in &step.metrics {
+                log.metric(k, t_s, name, *x)?;
+            }
+        }
+    }
+    Ok(log)
+}
+
+fn flushed(log: EpisodeLog) -> Result<(), StreamError> {
+    log.recording().flush_blocking().map_err(|e| StreamError::Rerun { what: "flushing".into(), why: e.to_string() })
+}
+
+/// Logs `episode` into `rec`. The camera is the reference camera at the
+/// archive's width; the cloth's mesh is rebuilt from its configuration
+/// (without it, particles only).
+pub fn replay(rec: rerun::RecordingStream, episode: &ArchivedEpisode, title: &str) -> Result<(), StreamError> {
+    let heatmaps: Vec<[Option<Vec<f32>>; 2]> = episode
+        .heatmaps
+        .iter()
+        .map(|h| h.clone().map(|m| m.map(|(_, v)| v.iter().map(|&b| f32::from(b) / 255.0).collect())))
+        .collect();
+    let observations: Vec<(f64, &[f32], &[Vector3<f32>])> =
+        episode.observations.iter().map(|o| (o.t_s, o.depth_m.as_slice(), o.positions.as_slice())).collect();
+    let steps: Vec<Step<'_>> = episode
+        .actions
+        .iter()
+        .enumerate()
+        .map(|(k, a)| Step {
+            view: ActionView {
                 pick_px: a.pick_px,
                 place_px: a.place_px,
                 pick_m: a.action.pick_m,
                 place_m: a.action.place_m,
                 grasped: a.grasped,
-                observation_depth_m: &prev.depth_m,
-                heatmaps: [maps.first().and_then(|m| m.as_deref()), maps.get(1).and_then(|m| m.as_deref())],
+                observation_depth_m: observations.get(k).map_or(&[], |o| o.1),
+                heatmaps: heatmaps.get(k).map_or([None, None], |h| [h[0].as_deref(), h[1].as_deref()]),
                 attention: &[],
-            };
-            log.action(k - 1, prev.t_s, &view)?;
-        }
-        log.observation(k, o.t_s, &o.depth_m, &o.positions)?;
-        if k > 0 {
-            if let Some(m) = episode.metrics.get(k - 1).and_then(|m| m.as_object()) {
-                for (name, v) in m {
-                    if let Some(x) = v.as_f64() {
-                        let (name, x) = match name.as_str() {
-                            "max_height_m" => ("max_height_mm".to_string(), x * 1000.0),
-                            n => (n.to_string(), x),
-                        };
-                        log.metric(k, o.t_s, &name, x)?;
-                    }
-                }
-            }
-        }
-    }
+            },
+            metrics: episode
+                .metrics
+                .get(k)
+                .and_then(|m| m.as_object())
+                .map(|m| {
+                    m.iter()
+                        .filter_map(|(name, v)| {
+                            let x = v.as_f64()?;
+                            Some(match name.as_str() {
+                                "max_height_m" => ("max_height_mm".to_string(), x * 1000.0),
+                                n => (n.to_string(), x),
+                            })
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
+        })
+        .collect();
+    let log = log_states(rec, episode.width_px, &episode.run.cloth, title, &observations, &steps)?;
     if let Some(why) = &episode.truncated {
         log.text(
             episode.observations.len().saturating_sub(1),
@@ -75,5 +113,34 @@ pub fn replay(rec: rerun::RecordingStream, episode: &ArchivedEpisode, title: &st
             &format!("the archive ends early: {why}"),
         )?;
     }
-    log.recording().flush_blocking().map_err(|e| StreamError::Rerun { what: "flushing".into(), why: e.to_string() })
+    flushed(log)
+}
+
+/// Logs a dataset trajectory into `rec` on the `step` timeline (datasets
+/// keep no simulated times).
+pub fn trajectory(rec: rerun::RecordingStream, t: &Trajectory, title: &str) -> Result<(), StreamError> {
+    let observations: Vec<(f64, &[f32], &[Vector3<f32>])> =
+        t.depth_m.iter().zip(&t.positions).map(|(d, p)| (f64::NAN, d.as_slice(), p.as_slice())).collect();
+    let steps: Vec<Step<'_>> =
+        t.actions
+            .iter()
+            .enumerate()
+            .map(|(k, a)| Step {
+                view: ActionView {
+                    pick_px: a.pick_px,
+                    place_px: a.place_px,
+                    pick_m: a.action.pick_m,
+                    place_m: a.action.place_m,
+                    grasped: a.grasped,
+                    observation_depth_m: observations.get(k).map_or(&[], |o| o.1),
+                    heatmaps: [None, None],
+                    attention: &[],
+                },
+                metrics: t.masks.get(k + 1).map_or(Vec::new(), |m| {
+                    vec![("mask_area_px".to_string(), m.iter().filter(|&&x| x).count() as f64)]
+                }),
+            })
+            .collect();
+    let cloth = serde_json::to_string(&t.cloth).unwrap_or_default();
+    flushed(log_states(rec, t.width_px, &cloth, title, &observations, &steps)?)
 }

@@ -319,7 +319,7 @@ impl EpisodeArchive {
         let inner = self.writer.into_inner();
         inner
             .into_inner()
-            .map_err(|e| RecordError::Io { path: self.part.clone(), source: e.into_error() })?
+            .map_err(|e| RecordError::Io { path: self.part.clone(), reason: e.into_error() })?
             .sync_all()
             .map_err(RecordError::io(&self.part))?;
         fs::rename(&self.part, &self.path).map_err(RecordError::io(&self.path))?;
