@@ -8,7 +8,9 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_foldsformer")).env("FOLDSFORMER_RERUN", "off")
+    let mut c = Command::new(env!("CARGO_BIN_EXE_foldsformer"));
+    c.env("FOLDSFORMER_RERUN", "off");
+    c
 }
 
 fn tmp(name: &str) -> PathBuf {
