@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use foldsformer_sim::{
     Camera, ClothShape, ClothSpec, PickPlace, PickPlaceConfig, PixelAction, Renderer, Sim, SimConfig, keypoints,
-    pick_and_place,
+    pick_and_place, pick_and_place_with,
 };
 use serde::Serialize;
 
@@ -32,6 +32,8 @@ pub enum SimCommand {
         /// Image width and height (px).
         #[arg(long, default_value_t = 224)]
         resolution: u32,
+        #[command(flatten)]
+        rerun: crate::recording::RerunArgs,
     },
     /// Times the simulator and the renderer; one line per figure.
     Bench {
@@ -46,8 +48,8 @@ pub enum SimCommand {
 
 pub fn run(command: SimCommand) -> Result<()> {
     match command {
-        SimCommand::Fold { cloth, rotate_deg, actions, out, resolution } => {
-            fold(cloth, rotate_deg, &actions, &out, resolution)
+        SimCommand::Fold { cloth, rotate_deg, actions, out, resolution, rerun } => {
+            fold(cloth, rotate_deg, &actions, &out, resolution, &rerun)
         }
         SimCommand::Bench { json, runs } => bench(json, runs),
     }
@@ -78,7 +80,14 @@ struct FoldSummary<'a> {
     mask_area_px: usize,
 }
 
-fn fold(shape: ClothShape, rotate_deg: f32, actions: &[PixelAction], out: &Path, resolution: u32) -> Result<()> {
+fn fold(
+    shape: ClothShape,
+    rotate_deg: f32,
+    actions: &[PixelAction],
+    out: &Path,
+    resolution: u32,
+    rerun: &crate::recording::RerunArgs,
+) -> Result<()> {
     let config = SimConfig::default();
     let spec = ClothSpec::new(shape).rotated(rotate_deg);
     let camera = Camera::new(resolution)?;
@@ -86,13 +95,40 @@ fn fold(shape: ClothShape, rotate_deg: f32, actions: &[PixelAction], out: &Path,
     let mut renderer = Renderer::new(camera);
     let pick_cfg = PickPlaceConfig::default();
     let mut frame = renderer.render(sim.cloth());
+    let run_id = crate::recording::run_id("sim-fold", &shape.to_string().replace(':', "-"));
+    let streamer = rerun.open(&run_id)?;
+    let mut log = match streamer.recording("", &format!("sim fold of {shape} rotated {rotate_deg} deg"))? {
+        Some(rec) => {
+            let cloth = sim.cloth();
+            let log = foldsformer_stream::EpisodeLog::new(
+                rec,
+                camera,
+                cloth.triangles().to_vec(),
+                spec.spacing_m,
+                rerun.config(false),
+            );
+            log.begin(&format!("{run_id}: {} pick-and-places on {shape}", actions.len()))?;
+            Some(log)
+        }
+        None => None,
+    };
+    if let Some(l) = log.as_mut() {
+        l.observation(0, sim.time_s(), &frame.depth_m, &sim.cloth().positions)?;
+    }
     let mut done = Vec::new();
     for (k, a) in actions.iter().enumerate() {
         let action = PickPlace::from_pixels(&camera, &frame.depth_m, a.pick(), a.place()).with_context(|| {
             format!("action {} ({},{}:{},{})", k + 1, a.pick_px[0], a.pick_px[1], a.place_px[0], a.place_px[1])
         })?;
         let t = Instant::now();
-        let report = pick_and_place(&mut sim, &action, &pick_cfg)?;
+        let t_s = sim.time_s();
+        let mut streamed = Ok(());
+        let report = pick_and_place_with(&mut sim, &action, &pick_cfg, |sim, picker| {
+            if let (Some(l), Ok(())) = (log.as_mut(), &streamed) {
+                streamed = l.motion(k, sim.time_s(), &sim.cloth().positions, picker.picker_m, picker.holding);
+            }
+        })?;
+        streamed?;
         let wall_ms = t.elapsed().as_secs_f64() * 1000.0;
         match report.grasped {
             Some(p) => say!("action {}: grasped particle {p}, {} frames, {wall_ms:.1} ms", k + 1, report.frames),
@@ -108,8 +144,23 @@ fn fold(shape: ClothShape, rotate_deg: f32, actions: &[PixelAction], out: &Path,
             settled: report.settled,
             wall_ms,
         });
-        frame = renderer.render(sim.cloth());
+        let observed = std::mem::replace(&mut frame, renderer.render(sim.cloth()));
+        if let Some(l) = log.as_mut() {
+            let view = foldsformer_stream::ActionView {
+                pick_px: a.pick_px,
+                place_px: a.place_px,
+                pick_m: action.pick_m,
+                place_m: action.place_m,
+                grasped: report.grasped,
+                observation_depth_m: &observed.depth_m,
+                heatmaps: [None, None],
+                attention: &[],
+            };
+            l.action(k, t_s, &view)?;
+            l.observation(k + 1, sim.time_s(), &frame.depth_m, &sim.cloth().positions)?;
+        }
     }
+    drop(log);
     fs::create_dir_all(out).with_context(|| format!("cannot create the output folder {}", out.display()))?;
     foldsformer_record::images::write_frame_pngs(out, &frame)?;
     let summary = FoldSummary {
@@ -127,7 +178,7 @@ fn fold(shape: ClothShape, rotate_deg: f32, actions: &[PixelAction], out: &Path,
     fs::write(&path, serde_json::to_string_pretty(&summary)?)
         .with_context(|| format!("cannot write {}", path.display()))?;
     say!("wrote {}/{{depth.png,rgb.png,mask.png,summary.json}}", out.display());
-    Ok(())
+    crate::recording::close_stream(streamer, false)
 }
 
 #[derive(Serialize)]
