@@ -7,8 +7,8 @@
 
 use std::path::{Path, PathBuf};
 
-use foldsformer_lab::{DemoAction, Demonstration, EpisodeObserver, NoObserver, Observers, Setup};
-use foldsformer_sim::{ClothSpec, Task};
+use foldsformer_lab::{DemoAction, Demonstration, EpisodeObserver, NoObserver, Observers, Setup, StepMetrics, StepRecord};
+use foldsformer_sim::{ClothSpec, PickPlace, Renderer, Sim, Task, pick_and_place};
 
 use crate::archive::{ArchiveObserver, RunInfo, read_archive};
 use crate::error::RecordError;
@@ -59,6 +59,69 @@ pub fn make_demo_observed(
     drop(observers);
     archive.finish()?;
     Ok((demo, file))
+}
+
+/// A demonstration authored by hand (in the workbench): the task it shows,
+/// the cloth it starts from, and each pick-and-place as clicked (pixels of
+/// the view before it) and as executed on the table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Authored {
+    /// The task the demonstration shows; it needs `task.steps()` actions.
+    pub task: Task,
+    /// The cloth, laid flat.
+    pub cloth: ClothSpec,
+    /// (pick px, place px, the action on the table), in order.
+    pub actions: Vec<([f32; 2], [f32; 2], PickPlace)>,
+}
+
+/// Archives an authored demonstration to `path` (a folder, which gets
+/// `demo.mcap`, or an `.mcap` file) by running its actions again from the
+/// flat cloth (the simulator is deterministic, so the frames are the ones
+/// the author saw), and reads it back.
+pub fn write_authored(path: &Path, authored: &Authored, setup: &Setup) -> Result<(Demonstration, PathBuf), RecordError> {
+    let file = demo_path(path);
+    let task = authored.task;
+    if authored.actions.len() != task.steps() {
+        return Err(RecordError::invalid(
+            &file,
+            format!("{task} has {} steps but {} actions were made: add or undo actions", task.steps(), authored.actions.len()),
+        ));
+    }
+    let bad = |e: String| RecordError::invalid(&file, e);
+    let run = RunInfo {
+        command: "demo".into(),
+        task: Some(task.name().into()),
+        cloth: serde_json::to_string(&authored.cloth).map_err(|e| bad(e.to_string()))?,
+        seed: 0,
+        policy: "authored".into(),
+        checkpoint: None,
+        program_version: env!("CARGO_PKG_VERSION").into(),
+        extra: [("subgoal_frames".to_string(), format!("{:?}", task.subgoal_frames()))].into(),
+    };
+    let mut sim = Sim::new(setup.sim.clone(), &authored.cloth).map_err(|e| bad(e.to_string()))?;
+    let mut renderer = Renderer::new(setup.camera);
+    let mut frame = renderer.render(sim.cloth());
+    let mut archive = ArchiveObserver::new(&file, run, setup.camera);
+    archive.start(&sim, &frame).map_err(bad)?;
+    for (step, (pick_px, place_px, action)) in authored.actions.iter().enumerate() {
+        let report = pick_and_place(&mut sim, action, &setup.pick).map_err(|e| bad(e.to_string()))?;
+        let observation_depth_m = std::mem::take(&mut frame.depth_m);
+        renderer.render_into(sim.cloth(), &mut frame);
+        let record = StepRecord {
+            observation_depth_m,
+            pick_px: *pick_px,
+            place_px: *place_px,
+            action: *action,
+            grasped: report.grasped,
+            frames: report.frames,
+            positions_after: sim.cloth().positions.clone(),
+            metrics: StepMetrics::measure(&sim, &frame, report.settled),
+            diagnostics: Default::default(),
+        };
+        archive.step(step, &record, &sim, &frame).map_err(bad)?;
+    }
+    archive.finish()?;
+    Ok((read_demo(&file)?, file))
 }
 
 /// Reads a demonstration: a folder holding `demo.mcap`, or the file.

@@ -1,0 +1,433 @@
+//! The workbench's work, off the UI thread: one worker thread owns the
+//! simulator, the renderer and the policy, takes `Job`s and answers with
+//! `Event`s. Nothing here knows egui; the UI polls `Session::poll` each
+//! frame and the worker asks for a repaint through the callback it was
+//! given.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::thread::JoinHandle;
+
+use foldsformer_lab::policies::Learned;
+use foldsformer_lab::{Demonstration, Observation, Policy, Setup, StepContext, expert_states};
+use foldsformer_record::Authored;
+use foldsformer_sim::{ClothSpec, Frame, PickPlace, Renderer, Sim, Task, pick_and_place_with};
+use nalgebra::{Vector2, Vector3};
+
+/// What the UI asks for.
+#[derive(Debug, Clone)]
+pub enum Job {
+    /// Lay `cloth` flat; forget the actions made.
+    Reset(ClothSpec),
+    /// A pick-and-place by hand, in pixels of the current view (animated).
+    Act {
+        /// Pick pixel (column, row).
+        pick_px: [f32; 2],
+        /// Place pixel.
+        place_px: [f32; 2],
+    },
+    /// Take back the last action (the cloth is laid flat and the others run again).
+    Undo,
+    /// Save the actions made as a general demonstration of `task`.
+    SaveDemo {
+        /// The task it shows.
+        task: Task,
+        /// A folder (gets demo.mcap) or an .mcap file.
+        path: PathBuf,
+    },
+    /// Load a general demonstration: its frames become the sub-goal strip
+    /// and the prompt of the policy.
+    LoadDemo(PathBuf),
+    /// Load a checkpoint (a run folder of `foldsformer train`).
+    LoadPolicy(PathBuf),
+    /// One action of the policy.
+    PolicyStep,
+    /// The policy's remaining actions of the task (cancellable).
+    PolicyRun,
+}
+
+/// The view of the cloth the UI draws.
+#[derive(Debug, Clone, PartialEq)]
+pub struct View {
+    /// Image width and height (px).
+    pub width_px: u32,
+    /// Depth (m).
+    pub depth_m: Vec<f32>,
+    /// Shaded colour view, 3 bytes a pixel.
+    pub rgb: Vec<u8>,
+    /// Particle positions (m).
+    pub positions: Vec<Vector3<f32>>,
+    /// Where the picker is during an action (m), and whether it holds the cloth.
+    pub picker: Option<(Vector3<f32>, bool)>,
+    /// Actions made since the reset.
+    pub steps: usize,
+}
+
+/// What the policy decided at one step and how far the cloth then was
+/// from the expert's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyStep {
+    /// The step (0-based).
+    pub step: usize,
+    /// The view it decided from.
+    pub observation: View,
+    /// Pick and place heatmaps (probabilities, image-sized).
+    pub heatmaps: [Option<Vec<f32>>; 2],
+    /// Chosen pick and place pixels.
+    pub pick_px: [f32; 2],
+    /// Place pixel.
+    pub place_px: [f32; 2],
+    /// Attention maps.
+    pub attention: Vec<foldsformer_lab::NamedMap>,
+    /// Each particle's distance to the expert's after as many steps (m).
+    pub errors_m: Vec<f32>,
+    /// Their mean (mm).
+    pub mean_error_mm: f64,
+}
+
+/// What the worker tells the UI.
+#[derive(Debug, Clone)]
+pub enum Event {
+    /// A new view (animation frames included).
+    View(View),
+    /// A demonstration frame joined the strip (after a manual action), or the strip was reset.
+    Strip(Vec<Vec<f32>>),
+    /// The policy made a step.
+    Policy(PolicyStep),
+    /// The job is done.
+    Done(String),
+    /// The job failed: a message for the user; the state is as before it.
+    Failed(String),
+    /// A demonstration was loaded.
+    DemoLoaded {
+        /// Its task.
+        task: Task,
+        /// Its frames (depth, m).
+        frames: Vec<Vec<f32>>,
+    },
+    /// A policy was loaded: its name.
+    PolicyLoaded(String),
+}
+
+/// The handle the UI keeps.
+pub struct Session {
+    jobs: Sender<Job>,
+    events: Receiver<Event>,
+    busy: Arc<AtomicBool>,
+    cancel: Arc<AtomicBool>,
+    worker: Option<JoinHandle<()>>,
+}
+
+impl std::fmt::Debug for Session {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Session").field("busy", &self.is_busy()).finish_non_exhaustive()
+    }
+}
+
+impl Session {
+    /// Starts the worker on `cloth`; `repaint` is called after every event.
+    pub fn start(cloth: ClothSpec, repaint: impl Fn() + Send + 'static) -> Result<Self, String> {
+        let mut w = Worker::new(&cloth)?;
+        let (jobs, job_rx) = channel::<Job>();
+        let (event_tx, events) = channel::<Event>();
+        let busy = Arc::new(AtomicBool::new(false));
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (b, c) = (busy.clone(), cancel.clone());
+        let worker = std::thread::Builder::new()
+            .name("workbench".into())
+            .spawn(move || {
+                let send = |e: Event| {
+                    let _ = event_tx.send(e);
+                    repaint();
+                };
+                w.show(&send);
+                for job in job_rx {
+                    c.store(false, Ordering::SeqCst);
+                    b.store(true, Ordering::SeqCst);
+                    match w.run(job, &send, &c) {
+                        Ok(done) => send(Event::Done(done)),
+                        Err(e) => send(Event::Failed(e)),
+                    }
+                    b.store(false, Ordering::SeqCst);
+                    repaint();
+                }
+            })
+            .map_err(|e| format!("cannot start the worker thread: {e}"))?;
+        Ok(Self { jobs, events, busy, cancel, worker: Some(worker) })
+    }
+
+    /// Queues a job.
+    pub fn submit(&self, job: Job) {
+        self.busy.store(true, Ordering::SeqCst);
+        let _ = self.jobs.send(job);
+    }
+
+    /// Whether a job is queued or running.
+    pub fn is_busy(&self) -> bool {
+        self.busy.load(Ordering::SeqCst)
+    }
+
+    /// Asks the running job to stop after its current action.
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::SeqCst);
+    }
+
+    /// The events since the last call.
+    pub fn poll(&self) -> Vec<Event> {
+        self.events.try_iter().collect()
+    }
+
+    /// Waits for the next event (tests).
+    pub fn wait(&self, timeout: std::time::Duration) -> Option<Event> {
+        self.events.recv_timeout(timeout).ok()
+    }
+}
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        self.cancel();
+        // Closing the channel ends the worker's loop.
+        let (dead, _) = channel();
+        self.jobs = dead;
+        if let Some(w) = self.worker.take() {
+            let _ = w.join();
+        }
+    }
+}
+
+/// The worker's state.
+struct Worker {
+    setup: Setup,
+    cloth: ClothSpec,
+    sim: Sim,
+    renderer: Renderer,
+    frame: Frame,
+    actions: Vec<([f32; 2], [f32; 2], PickPlace)>,
+    strip: Vec<Vec<f32>>,
+    demo: Option<Demonstration>,
+    policy: Option<Learned>,
+    expert: Option<(Task, Vec<Vec<Vector3<f32>>>)>,
+}
+
+/// Simulated frames between two animation frames sent (4 at 100 frames a
+/// simulated second: 25 a second).
+const ANIMATION_EVERY: u32 = 4;
+
+impl Worker {
+    fn new(cloth: &ClothSpec) -> Result<Self, String> {
+        let setup = Setup::default();
+        let sim = Sim::new(setup.sim.clone(), cloth).map_err(|e| format!("the cloth: {e}"))?;
+        let mut renderer = Renderer::new(setup.camera);
+        let frame = renderer.render(sim.cloth());
+        let strip = vec![frame.depth_m.clone()];
+        Ok(Self {
+            setup,
+            cloth: cloth.clone(),
+            sim,
+            renderer,
+            frame,
+            actions: Vec::new(),
+            strip,
+            demo: None,
+            policy: None,
+            expert: None,
+        })
+    }
+
+    fn view(&self, picker: Option<(Vector3<f32>, bool)>) -> View {
+        View {
+            width_px: self.frame.width_px,
+            depth_m: self.frame.depth_m.clone(),
+            rgb: self.frame.rgb.clone(),
+            positions: self.sim.cloth().positions.clone(),
+            picker,
+            steps: self.actions.len(),
+        }
+    }
+
+    fn show(&self, send: &dyn Fn(Event)) {
+        send(Event::View(self.view(None)));
+        send(Event::Strip(self.strip.clone()));
+    }
+
+    /// One pick-and-place, animated.
+    fn act(&mut self, action: &PickPlace, send: &dyn Fn(Event), animate: bool) -> Result<(), String> {
+        let mut n = 0u32;
+        let (renderer, cam_frame) = (&mut self.renderer, &mut self.frame);
+        let steps = self.actions.len();
+        pick_and_place_with(&mut self.sim, action, &self.setup.pick, |sim, picker| {
+            n += 1;
+            if animate && n % ANIMATION_EVERY == 0 {
+                renderer.render_into(sim.cloth(), cam_frame);
+                send(Event::View(View {
+                    width_px: cam_frame.width_px,
+                    depth_m: cam_frame.depth_m.clone(),
+                    rgb: cam_frame.rgb.clone(),
+                    positions: sim.cloth().positions.clone(),
+                    picker: Some((picker.picker_m, picker.holding)),
+                    steps,
+                }));
+            }
+        })
+        .map_err(|e| e.to_string())?;
+        self.renderer.render_into(self.sim.cloth(), &mut self.frame);
+        Ok(())
+    }
+
+    fn reset(&mut self, cloth: &ClothSpec) -> Result<(), String> {
+        let sim = Sim::new(self.setup.sim.clone(), cloth).map_err(|e| format!("the cloth: {e}"))?;
+        self.sim = sim;
+        self.cloth = cloth.clone();
+        self.renderer.render_into(self.sim.cloth(), &mut self.frame);
+        self.actions.clear();
+        self.strip = vec![self.frame.depth_m.clone()];
+        self.expert = None;
+        Ok(())
+    }
+
+    fn run(&mut self, job: Job, send: &dyn Fn(Event), cancel: &AtomicBool) -> Result<String, String> {
+        match job {
+            Job::Reset(cloth) => {
+                self.reset(&cloth)?;
+                self.show(send);
+                Ok(format!("{} laid flat", cloth.shape))
+            }
+            Job::Act { pick_px, place_px } => {
+                let action = PickPlace::from_pixels(
+                    &self.setup.camera,
+                    &self.frame.depth_m,
+                    Vector2::new(pick_px[0], pick_px[1]),
+                    Vector2::new(place_px[0], place_px[1]),
+                )
+                .map_err(|e| e.to_string())?;
+                self.act(&action, send, true)?;
+                self.actions.push((pick_px, place_px, action));
+                self.strip.push(self.frame.depth_m.clone());
+                self.show(send);
+                Ok(format!("action {} done", self.actions.len()))
+            }
+            Job::Undo => {
+                let Some(_) = self.actions.pop() else { return Err("nothing to undo".into()) };
+                let keep = std::mem::take(&mut self.actions);
+                let cloth = self.cloth.clone();
+                self.reset(&cloth)?;
+                for a in keep {
+                    self.act(&a.2, send, false)?;
+                    self.actions.push(a);
+                    self.strip.push(self.frame.depth_m.clone());
+                }
+                self.show(send);
+                Ok(format!("back to {} actions", self.actions.len()))
+            }
+            Job::SaveDemo { task, path } => {
+                if !task.accepts(&self.cloth.shape) {
+                    return Err(format!("{task} folds {:?} cloths, not {}", task.cloth_kind(), self.cloth.shape));
+                }
+                let authored = Authored { task, cloth: self.cloth.clone(), actions: self.actions.clone() };
+                let (demo, file) =
+                    foldsformer_record::write_authored(&path, &authored, &self.setup).map_err(|e| e.to_string())?;
+                send(Event::DemoLoaded { task: demo.task, frames: demo.frames_m.clone() });
+                self.demo = Some(demo);
+                Ok(format!("saved {}", file.display()))
+            }
+            Job::LoadDemo(path) => {
+                let demo = foldsformer_record::read_demo(&path).map_err(|e| e.to_string())?;
+                send(Event::DemoLoaded { task: demo.task, frames: demo.frames_m.clone() });
+                let task = demo.task;
+                self.demo = Some(demo);
+                self.expert = None;
+                Ok(format!("loaded the {task} demonstration from {}", path.display()))
+            }
+            Job::LoadPolicy(path) => {
+                let (model, files) = foldsformer_record::checkpoint::load_model(&path).map_err(|e| e.to_string())?;
+                let name = format!("{}@{}", path.display(), files.state.weights_digest);
+                let mut p = Learned::new(Arc::new(model), name.clone());
+                p.capture_attention = true;
+                self.policy = Some(p);
+                send(Event::PolicyLoaded(name.clone()));
+                Ok(format!("loaded {name}"))
+            }
+            Job::PolicyStep => self.policy_step(send).map(|s| format!("policy step {}", s + 1)),
+            Job::PolicyRun => {
+                let task = self.demo.as_ref().map(|d| d.task).ok_or("load a demonstration first")?;
+                while self.actions.len() < task.steps() {
+                    if cancel.load(Ordering::SeqCst) {
+                        return Ok(format!("cancelled after {} steps", self.actions.len()));
+                    }
+                    self.policy_step(send)?;
+                }
+                Ok(format!("{task}: {} steps done", task.steps()))
+            }
+        }
+    }
+
+    fn policy_step(&mut self, send: &dyn Fn(Event)) -> Result<usize, String> {
+        let demo = self.demo.as_ref().ok_or("load a demonstration first (the policy's prompt)")?;
+        let task = demo.task;
+        let step = self.actions.len();
+        if step >= task.steps() {
+            return Err(format!("{task} has {} steps, all done: reset the cloth", task.steps()));
+        }
+        if !task.accepts(&self.cloth.shape) {
+            return Err(format!("{task} folds {:?} cloths, not {}", task.cloth_kind(), self.cloth.shape));
+        }
+        let policy = self.policy.as_mut().ok_or("load a checkpoint first")?;
+        if self.expert.as_ref().is_none_or(|(t, _)| *t != task) {
+            let (states, _) = expert_states(task, &self.cloth, &self.setup).map_err(|e| e.to_string())?;
+            self.expert = Some((task, states));
+        }
+        if step == 0 {
+            policy.begin_episode(task, 0);
+        }
+        let observation = self.view(None);
+        let decision = {
+            let ctx = StepContext {
+                step,
+                observation: Observation {
+                    depth_m: &self.frame.depth_m,
+                    mask: &self.frame.mask,
+                    width_px: self.frame.width_px,
+                },
+                demonstration: demo,
+                camera: &self.setup.camera,
+                privileged: &self.sim,
+            };
+            policy.act(&ctx).map_err(|e| e.to_string())?
+        };
+        let action = match decision.world {
+            Some(w) => w,
+            None => PickPlace::from_pixels(
+                &self.setup.camera,
+                &self.frame.depth_m,
+                Vector2::new(decision.pick_px[0], decision.pick_px[1]),
+                Vector2::new(decision.place_px[0], decision.place_px[1]),
+            )
+            .map_err(|e| e.to_string())?,
+        };
+        self.act(&action, send, true)?;
+        self.actions.push((decision.pick_px, decision.place_px, action));
+        self.strip.push(self.frame.depth_m.clone());
+        let expert = self.expert.as_ref().and_then(|(_, s)| s.get(step));
+        let errors_m: Vec<f32> = match expert {
+            Some(e) => self.sim.cloth().positions.iter().zip(e).map(|(p, q)| (p - q).norm()).collect(),
+            None => Vec::new(),
+        };
+        let mean_error_mm = errors_m.iter().map(|&e| f64::from(e)).sum::<f64>() / errors_m.len().max(1) as f64 * 1000.0;
+        let d = decision.diagnostics;
+        send(Event::Policy(PolicyStep {
+            step,
+            observation,
+            heatmaps: [d.pick_heatmap, d.place_heatmap],
+            pick_px: decision.pick_px,
+            place_px: decision.place_px,
+            attention: d.attention,
+            errors_m,
+            mean_error_mm,
+        }));
+        self.show(send);
+        Ok(step)
+    }
+}
+
