@@ -61,6 +61,15 @@ enum Command {
         #[command(subcommand)]
         command: plot_cmd::PlotCommand,
     },
+    /// The workbench window: author demonstrations, step a policy, see its heatmaps and errors.
+    Gui {
+        /// Folder of the demonstrations (the shipped ones and the ones saved).
+        #[arg(long, default_value = "demos")]
+        demos: std::path::PathBuf,
+        /// The checkpoint loaded by default.
+        #[arg(long, default_value = "demos/model")]
+        model: std::path::PathBuf,
+    },
     /// Trains Foldsformer on dataset folders.
     Train(train_cmd::TrainArgs),
     /// Training data: random and expert trajectories.
@@ -93,6 +102,9 @@ fn main() {
         Command::Train(args) => train_cmd::run(args),
         Command::Inspect(args) => inspect_cmd::run(args),
         Command::Replay(args) => replay_cmd::run(args),
+        Command::Gui { demos, model } => {
+            foldsformer_gui::run_native(foldsformer_gui::app::Paths { demos, model }).map_err(anyhow::Error::msg)
+        }
         Command::Plot { command } => plot_cmd::run(command),
     };
     match result {

@@ -1,1 +1,11 @@
-//! The workbench window.
+//! The workbench window (`foldsformer gui`): lay a cloth out, author a
+//! general demonstration by clicking pick and place points, load a
+//! checkpoint and step it, seeing its heatmaps and each particle's error.
+//! The simulator and the network run on a worker thread (`session`); the
+//! panels only draw what it reports.
+
+pub mod app;
+pub mod images;
+pub mod session;
+
+pub use app::{Workbench, run_native};

@@ -57,6 +57,8 @@ pub struct View {
     pub depth_m: Vec<f32>,
     /// Shaded colour view, 3 bytes a pixel.
     pub rgb: Vec<u8>,
+    /// Cloth mask.
+    pub mask: Vec<bool>,
     /// Particle positions (m).
     pub positions: Vec<Vector3<f32>>,
     /// Where the picker is during an action (m), and whether it holds the cloth.
@@ -241,6 +243,7 @@ impl Worker {
             width_px: self.frame.width_px,
             depth_m: self.frame.depth_m.clone(),
             rgb: self.frame.rgb.clone(),
+            mask: self.frame.mask.clone(),
             positions: self.sim.cloth().positions.clone(),
             picker,
             steps: self.actions.len(),
@@ -265,6 +268,7 @@ impl Worker {
                     width_px: cam_frame.width_px,
                     depth_m: cam_frame.depth_m.clone(),
                     rgb: cam_frame.rgb.clone(),
+                    mask: cam_frame.mask.clone(),
                     positions: sim.cloth().positions.clone(),
                     picker: Some((picker.picker_m, picker.holding)),
                     steps,
@@ -364,8 +368,7 @@ impl Worker {
     }
 
     fn policy_step(&mut self, send: &dyn Fn(Event)) -> Result<usize, String> {
-        let demo = self.demo.as_ref().ok_or("load a demonstration first (the policy's prompt)")?;
-        let task = demo.task;
+        let task = self.demo.as_ref().map(|d| d.task).ok_or("load a demonstration first (the policy's prompt)")?;
         let step = self.actions.len();
         if step >= task.steps() {
             return Err(format!("{task} has {} steps, all done: reset the cloth", task.steps()));
@@ -373,15 +376,20 @@ impl Worker {
         if !task.accepts(&self.cloth.shape) {
             return Err(format!("{task} folds {:?} cloths, not {}", task.cloth_kind(), self.cloth.shape));
         }
-        let policy = self.policy.as_mut().ok_or("load a checkpoint first")?;
+        if self.policy.is_none() {
+            return Err("load a checkpoint first".into());
+        }
         if self.expert.as_ref().is_none_or(|(t, _)| *t != task) {
             let (states, _) = expert_states(task, &self.cloth, &self.setup).map_err(|e| e.to_string())?;
             self.expert = Some((task, states));
         }
+        let observation = self.view(None);
+        let (Some(demo), Some(policy)) = (self.demo.as_ref(), self.policy.as_mut()) else {
+            return Err("load a demonstration and a checkpoint first".into());
+        };
         if step == 0 {
             policy.begin_episode(task, 0);
         }
-        let observation = self.view(None);
         let decision = {
             let ctx = StepContext {
                 step,
@@ -430,4 +438,3 @@ impl Worker {
         Ok(step)
     }
 }
-

@@ -7,7 +7,9 @@
 
 use std::path::{Path, PathBuf};
 
-use foldsformer_lab::{DemoAction, Demonstration, EpisodeObserver, NoObserver, Observers, Setup, StepMetrics, StepRecord};
+use foldsformer_lab::{
+    DemoAction, Demonstration, EpisodeObserver, NoObserver, Observers, Setup, StepMetrics, StepRecord,
+};
 use foldsformer_sim::{ClothSpec, PickPlace, Renderer, Sim, Task, pick_and_place};
 
 use crate::archive::{ArchiveObserver, RunInfo, read_archive};
@@ -78,13 +80,21 @@ pub struct Authored {
 /// `demo.mcap`, or an `.mcap` file) by running its actions again from the
 /// flat cloth (the simulator is deterministic, so the frames are the ones
 /// the author saw), and reads it back.
-pub fn write_authored(path: &Path, authored: &Authored, setup: &Setup) -> Result<(Demonstration, PathBuf), RecordError> {
+pub fn write_authored(
+    path: &Path,
+    authored: &Authored,
+    setup: &Setup,
+) -> Result<(Demonstration, PathBuf), RecordError> {
     let file = demo_path(path);
     let task = authored.task;
     if authored.actions.len() != task.steps() {
         return Err(RecordError::invalid(
             &file,
-            format!("{task} has {} steps but {} actions were made: add or undo actions", task.steps(), authored.actions.len()),
+            format!(
+                "{task} has {} steps but {} actions were made: add or undo actions",
+                task.steps(),
+                authored.actions.len()
+            ),
         ));
     }
     let bad = |e: String| RecordError::invalid(&file, e);

@@ -1,0 +1,491 @@
+//! `Workbench`: the window. A left panel of controls (scene, demonstration,
+//! policy), the view in the middle (click a pick point, then a place
+//! point), and below it the sub-goal strip, the policy's heatmaps with its
+//! chosen action, each particle's error, and the error per step.
+
+use std::path::PathBuf;
+
+use egui::{Color32, ColorImage, Pos2, Sense, Stroke, TextureHandle, TextureOptions, pos2, vec2};
+use foldsformer_sim::{Camera, ClothShape, ClothSpec, Garment, Task};
+
+use crate::images;
+use crate::session::{Event, Job, PolicyStep, Session, View};
+
+/// Where things are found by default, relative to the working directory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Paths {
+    /// The shipped demonstrations (`demos/TASK`).
+    pub demos: PathBuf,
+    /// The shipped model.
+    pub model: PathBuf,
+}
+
+impl Default for Paths {
+    fn default() -> Self {
+        Self { demos: PathBuf::from("demos"), model: PathBuf::from("demos/model") }
+    }
+}
+
+const TASKS: [Task; 6] = [
+    Task::DoubleTriangle,
+    Task::DoubleStraight,
+    Task::AllCornersInward,
+    Task::CornersEdgesInward,
+    Task::TshirtFold,
+    Task::ShortsFold,
+];
+
+/// The cloth chooser's shape kinds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Square,
+    Rect,
+    Tshirt,
+    Shorts,
+}
+
+/// The window's state; `show` draws it.
+pub struct Workbench {
+    session: Session,
+    paths: Paths,
+    camera: Camera,
+    // Scene.
+    kind: Kind,
+    side: usize,
+    other_side: usize,
+    rotate_deg: f32,
+    view: Option<View>,
+    view_tex: Option<TextureHandle>,
+    pending_pick: Option<[f32; 2]>,
+    // Demonstration.
+    task: Task,
+    demo_name: String,
+    strip: Vec<Vec<f32>>,
+    strip_tex: Vec<TextureHandle>,
+    demo: Option<(Task, Vec<Vec<f32>>)>,
+    demo_tex: Vec<TextureHandle>,
+    // Policy.
+    checkpoint: String,
+    policy: Option<String>,
+    steps: Vec<PolicyStep>,
+    step_tex: Vec<TextureHandle>,
+    // Messages.
+    message: String,
+    error: Option<String>,
+}
+
+impl std::fmt::Debug for Workbench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Workbench").field("message", &self.message).field("error", &self.error).finish_non_exhaustive()
+    }
+}
+
+fn texture(ctx: &egui::Context, name: &str, width: u32, rgba: &[u8]) -> TextureHandle {
+    let w = width as usize;
+    ctx.load_texture(name, ColorImage::from_rgba_unmultiplied([w, w], rgba), TextureOptions::NEAREST)
+}
+
+impl Workbench {
+    /// A workbench on a 50 x 50 square; `repaint` wakes the UI when the
+    /// worker has news (`egui::Context::request_repaint`).
+    pub fn new(paths: Paths, repaint: impl Fn() + Send + 'static) -> Result<Self, String> {
+        let cloth = ClothSpec::square(50);
+        let session = Session::start(cloth, repaint)?;
+        Ok(Self {
+            session,
+            checkpoint: paths.model.display().to_string(),
+            paths,
+            camera: Camera::default(),
+            kind: Kind::Square,
+            side: 50,
+            other_side: 40,
+            rotate_deg: 0.0,
+            view: None,
+            view_tex: None,
+            pending_pick: None,
+            task: Task::DoubleTriangle,
+            demo_name: "my-demonstration".into(),
+            strip: Vec::new(),
+            strip_tex: Vec::new(),
+            demo: None,
+            demo_tex: Vec::new(),
+            policy: None,
+            steps: Vec::new(),
+            step_tex: Vec::new(),
+            message: "click a pick point on the cloth, then a place point".into(),
+            error: None,
+        })
+    }
+
+    /// The worker (tests wait on it).
+    pub fn session(&self) -> &Session {
+        &self.session
+    }
+
+    /// The sub-goal strip: the flat cloth and the view after each action made.
+    pub fn strip(&self) -> &[Vec<f32>] {
+        &self.strip
+    }
+
+    /// The loaded demonstration's task and frames.
+    pub fn demonstration(&self) -> Option<&(Task, Vec<Vec<f32>>)> {
+        self.demo.as_ref()
+    }
+
+    /// The policy's steps since the reset.
+    pub fn policy_steps(&self) -> &[PolicyStep] {
+        &self.steps
+    }
+
+    /// The last message and the last error.
+    pub fn status(&self) -> (&str, Option<&str>) {
+        (&self.message, self.error.as_deref())
+    }
+
+    /// The demonstration's name field and the task it is saved as.
+    pub fn set_demo_target(&mut self, name: &str, task: Task) {
+        self.demo_name = name.into();
+        self.task = task;
+    }
+
+    /// The current view.
+    pub fn view(&self) -> Option<&View> {
+        self.view.as_ref()
+    }
+
+    fn cloth(&self) -> ClothSpec {
+        let shape = match self.kind {
+            Kind::Square => ClothShape::Square { n: self.side },
+            Kind::Rect => ClothShape::Rect { nx: self.side, ny: self.other_side },
+            Kind::Tshirt => ClothShape::Garment { garment: Garment::TShirt },
+            Kind::Shorts => ClothShape::Garment { garment: Garment::Shorts },
+        };
+        ClothSpec::new(shape).rotated(self.rotate_deg)
+    }
+
+    fn submit(&mut self, job: Job) {
+        self.error = None;
+        self.session.submit(job);
+    }
+
+    /// Takes the worker's news.
+    fn absorb(&mut self, ctx: &egui::Context) {
+        for e in self.session.poll() {
+            match e {
+                Event::View(v) => {
+                    let grey = images::depth_rgba(&v.depth_m, self.camera.height_m, 0.05);
+                    let mut rgba = Vec::with_capacity(v.rgb.len() / 3 * 4);
+                    for (px, g) in v.rgb.chunks_exact(3).zip(grey.chunks_exact(4)) {
+                        // Shaded colour on the cloth, the depth's grey on the table.
+                        let on_cloth = g[0] > 40;
+                        rgba.extend_from_slice(&if on_cloth {
+                            [px[0], px[1], px[2], 255]
+                        } else {
+                            [g[0], g[1], g[2], 255]
+                        });
+                    }
+                    match &mut self.view_tex {
+                        Some(t) => t.set(
+                            ColorImage::from_rgba_unmultiplied([v.width_px as usize; 2], &rgba),
+                            TextureOptions::NEAREST,
+                        ),
+                        None => self.view_tex = Some(texture(ctx, "view", v.width_px, &rgba)),
+                    }
+                    if v.steps == 0 && v.picker.is_none() {
+                        self.steps.retain(|s| s.step < v.steps);
+                        self.step_tex.clear();
+                    }
+                    self.view = Some(v);
+                }
+                Event::Strip(frames) => {
+                    self.strip_tex = frames
+                        .iter()
+                        .enumerate()
+                        .map(|(k, f)| {
+                            let rgba = images::depth_rgba(f, self.camera.height_m, 0.05);
+                            texture(ctx, &format!("strip{k}"), self.camera.width_px, &rgba)
+                        })
+                        .collect();
+                    self.strip = frames;
+                }
+                Event::DemoLoaded { task, frames } => {
+                    self.demo_tex = frames
+                        .iter()
+                        .enumerate()
+                        .map(|(k, f)| {
+                            let rgba = images::depth_rgba(f, self.camera.height_m, 0.05);
+                            texture(ctx, &format!("demo{k}"), self.camera.width_px, &rgba)
+                        })
+                        .collect();
+                    self.task = task;
+                    self.demo = Some((task, frames));
+                }
+                Event::PolicyLoaded(name) => self.policy = Some(name),
+                Event::Policy(step) => {
+                    let w = step.observation.width_px;
+                    let grey = images::depth_rgba(&step.observation.depth_m, self.camera.height_m, 0.05);
+                    let k = step.step;
+                    for (j, heat) in step.heatmaps.iter().enumerate() {
+                        let rgba = heat.as_deref().map_or(grey.clone(), |h| images::heat_over(&grey, w, h));
+                        self.step_tex.push(texture(ctx, &format!("heat{k}-{j}"), w, &rgba));
+                    }
+                    self.steps.push(step);
+                }
+                Event::Done(m) => self.message = m,
+                Event::Failed(e) => self.error = Some(e),
+            }
+        }
+    }
+
+    /// Draws the window into `ui`.
+    pub fn show(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        self.absorb(&ctx);
+        egui::Panel::left("controls").resizable(true).default_size(280.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui));
+        });
+        egui::CentralPanel::default().show(ui, |ui| {
+            egui::ScrollArea::both().show(ui, |ui| self.views(ui));
+        });
+        if self.session.is_busy() {
+            ctx.request_repaint_after(std::time::Duration::from_millis(30));
+        }
+    }
+
+    fn controls(&mut self, ui: &mut egui::Ui) {
+        let busy = self.session.is_busy();
+        ui.heading("Scene");
+        egui::ComboBox::from_label("cloth").selected_text(format!("{:?}", self.kind)).show_ui(ui, |ui| {
+            for k in [Kind::Square, Kind::Rect, Kind::Tshirt, Kind::Shorts] {
+                ui.selectable_value(&mut self.kind, k, format!("{k:?}"));
+            }
+        });
+        if matches!(self.kind, Kind::Square | Kind::Rect) {
+            ui.add(egui::Slider::new(&mut self.side, 20..=64).text("particles across"));
+        }
+        if self.kind == Kind::Rect {
+            ui.add(egui::Slider::new(&mut self.other_side, 20..=64).text("particles down"));
+        }
+        ui.add(egui::Slider::new(&mut self.rotate_deg, -90.0..=90.0).text("rotation (deg)"));
+        if ui.add_enabled(!busy, egui::Button::new("Reset")).clicked() {
+            self.pending_pick = None;
+            let cloth = self.cloth();
+            self.submit(Job::Reset(cloth));
+        }
+        ui.separator();
+        ui.heading("Demonstration");
+        egui::ComboBox::from_label("task").selected_text(self.task.name()).show_ui(ui, |ui| {
+            for t in TASKS {
+                ui.selectable_value(&mut self.task, t, t.name());
+            }
+        });
+        ui.label(format!("{} actions of {} made", self.strip.len().saturating_sub(1), self.task.steps()));
+        ui.horizontal(|ui| {
+            if ui.add_enabled(!busy, egui::Button::new("Undo")).clicked() {
+                self.submit(Job::Undo);
+            }
+            if ui.add_enabled(!busy, egui::Button::new("Save demonstration")).clicked() {
+                let path = self.paths.demos.join(&self.demo_name);
+                self.submit(Job::SaveDemo { task: self.task, path });
+            }
+        });
+        let name_label = ui.label("name (saved under demos/)");
+        ui.add(egui::TextEdit::singleline(&mut self.demo_name)).labelled_by(name_label.id);
+        if ui.add_enabled(!busy, egui::Button::new("Load demonstration")).clicked() {
+            let path = self.paths.demos.join(&self.demo_name);
+            self.submit(Job::LoadDemo(path));
+        }
+        ui.horizontal_wrapped(|ui| {
+            for t in TASKS {
+                if ui.add_enabled(!busy, egui::Button::new(format!("demos/{}", t.name()))).clicked() {
+                    self.demo_name = t.name().into();
+                    self.submit(Job::LoadDemo(self.paths.demos.join(t.name())));
+                }
+            }
+        });
+        ui.separator();
+        ui.heading("Policy");
+        let ck_label = ui.label("checkpoint (a run folder)");
+        ui.add(egui::TextEdit::singleline(&mut self.checkpoint)).labelled_by(ck_label.id);
+        if ui.add_enabled(!busy, egui::Button::new("Load checkpoint")).clicked() {
+            self.submit(Job::LoadPolicy(PathBuf::from(&self.checkpoint)));
+        }
+        ui.label(self.policy.as_deref().unwrap_or("no checkpoint loaded"));
+        ui.horizontal(|ui| {
+            if ui.add_enabled(!busy, egui::Button::new("Step")).clicked() {
+                self.submit(Job::PolicyStep);
+            }
+            if ui.add_enabled(!busy, egui::Button::new("Run")).clicked() {
+                self.submit(Job::PolicyRun);
+            }
+            if ui.add_enabled(busy, egui::Button::new("Cancel")).clicked() {
+                self.session.cancel();
+            }
+        });
+        ui.separator();
+        if busy {
+            ui.add(egui::ProgressBar::new(0.5).animate(true).text("working"));
+        }
+        ui.label(&self.message);
+        if let Some(e) = &self.error {
+            ui.colored_label(Color32::from_rgb(220, 60, 40), e);
+        }
+    }
+
+    fn views(&mut self, ui: &mut egui::Ui) {
+        let w = self.camera.width_px as f32;
+        let size = vec2(448.0, 448.0);
+        ui.horizontal(|ui| {
+            ui.vertical(|ui| {
+                ui.label("View: click a pick point, then a place point");
+                if let Some(tex) = &self.view_tex {
+                    let r = ui.add(egui::Image::new((tex.id(), size)).sense(Sense::click()).alt_text("view"));
+                    let to_px = |p: Pos2| {
+                        let l = (p - r.rect.min) / size * w;
+                        [l.x - 0.5, l.y - 0.5]
+                    };
+                    let to_screen = |px: [f32; 2]| r.rect.min + vec2(px[0] + 0.5, px[1] + 0.5) / w * size;
+                    let painter = ui.painter_at(r.rect);
+                    if let Some(v) = &self.view {
+                        if let Some((p, holding)) = v.picker {
+                            let uv = self.camera.pixel_from_world(p);
+                            let c = if holding { Color32::RED } else { Color32::GRAY };
+                            painter.circle_filled(to_screen([uv.x, uv.y]), 5.0, c);
+                        }
+                    }
+                    if let Some(p) = self.pending_pick {
+                        painter.circle_stroke(to_screen(p), 6.0, Stroke::new(2.0, Color32::YELLOW));
+                    }
+                    if r.clicked() && !self.session.is_busy() {
+                        if let Some(pos) = r.interact_pointer_pos() {
+                            let px = to_px(pos);
+                            match self.pending_pick.take() {
+                                None => {
+                                    self.pending_pick = Some(px);
+                                    self.message =
+                                        format!("pick at ({:.0}, {:.0}); now click the place point", px[0], px[1]);
+                                }
+                                Some(pick) => self.submit(Job::Act { pick_px: pick, place_px: px }),
+                            }
+                        }
+                    }
+                }
+            });
+            ui.vertical(|ui| self.policy_views(ui));
+        });
+        ui.label("Sub-goal strip (the flat cloth, then after each action)");
+        ui.horizontal_wrapped(|ui| {
+            for t in &self.strip_tex {
+                ui.add(egui::Image::new((t.id(), vec2(96.0, 96.0))));
+            }
+        });
+        if let Some((task, _)) = &self.demo {
+            ui.label(format!("Loaded demonstration: {task}"));
+            ui.horizontal_wrapped(|ui| {
+                for t in &self.demo_tex {
+                    ui.add(egui::Image::new((t.id(), vec2(96.0, 96.0))));
+                }
+            });
+        }
+    }
+
+    fn policy_views(&mut self, ui: &mut egui::Ui) {
+        let Some(last) = self.steps.last() else {
+            ui.label("Policy: load a checkpoint and a demonstration, then Step");
+            return;
+        };
+        let w = self.camera.width_px as f32;
+        let size = vec2(224.0, 224.0);
+        ui.label(format!(
+            "Step {}: pick ({:.0}, {:.0}) -> place ({:.0}, {:.0}) px; mean error after it {:.1} mm",
+            last.step + 1,
+            last.pick_px[0],
+            last.pick_px[1],
+            last.place_px[0],
+            last.place_px[1],
+            last.mean_error_mm
+        ));
+        let k = self.steps.len() - 1;
+        ui.horizontal(|ui| {
+            for (j, name) in ["pick heatmap", "place heatmap"].into_iter().enumerate() {
+                let Some(tex) = self.step_tex.get(2 * k + j) else { continue };
+                let r = ui.add(egui::Image::new((tex.id(), size)).alt_text(name));
+                let at = |px: [f32; 2]| r.rect.min + vec2(px[0] + 0.5, px[1] + 0.5) / w * size;
+                let painter = ui.painter_at(r.rect);
+                painter.arrow(
+                    at(last.pick_px),
+                    at(last.place_px) - at(last.pick_px),
+                    Stroke::new(2.0, Color32::from_rgb(0, 220, 255)),
+                );
+                painter.circle_stroke(
+                    at(if j == 0 { last.pick_px } else { last.place_px }),
+                    5.0,
+                    Stroke::new(2.0, Color32::WHITE),
+                );
+            }
+        });
+        if let Some(v) = &self.view {
+            if !last.errors_m.is_empty() {
+                let grey = images::depth_rgba(&v.depth_m, self.camera.height_m, 0.05);
+                let rgba = images::errors_over(&grey, &self.camera, &v.positions, &last.errors_m, 0.05);
+                let tex = texture(ui.ctx(), "errors", self.camera.width_px, &rgba);
+                ui.label("Each particle's distance to the expert's (green 0, red 50 mm)");
+                ui.add(egui::Image::new((tex.id(), size)).alt_text("particle errors"));
+            }
+        }
+        // The error per step, as a small line plot.
+        let (rect, _) = ui.allocate_exact_size(vec2(224.0, 80.0), Sense::hover());
+        let painter = ui.painter_at(rect);
+        painter.rect_stroke(rect, 0.0, Stroke::new(1.0, Color32::GRAY), egui::StrokeKind::Inside);
+        let top = self.steps.iter().map(|s| s.mean_error_mm).fold(1.0, f64::max);
+        let n = self.steps.len().max(2) as f32;
+        let pts: Vec<Pos2> = self
+            .steps
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                pos2(
+                    rect.left() + (i as f32 + 0.5) / n * rect.width(),
+                    rect.bottom() - (s.mean_error_mm / top) as f32 * (rect.height() - 8.0) - 4.0,
+                )
+            })
+            .collect();
+        for p in &pts {
+            painter.circle_filled(*p, 3.0, Color32::from_rgb(220, 80, 40));
+        }
+        if pts.len() > 1 {
+            painter.line(pts, Stroke::new(1.5, Color32::from_rgb(220, 80, 40)));
+        }
+        painter.text(
+            rect.left_top() + vec2(4.0, 2.0),
+            egui::Align2::LEFT_TOP,
+            format!("error per step, up to {top:.0} mm"),
+            egui::FontId::proportional(11.0),
+            Color32::GRAY,
+        );
+    }
+}
+
+impl eframe::App for Workbench {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.show(ui);
+    }
+}
+
+/// Opens the window (blocks until it is closed).
+pub fn run_native(paths: Paths) -> Result<(), String> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default().with_inner_size([1400.0, 900.0]).with_title("Foldsformer workbench"),
+        ..Default::default()
+    };
+    eframe::run_native(
+        "foldsformer-workbench",
+        options,
+        Box::new(move |cc| {
+            let ctx = cc.egui_ctx.clone();
+            let wb = Workbench::new(paths, move || ctx.request_repaint())?;
+            Ok(Box::new(wb))
+        }),
+    )
+    .map_err(|e| format!("cannot open the window: {e}"))
+}

@@ -1,0 +1,160 @@
+//! The workbench driven as a user would: clicks on the view author a
+//! demonstration that saves and loads back with the same frames; the
+//! Policy panel shows the network's own heatmap and action; a bad file is
+//! a message in the window, and nothing made is lost.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use foldsformer_gui::Workbench;
+use foldsformer_gui::app::Paths;
+use foldsformer_sim::Task;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("foldsformer-gui-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn harness(paths: Paths) -> Harness<'static, Workbench> {
+    let wb = Workbench::new(paths, || {}).unwrap();
+    Harness::builder().with_size(egui::vec2(1400.0, 1000.0)).build_ui_state(|ui, wb: &mut Workbench| wb.show(ui), wb)
+}
+
+/// Steps the window until the worker is idle and its news is drawn.
+fn settle(h: &mut Harness<'static, Workbench>) {
+    let start = Instant::now();
+    loop {
+        h.step();
+        if !h.state().session().is_busy() {
+            h.step();
+            h.step();
+            return;
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "the worker is still busy after 2 minutes");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Clicks pixel (u, v) of the 224-pixel view.
+fn click_view(h: &mut Harness<'static, Workbench>, u: f32, v: f32) {
+    let r = h.get_by_label("view").rect();
+    let p = r.min + egui::vec2((u + 0.5) / 224.0 * r.width(), (v + 0.5) / 224.0 * r.height());
+    h.hover_at(p);
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos: p,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: Default::default(),
+        });
+    }
+    h.step();
+    h.step();
+}
+
+#[test]
+fn a_demonstration_authored_by_clicks_saves_and_loads_back_the_same_frames() {
+    let dir = tmp("author");
+    let mut h = harness(Paths { demos: dir.clone(), model: root().join("demos/model") });
+    settle(&mut h);
+    assert_eq!(h.state().strip().len(), 1, "the flat cloth starts the strip");
+    // Double Triangle by hand on the 50 x 50 square: a corner to its
+    // opposite, then a corner of the triangle to the one across.
+    click_view(&mut h, 60.0, 60.0);
+    click_view(&mut h, 163.0, 163.0);
+    settle(&mut h);
+    click_view(&mut h, 163.0, 60.0);
+    click_view(&mut h, 60.0, 163.0);
+    settle(&mut h);
+    assert_eq!(h.state().strip().len(), 3, "{:?}", h.state().status());
+    let seen: Vec<Vec<f32>> = h.state().strip().to_vec();
+    assert_ne!(seen[0], seen[1], "the first action moved the cloth");
+    h.state_mut().set_demo_target("by-hand", Task::DoubleTriangle);
+    h.get_by_label("Save demonstration").click();
+    settle(&mut h);
+    assert_eq!(h.state().status().1, None, "{:?}", h.state().status());
+    assert!(dir.join("by-hand/demo.mcap").exists());
+    h.get_by_label("Load demonstration").click();
+    settle(&mut h);
+    let (task, frames) = h.state().demonstration().cloned().expect("loaded");
+    assert_eq!(task, Task::DoubleTriangle);
+    assert_eq!(frames, seen, "the saved demonstration's frames are the ones the author saw, bit for bit");
+    // Undo takes the last action back.
+    h.get_by_label("Undo").click();
+    settle(&mut h);
+    assert_eq!(h.state().strip(), &seen[..2]);
+}
+
+#[test]
+fn the_policy_panel_shows_the_networks_own_heatmap_and_action() {
+    let mut h = harness(Paths { demos: root().join("demos"), model: root().join("demos/model") });
+    settle(&mut h);
+    h.get_by_label("demos/double-triangle").click();
+    settle(&mut h);
+    h.get_by_label("Load checkpoint").click();
+    settle(&mut h);
+    assert_eq!(h.state().status().1, None, "{:?}", h.state().status());
+    let before = h.state().view().cloned().unwrap();
+    h.get_by_label("Step").click();
+    settle(&mut h);
+    let steps = h.state().policy_steps().to_vec();
+    assert_eq!(steps.len(), 1, "{:?}", h.state().status());
+    let s = &steps[0];
+    assert_eq!(s.observation.depth_m, before.depth_m, "it decided from the view shown before the step");
+    // The same network on the same input, outside the workbench.
+    let (model, _) = foldsformer_record::checkpoint::load_model(&root().join("demos/model")).unwrap();
+    let demo = foldsformer_record::read_demo(&root().join("demos/double-triangle")).unwrap();
+    let goals = demo.subgoals().unwrap().to_vec();
+    let out = foldsformer_policy::infer(&model, &before.depth_m, &goals, &before.mask, 224, false).unwrap();
+    assert_eq!(s.pick_px, out.pick_px, "the chosen pick is the network's");
+    assert_eq!(s.place_px, out.place_px, "the chosen place is the network's");
+    let shown = s.heatmaps[0].as_ref().expect("a pick heatmap");
+    assert_eq!(shown.len(), 224 * 224);
+    let argmax = |m: &[f32]| m.iter().enumerate().fold((0, f32::MIN), |b, (i, &v)| if v > b.1 { (i, v) } else { b }).0;
+    let (u, v) = (argmax(shown) % 224, argmax(shown) / 224);
+    let d = ((u as f32 - out.pick_px[0]).powi(2) + (v as f32 - out.pick_px[1]).powi(2)).sqrt();
+    assert!(d < 12.0, "the heatmap's peak ({u}, {v}) is where the pick went {:?}", out.pick_px);
+    assert!(!s.errors_m.is_empty() && s.mean_error_mm.is_finite());
+    h.get_by_label("pick heatmap");
+    h.get_by_label("particle errors");
+}
+
+#[test]
+fn a_bad_file_is_a_message_and_nothing_made_is_lost() {
+    let dir = tmp("bad");
+    std::fs::create_dir_all(dir.join("broken")).unwrap();
+    std::fs::write(dir.join("broken/demo.mcap"), b"not an archive").unwrap();
+    std::fs::create_dir_all(dir.join("ckpt")).unwrap();
+    std::fs::write(dir.join("ckpt/checkpoint.json"), b"{").unwrap();
+    let mut h = harness(Paths { demos: dir.clone(), model: dir.join("ckpt") });
+    settle(&mut h);
+    click_view(&mut h, 60.0, 60.0);
+    click_view(&mut h, 112.0, 112.0);
+    settle(&mut h);
+    let made = h.state().strip().to_vec();
+    assert_eq!(made.len(), 2);
+    h.state_mut().set_demo_target("broken", Task::DoubleTriangle);
+    h.get_by_label("Load demonstration").click();
+    settle(&mut h);
+    let e = h.state().status().1.map(str::to_string).expect("an error is shown");
+    assert!(e.contains("demo.mcap"), "{e}");
+    h.get_by_label_contains("not an MCAP file");
+    h.get_by_label("Load checkpoint").click();
+    settle(&mut h);
+    let e = h.state().status().1.map(str::to_string).expect("an error is shown");
+    assert!(e.contains("checkpoint.json"), "{e}");
+    assert_eq!(h.state().strip(), &made[..], "the authored actions are still there");
+    // Saving too early says what is missing.
+    h.get_by_label("Save demonstration").click();
+    settle(&mut h);
+    let e = h.state().status().1.map(str::to_string).expect("an error is shown");
+    assert!(e.contains("2 steps but 1 actions"), "{e}");
+}
