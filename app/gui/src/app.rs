@@ -69,6 +69,7 @@ pub struct Workbench {
     policy: Option<String>,
     steps: Vec<PolicyStep>,
     step_tex: Vec<TextureHandle>,
+    errors_tex: Option<TextureHandle>,
     // Messages.
     message: String,
     error: Option<String>,
@@ -112,6 +113,7 @@ impl Workbench {
             policy: None,
             steps: Vec::new(),
             step_tex: Vec::new(),
+            errors_tex: None,
             message: "click a pick point on the cloth, then a place point".into(),
             error: None,
         })
@@ -192,8 +194,17 @@ impl Workbench {
                         None => self.view_tex = Some(texture(ctx, "view", v.width_px, &rgba)),
                     }
                     if v.steps == 0 && v.picker.is_none() {
-                        self.steps.retain(|s| s.step < v.steps);
+                        self.steps.clear();
                         self.step_tex.clear();
+                        self.errors_tex = None;
+                    }
+                    // After a policy step: its particles' errors, drawn into the new view.
+                    if let Some(last) = self.steps.last().filter(|s| v.picker.is_none() && v.steps == s.step + 1) {
+                        if !last.errors_m.is_empty() {
+                            let grey = images::depth_rgba(&v.depth_m, self.camera.height_m, 0.05);
+                            let rgba = images::errors_over(&grey, &self.camera, &v.positions, &last.errors_m, 0.05);
+                            self.errors_tex = Some(texture(ctx, "errors", v.width_px, &rgba));
+                        }
                     }
                     self.view = Some(v);
                 }
@@ -424,14 +435,9 @@ impl Workbench {
                 );
             }
         });
-        if let Some(v) = &self.view {
-            if !last.errors_m.is_empty() {
-                let grey = images::depth_rgba(&v.depth_m, self.camera.height_m, 0.05);
-                let rgba = images::errors_over(&grey, &self.camera, &v.positions, &last.errors_m, 0.05);
-                let tex = texture(ui.ctx(), "errors", self.camera.width_px, &rgba);
-                ui.label("Each particle's distance to the expert's (green 0, red 50 mm)");
-                ui.add(egui::Image::new((tex.id(), size)).alt_text("particle errors"));
-            }
+        if let Some(tex) = &self.errors_tex {
+            ui.label("Each particle's distance to the expert's (green 0, red 50 mm)");
+            ui.add(egui::Image::new((tex.id(), size)).alt_text("particle errors"));
         }
         // The error per step, as a small line plot.
         let (rect, _) = ui.allocate_exact_size(vec2(224.0, 80.0), Sense::hover());

@@ -1,0 +1,99 @@
+//! Image snapshots of the window (egui_kittest, rendered offscreen by wgpu
+//! on a CPU adapter): the Scene and Demonstration panels after two
+//! authored actions, and the Policy panel after a step of the shipped
+//! model. The PNGs under tests/snapshots/ are the user guide's pictures
+//! (docs/WORKBENCH.md); a change beyond the tolerance fails, and
+//! `UPDATE_SNAPSHOTS=1` rewrites them.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::{Harness, SnapshotOptions};
+use foldsformer_gui::Workbench;
+use foldsformer_gui::app::Paths;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn harness() -> Harness<'static, Workbench> {
+    // Relative paths, as a user starting from the repository's root sees
+    // them (and the same text on every machine).
+    std::env::set_current_dir(root()).unwrap();
+    let paths = Paths::default();
+    let wb = Workbench::new(paths, || {}).unwrap();
+    Harness::builder().with_size(egui::vec2(1300.0, 900.0)).build_ui_state(|ui, wb: &mut Workbench| wb.show(ui), wb)
+}
+
+fn settle(h: &mut Harness<'static, Workbench>) {
+    let start = Instant::now();
+    // The first step handles the queued click (which submits the job).
+    h.step();
+    while h.state().session().is_busy() {
+        h.step();
+        assert!(start.elapsed() < Duration::from_secs(120), "the worker is still busy after 2 minutes");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    for _ in 0..3 {
+        h.step();
+    }
+}
+
+fn click_view(h: &mut Harness<'static, Workbench>, u: f32, v: f32) {
+    let r = h.get_by_label("view").rect();
+    let p = r.min + egui::vec2((u + 0.5) / 224.0 * r.width(), (v + 0.5) / 224.0 * r.height());
+    h.hover_at(p);
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos: p,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: Default::default(),
+        });
+    }
+    h.step();
+    h.step();
+}
+
+/// Per-pixel colour tolerance, and how many pixels may differ: font
+/// rasterisation varies a little between renderers.
+fn options() -> SnapshotOptions {
+    SnapshotOptions::new()
+        .threshold(2.0)
+        .max_failed_pixels(2_000)
+        .output_path(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots"))
+}
+
+/// Takes a snapshot; without a wgpu adapter (no Mesa lavapipe or llvmpipe:
+/// `apt-get install mesa-vulkan-drivers`) it skips, unless
+/// FOLDSFORMER_REQUIRE_SNAPSHOTS is set (as .ci/run does once it installed them).
+fn snapshot(h: &mut Harness<'static, Workbench>, name: &str) {
+    if let Err(e) = h.render() {
+        assert!(std::env::var_os("FOLDSFORMER_REQUIRE_SNAPSHOTS").is_none(), "cannot render the window: {e}");
+        eprintln!("skipping the {name} snapshot: cannot render ({e})");
+        return;
+    }
+    h.snapshot_options(name, &options());
+}
+
+#[test]
+fn snapshots_of_the_panels() {
+    let mut h = harness();
+    settle(&mut h);
+    click_view(&mut h, 60.0, 60.0);
+    click_view(&mut h, 163.0, 163.0);
+    settle(&mut h);
+    click_view(&mut h, 163.0, 60.0);
+    settle(&mut h);
+    snapshot(&mut h, "demonstration");
+    h.get_by_label("Reset").click();
+    settle(&mut h);
+    h.get_by_label("demos/double-triangle").click();
+    settle(&mut h);
+    h.get_by_label("Load checkpoint").click();
+    settle(&mut h);
+    h.get_by_label("Step").click();
+    settle(&mut h);
+    snapshot(&mut h, "policy");
+}
