@@ -26,15 +26,6 @@ impl Default for Paths {
     }
 }
 
-const TASKS: [Task; 6] = [
-    Task::DoubleTriangle,
-    Task::DoubleStraight,
-    Task::AllCornersInward,
-    Task::CornersEdgesInward,
-    Task::TshirtFold,
-    Task::ShortsFold,
-];
-
 /// The cloth chooser's shape kinds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kind {
@@ -170,6 +161,18 @@ impl Workbench {
         self.session.submit(job);
     }
 
+    /// Depth frames as textures, for a strip.
+    fn thumbnails(&self, ctx: &egui::Context, name: &str, frames: &[Vec<f32>]) -> Vec<TextureHandle> {
+        frames
+            .iter()
+            .enumerate()
+            .map(|(k, f)| {
+                let rgba = images::depth_rgba(f, self.camera.height_m, 0.05);
+                texture(ctx, &format!("{name}{k}"), self.camera.width_px, &rgba)
+            })
+            .collect()
+    }
+
     /// Takes the worker's news.
     fn absorb(&mut self, ctx: &egui::Context) {
         for e in self.session.poll() {
@@ -209,25 +212,11 @@ impl Workbench {
                     self.view = Some(v);
                 }
                 Event::Strip(frames) => {
-                    self.strip_tex = frames
-                        .iter()
-                        .enumerate()
-                        .map(|(k, f)| {
-                            let rgba = images::depth_rgba(f, self.camera.height_m, 0.05);
-                            texture(ctx, &format!("strip{k}"), self.camera.width_px, &rgba)
-                        })
-                        .collect();
+                    self.strip_tex = self.thumbnails(ctx, "strip", &frames);
                     self.strip = frames;
                 }
                 Event::DemoLoaded { task, frames } => {
-                    self.demo_tex = frames
-                        .iter()
-                        .enumerate()
-                        .map(|(k, f)| {
-                            let rgba = images::depth_rgba(f, self.camera.height_m, 0.05);
-                            texture(ctx, &format!("demo{k}"), self.camera.width_px, &rgba)
-                        })
-                        .collect();
+                    self.demo_tex = self.thumbnails(ctx, "demo", &frames);
                     self.task = task;
                     self.demo = Some((task, frames));
                 }
@@ -286,7 +275,7 @@ impl Workbench {
         ui.separator();
         ui.heading("Demonstration");
         egui::ComboBox::from_label("task").selected_text(self.task.name()).show_ui(ui, |ui| {
-            for t in TASKS {
+            for t in Task::ALL {
                 ui.selectable_value(&mut self.task, t, t.name());
             }
         });
@@ -307,7 +296,7 @@ impl Workbench {
             self.submit(Job::LoadDemo(path));
         }
         ui.horizontal_wrapped(|ui| {
-            for t in TASKS {
+            for t in Task::ALL {
                 if ui.add_enabled(!busy, egui::Button::new(format!("demos/{}", t.name()))).clicked() {
                     self.demo_name = t.name().into();
                     self.submit(Job::LoadDemo(self.paths.demos.join(t.name())));

@@ -134,7 +134,8 @@ impl Session {
         let mut w = Worker::new(&cloth)?;
         let (jobs, job_rx) = channel::<Job>();
         let (event_tx, events) = channel::<Event>();
-        let busy = Arc::new(AtomicBool::new(false));
+        // Busy until the first view is out.
+        let busy = Arc::new(AtomicBool::new(true));
         let cancel = Arc::new(AtomicBool::new(false));
         let (b, c) = (busy.clone(), cancel.clone());
         let worker = std::thread::Builder::new()
@@ -145,6 +146,8 @@ impl Session {
                     repaint();
                 };
                 w.show(&send);
+                b.store(false, Ordering::SeqCst);
+                repaint();
                 for job in job_rx {
                     c.store(false, Ordering::SeqCst);
                     b.store(true, Ordering::SeqCst);

@@ -6,12 +6,14 @@
 //! `UPDATE_SNAPSHOTS=1` rewrites them.
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
 
 use egui_kittest::kittest::Queryable;
 use egui_kittest::{Harness, SnapshotOptions};
 use foldsformer_gui::Workbench;
 use foldsformer_gui::app::Paths;
+
+mod common;
+use common::{click_view, settle};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -24,36 +26,6 @@ fn harness() -> Harness<'static, Workbench> {
     let paths = Paths::default();
     let wb = Workbench::new(paths, || {}).unwrap();
     Harness::builder().with_size(egui::vec2(1300.0, 900.0)).build_ui_state(|ui, wb: &mut Workbench| wb.show(ui), wb)
-}
-
-fn settle(h: &mut Harness<'static, Workbench>) {
-    let start = Instant::now();
-    // The first step handles the queued click (which submits the job).
-    h.step();
-    while h.state().session().is_busy() {
-        h.step();
-        assert!(start.elapsed() < Duration::from_secs(120), "the worker is still busy after 2 minutes");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    for _ in 0..3 {
-        h.step();
-    }
-}
-
-fn click_view(h: &mut Harness<'static, Workbench>, u: f32, v: f32) {
-    let r = h.get_by_label("view").rect();
-    let p = r.min + egui::vec2((u + 0.5) / 224.0 * r.width(), (v + 0.5) / 224.0 * r.height());
-    h.hover_at(p);
-    for pressed in [true, false] {
-        h.event(egui::Event::PointerButton {
-            pos: p,
-            button: egui::PointerButton::Primary,
-            pressed,
-            modifiers: Default::default(),
-        });
-    }
-    h.step();
-    h.step();
 }
 
 /// Per-pixel colour tolerance, and how many pixels may differ: font

@@ -4,12 +4,14 @@
 //! a message in the window, and nothing made is lost.
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use foldsformer_gui::Workbench;
 use foldsformer_gui::app::Paths;
+
+mod common;
+use common::{click_view, settle};
 use foldsformer_sim::Task;
 
 fn root() -> PathBuf {
@@ -26,38 +28,6 @@ fn tmp(name: &str) -> PathBuf {
 fn harness(paths: Paths) -> Harness<'static, Workbench> {
     let wb = Workbench::new(paths, || {}).unwrap();
     Harness::builder().with_size(egui::vec2(1400.0, 1000.0)).build_ui_state(|ui, wb: &mut Workbench| wb.show(ui), wb)
-}
-
-/// Steps the window until the worker is idle and its news is drawn.
-fn settle(h: &mut Harness<'static, Workbench>) {
-    let start = Instant::now();
-    loop {
-        h.step();
-        if !h.state().session().is_busy() {
-            h.step();
-            h.step();
-            return;
-        }
-        assert!(start.elapsed() < Duration::from_secs(120), "the worker is still busy after 2 minutes");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-/// Clicks pixel (u, v) of the 224-pixel view.
-fn click_view(h: &mut Harness<'static, Workbench>, u: f32, v: f32) {
-    let r = h.get_by_label("view").rect();
-    let p = r.min + egui::vec2((u + 0.5) / 224.0 * r.width(), (v + 0.5) / 224.0 * r.height());
-    h.hover_at(p);
-    for pressed in [true, false] {
-        h.event(egui::Event::PointerButton {
-            pos: p,
-            button: egui::PointerButton::Primary,
-            pressed,
-            modifiers: Default::default(),
-        });
-    }
-    h.step();
-    h.step();
 }
 
 #[test]

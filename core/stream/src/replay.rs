@@ -6,7 +6,7 @@
 
 use foldsformer_lab::datagen::Trajectory;
 use foldsformer_record::archive::ArchivedEpisode;
-use foldsformer_sim::{Camera, Cloth, ClothSpec, SimConfig};
+use foldsformer_sim::{Camera, Cloth, ClothSpec, PickPlace, SimConfig};
 use nalgebra::Vector3;
 
 use crate::episode::{ActionView, EpisodeLog, StreamConfig};
@@ -16,6 +16,31 @@ use crate::error::StreamError;
 struct Step<'a> {
     view: ActionView<'a>,
     metrics: Vec<(String, f64)>,
+}
+
+impl<'a> Step<'a> {
+    /// Step `k` of what was recorded, before observation `k` (`observations[k].1`).
+    fn new(
+        a: (&[f32; 2], &[f32; 2], &PickPlace, Option<usize>),
+        observation_depth_m: &'a [f32],
+        heatmaps: [Option<&'a [f32]>; 2],
+        metrics: Vec<(String, f64)>,
+    ) -> Self {
+        let (pick_px, place_px, action, grasped) = a;
+        Self {
+            view: ActionView {
+                pick_px: *pick_px,
+                place_px: *place_px,
+                pick_m: action.pick_m,
+                place_m: action.place_m,
+                grasped,
+                observation_depth_m,
+                heatmaps,
+                attention: &[],
+            },
+            metrics,
+        }
+    }
 }
 
 /// Logs observations (time, depth, particles) with the steps between them.
@@ -75,18 +100,8 @@ pub fn replay(rec: rerun::RecordingStream, episode: &ArchivedEpisode, title: &st
         .actions
         .iter()
         .enumerate()
-        .map(|(k, a)| Step {
-            view: ActionView {
-                pick_px: a.pick_px,
-                place_px: a.place_px,
-                pick_m: a.action.pick_m,
-                place_m: a.action.place_m,
-                grasped: a.grasped,
-                observation_depth_m: observations.get(k).map_or(&[], |o| o.1),
-                heatmaps: heatmaps.get(k).map_or([None, None], |h| [h[0].as_deref(), h[1].as_deref()]),
-                attention: &[],
-            },
-            metrics: episode
+        .map(|(k, a)| {
+            let metrics = episode
                 .metrics
                 .get(k)
                 .and_then(|m| m.as_object())
@@ -101,7 +116,13 @@ pub fn replay(rec: rerun::RecordingStream, episode: &ArchivedEpisode, title: &st
                         })
                         .collect()
                 })
-                .unwrap_or_default(),
+                .unwrap_or_default();
+            Step::new(
+                (&a.pick_px, &a.place_px, &a.action, a.grasped),
+                observations.get(k).map_or(&[], |o| o.1),
+                heatmaps.get(k).map_or([None, None], |h| [h[0].as_deref(), h[1].as_deref()]),
+                metrics,
+            )
         })
         .collect();
     let log = log_states(rec, episode.width_px, &episode.run.cloth, title, &observations, &steps)?;
@@ -125,20 +146,16 @@ pub fn trajectory(rec: rerun::RecordingStream, t: &Trajectory, title: &str) -> R
         t.actions
             .iter()
             .enumerate()
-            .map(|(k, a)| Step {
-                view: ActionView {
-                    pick_px: a.pick_px,
-                    place_px: a.place_px,
-                    pick_m: a.action.pick_m,
-                    place_m: a.action.place_m,
-                    grasped: a.grasped,
-                    observation_depth_m: observations.get(k).map_or(&[], |o| o.1),
-                    heatmaps: [None, None],
-                    attention: &[],
-                },
-                metrics: t.masks.get(k + 1).map_or(Vec::new(), |m| {
+            .map(|(k, a)| {
+                let metrics = t.masks.get(k + 1).map_or(Vec::new(), |m| {
                     vec![("mask_area_px".to_string(), m.iter().filter(|&&x| x).count() as f64)]
-                }),
+                });
+                Step::new(
+                    (&a.pick_px, &a.place_px, &a.action, a.grasped),
+                    observations.get(k).map_or(&[], |o| o.1),
+                    [None, None],
+                    metrics,
+                )
             })
             .collect();
     let cloth = serde_json::to_string(&t.cloth).unwrap_or_default();
