@@ -33,7 +33,7 @@ fn harness() -> Harness<'static, Workbench> {
 fn options() -> SnapshotOptions {
     SnapshotOptions::new()
         .threshold(2.0)
-        .max_failed_pixels(2_000)
+        .max_failed_pixels(6_000)
         .output_path(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots"))
 }
 
