@@ -30,6 +30,14 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Opens the workbench window (needs a display; `xvfb-run` without one),
+    /// times its start to the first frame, and its frame rate while a
+    /// pick-and-place animates; then closes it.
+    Gui {
+        /// Folder of the demonstrations.
+        #[arg(long, default_value = "demos")]
+        demos: std::path::PathBuf,
+    },
 }
 
 #[derive(Serialize)]
@@ -44,7 +52,23 @@ struct Line<'a> {
 }
 
 pub fn run(command: BenchCommand) -> Result<()> {
-    let BenchCommand::Model { preset, batch, runs, json } = command;
+    let (preset, batch, runs, json) = match command {
+        BenchCommand::Model { preset, batch, runs, json } => (preset, batch, runs, json),
+        BenchCommand::Gui { demos } => {
+            let model = demos.join("model");
+            let r = foldsformer_gui::bench::bench_gui(foldsformer_gui::app::Paths { demos, model })
+                .map_err(anyhow::Error::msg)?;
+            say!(
+                "gui: first frame {:.0} ms after start; {} frames in {:.2} s of animated fold, median frame {:.1} ms ({:.0} frames/s)",
+                r.startup_ms,
+                r.frames,
+                r.animation_s,
+                r.median_frame_ms,
+                1000.0 / r.median_frame_ms
+            );
+            return Ok(());
+        }
+    };
     let cfg = match preset.as_str() {
         "paper" => FoldsformerConfig::paper(),
         "cpu" => FoldsformerConfig::cpu(),

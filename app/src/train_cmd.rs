@@ -53,11 +53,9 @@ impl TrainHooks for Hooks<'_> {
     fn step(&mut self, r: &StepReport) {
         self.samples += 1;
         self.last_step = r.step;
-        if let Some(c) = &self.curves {
-            if let Err(e) = c.step(r.step, r.loss) {
-                eprintln!("{e}; the loss curves stop here");
-                self.curves = None;
-            }
+        if let Some(Err(e)) = self.curves.as_ref().map(|c| c.step(r.step, r.loss)) {
+            eprintln!("{e}; the loss curves stop here");
+            self.curves = None;
         }
         self.progress.tick(
             r.step,
@@ -75,11 +73,9 @@ impl TrainHooks for Hooks<'_> {
     fn epoch(&mut self, r: &EpochRecord) {
         let val = r.val_loss.map_or("no validation data".to_string(), |v| format!("validation loss {v:.4}"));
         eprintln!("epoch {}: training loss {:.4}, {val}, {:.0} s", r.epoch + 1, r.train_loss, r.seconds);
-        if let Some(c) = &self.curves {
-            if let Err(e) = c.epoch(self.last_step, r.epoch, r.train_loss, r.val_loss) {
-                eprintln!("{e}; the loss curves stop here");
-                self.curves = None;
-            }
+        if let Some(Err(e)) = self.curves.as_ref().map(|c| c.epoch(self.last_step, r.epoch, r.train_loss, r.val_loss)) {
+            eprintln!("{e}; the loss curves stop here");
+            self.curves = None;
         }
     }
 

@@ -202,12 +202,14 @@ impl Workbench {
                         self.errors_tex = None;
                     }
                     // After a policy step: its particles' errors, drawn into the new view.
-                    if let Some(last) = self.steps.last().filter(|s| v.picker.is_none() && v.steps == s.step + 1) {
-                        if !last.errors_m.is_empty() {
-                            let grey = images::depth_rgba(&v.depth_m, self.camera.height_m, 0.05);
-                            let rgba = images::errors_over(&grey, &self.camera, &v.positions, &last.errors_m, 0.05);
-                            self.errors_tex = Some(texture(ctx, "errors", v.width_px, &rgba));
-                        }
+                    if let Some(last) = self
+                        .steps
+                        .last()
+                        .filter(|s| v.picker.is_none() && v.steps == s.step + 1 && !s.errors_m.is_empty())
+                    {
+                        let grey = images::depth_rgba(&v.depth_m, self.camera.height_m, 0.05);
+                        let rgba = images::errors_over(&grey, &self.camera, &v.positions, &last.errors_m, 0.05);
+                        self.errors_tex = Some(texture(ctx, "errors", v.width_px, &rgba));
                     }
                     self.view = Some(v);
                 }
@@ -346,27 +348,26 @@ impl Workbench {
                     };
                     let to_screen = |px: [f32; 2]| r.rect.min + vec2(px[0] + 0.5, px[1] + 0.5) / w * size;
                     let painter = ui.painter_at(r.rect);
-                    if let Some(v) = &self.view {
-                        if let Some((p, holding)) = v.picker {
-                            let uv = self.camera.pixel_from_world(p);
-                            let c = if holding { Color32::RED } else { Color32::GRAY };
-                            painter.circle_filled(to_screen([uv.x, uv.y]), 5.0, c);
-                        }
+                    if let Some((p, holding)) = self.view.as_ref().and_then(|v| v.picker) {
+                        let uv = self.camera.pixel_from_world(p);
+                        let c = if holding { Color32::RED } else { Color32::GRAY };
+                        painter.circle_filled(to_screen([uv.x, uv.y]), 5.0, c);
                     }
                     if let Some(p) = self.pending_pick {
                         painter.circle_stroke(to_screen(p), 6.0, Stroke::new(2.0, Color32::YELLOW));
                     }
-                    if r.clicked() && !self.session.is_busy() {
-                        if let Some(pos) = r.interact_pointer_pos() {
-                            let px = to_px(pos);
-                            match self.pending_pick.take() {
-                                None => {
-                                    self.pending_pick = Some(px);
-                                    self.message =
-                                        format!("pick at ({:.0}, {:.0}); now click the place point", px[0], px[1]);
-                                }
-                                Some(pick) => self.submit(Job::Act { pick_px: pick, place_px: px }),
+                    if r.clicked()
+                        && !self.session.is_busy()
+                        && let Some(pos) = r.interact_pointer_pos()
+                    {
+                        let px = to_px(pos);
+                        match self.pending_pick.take() {
+                            None => {
+                                self.pending_pick = Some(px);
+                                self.message =
+                                    format!("pick at ({:.0}, {:.0}); now click the place point", px[0], px[1]);
                             }
+                            Some(pick) => self.submit(Job::Act { pick_px: pick, place_px: px }),
                         }
                     }
                 }

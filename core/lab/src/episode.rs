@@ -182,6 +182,8 @@ impl EpisodeObserver for Observers<'_> {
         self.0.iter_mut().for_each(|o| o.expert(states));
     }
     fn stop(&mut self) -> bool {
+        // Not `any`: every observer is asked, none short-circuited.
+        #[allow(clippy::unnecessary_fold)]
         self.0.iter_mut().fold(false, |any, o| o.stop() || any)
     }
     fn end(&mut self) -> Result<(), String> {
@@ -329,13 +331,12 @@ pub fn expert_final(task: Task, cloth: &ClothSpec, setup: &Setup) -> Result<(Vec
     Ok((states.pop().unwrap_or_default(), frame))
 }
 
+/// Particle positions after each step of a run.
+pub type ExpertStates = Vec<Vec<Vector3<f32>>>;
+
 /// The task's demonstrator on `cloth`: the particle positions after each
 /// step, and the final view.
-pub fn expert_states(
-    task: Task,
-    cloth: &ClothSpec,
-    setup: &Setup,
-) -> Result<(Vec<Vec<Vector3<f32>>>, Frame), LabError> {
+pub fn expert_states(task: Task, cloth: &ClothSpec, setup: &Setup) -> Result<(ExpertStates, Frame), LabError> {
     let mut sim = Sim::new(setup.sim.clone(), cloth)?;
     let mut expert = Demonstrator::new(task);
     let mut states = Vec::with_capacity(task.steps());

@@ -12,6 +12,10 @@ use nalgebra::Vector3;
 use crate::episode::{ActionView, EpisodeLog, StreamConfig};
 use crate::error::StreamError;
 
+/// An observation as read back: simulated time (NaN: unknown), depth (m),
+/// particle positions (m).
+type Obs<'a> = (f64, &'a [f32], &'a [Vector3<f32>]);
+
 /// One step as read back: the action, its heatmaps, its metrics.
 struct Step<'a> {
     view: ActionView<'a>,
@@ -49,7 +53,7 @@ fn log_states<'a>(
     width_px: u32,
     cloth_json: &str,
     title: &str,
-    observations: &[(f64, &'a [f32], &'a [Vector3<f32>])],
+    observations: &[Obs<'a>],
     steps: &[Step<'a>],
 ) -> Result<EpisodeLog, StreamError> {
     let camera = Camera::new(width_px)
@@ -94,7 +98,7 @@ pub fn replay(rec: rerun::RecordingStream, episode: &ArchivedEpisode, title: &st
         .iter()
         .map(|h| h.clone().map(|m| m.map(|(_, v)| v.iter().map(|&b| f32::from(b) / 255.0).collect())))
         .collect();
-    let observations: Vec<(f64, &[f32], &[Vector3<f32>])> =
+    let observations: Vec<Obs<'_>> =
         episode.observations.iter().map(|o| (o.t_s, o.depth_m.as_slice(), o.positions.as_slice())).collect();
     let steps: Vec<Step<'_>> = episode
         .actions
@@ -140,7 +144,7 @@ pub fn replay(rec: rerun::RecordingStream, episode: &ArchivedEpisode, title: &st
 /// Logs a dataset trajectory into `rec` on the `step` timeline (datasets
 /// keep no simulated times).
 pub fn trajectory(rec: rerun::RecordingStream, t: &Trajectory, title: &str) -> Result<(), StreamError> {
-    let observations: Vec<(f64, &[f32], &[Vector3<f32>])> =
+    let observations: Vec<Obs<'_>> =
         t.depth_m.iter().zip(&t.positions).map(|(d, p)| (f64::NAN, d.as_slice(), p.as_slice())).collect();
     let steps: Vec<Step<'_>> =
         t.actions

@@ -1,0 +1,114 @@
+//! `foldsformer bench gui`: opens the real window, measures the time from
+//! the call to its first drawn frame, then runs one pick-and-place by hand
+//! (animated) and measures the frame rate while it animates, and closes.
+
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use crate::app::{Paths, Workbench};
+use crate::session::Job;
+
+/// What `bench gui` measured.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct GuiBench {
+    /// From the call to the end of the first frame (ms).
+    pub startup_ms: f64,
+    /// Frames drawn while the fold animated.
+    pub frames: usize,
+    /// How long the fold animated (s).
+    pub animation_s: f64,
+    /// Median frame interval while it animated (ms).
+    pub median_frame_ms: f64,
+}
+
+struct Probe {
+    wb: Workbench,
+    started: Instant,
+    out: Arc<Mutex<GuiBench>>,
+    first: bool,
+    fold_from: Option<Instant>,
+    last: Option<Instant>,
+    intervals: Vec<f64>,
+    done: bool,
+}
+
+impl eframe::App for Probe {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.wb.show(ui);
+        let now = Instant::now();
+        let busy = self.wb.session().is_busy();
+        if self.first {
+            self.first = false;
+            if let Ok(mut o) = self.out.lock() {
+                o.startup_ms = now.duration_since(self.started).as_secs_f64() * 1000.0;
+            }
+        }
+        match self.fold_from {
+            None if !busy && self.wb.view().is_some() => {
+                // A corner to the opposite one, on the 50 x 50 square.
+                self.wb.session().submit(Job::Act { pick_px: [60.0, 60.0], place_px: [163.0, 163.0] });
+                self.fold_from = Some(now);
+                self.last = Some(now);
+            }
+            Some(_) if busy => {
+                if let Some(last) = self.last.replace(now) {
+                    self.intervals.push(now.duration_since(last).as_secs_f64() * 1000.0);
+                }
+            }
+            Some(_) if self.done => {}
+            Some(from) => {
+                self.done = true;
+                if let Some(last) = self.last.replace(now) {
+                    self.intervals.push(now.duration_since(last).as_secs_f64() * 1000.0);
+                }
+                let mut v = std::mem::take(&mut self.intervals);
+                v.sort_by(f64::total_cmp);
+                if let Ok(mut o) = self.out.lock() {
+                    o.frames = v.len();
+                    o.animation_s = now.duration_since(from).as_secs_f64();
+                    o.median_frame_ms = v.get(v.len() / 2).copied().unwrap_or(f64::NAN);
+                }
+                ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+            }
+            None => {}
+        }
+        ui.ctx().request_repaint();
+    }
+}
+
+/// Runs the measurement (needs a display: under CI, `xvfb-run`).
+pub fn bench_gui(paths: Paths) -> Result<GuiBench, String> {
+    let started = Instant::now();
+    let out = Arc::new(Mutex::new(GuiBench::default()));
+    let o = out.clone();
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_inner_size([1400.0, 900.0])
+            .with_title("Foldsformer workbench (bench)"),
+        ..Default::default()
+    };
+    eframe::run_native(
+        "foldsformer-workbench-bench",
+        options,
+        Box::new(move |cc| {
+            let ctx = cc.egui_ctx.clone();
+            let wb = Workbench::new(paths, move || ctx.request_repaint())?;
+            Ok(Box::new(Probe {
+                wb,
+                started,
+                out: o,
+                first: true,
+                fold_from: None,
+                last: None,
+                intervals: Vec::new(),
+                done: false,
+            }))
+        }),
+    )
+    .map_err(|e| format!("cannot open the window: {e} (no display? try xvfb-run)"))?;
+    let r = out.lock().map(|g| g.clone()).map_err(|_| "the measurement was lost".to_string())?;
+    if r.frames < 2 {
+        return Err(format!("the window drew {} frames while the fold animated ({r:?})", r.frames));
+    }
+    Ok(r)
+}
