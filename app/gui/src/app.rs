@@ -61,6 +61,9 @@ pub struct Workbench {
     steps: Vec<PolicyStep>,
     step_tex: Vec<TextureHandle>,
     errors_tex: Option<TextureHandle>,
+    // The last step's cross-attention maps (name, texture), and the block shown.
+    attention_tex: Vec<(String, TextureHandle)>,
+    block: String,
     // Messages.
     message: String,
     error: Option<String>,
@@ -105,6 +108,8 @@ impl Workbench {
             steps: Vec::new(),
             step_tex: Vec::new(),
             errors_tex: None,
+            attention_tex: Vec::new(),
+            block: String::new(),
             message: "click a pick point on the cloth, then a place point".into(),
             error: None,
         })
@@ -230,6 +235,22 @@ impl Workbench {
                     for (j, heat) in step.heatmaps.iter().enumerate() {
                         let rgba = heat.as_deref().map_or(grey.clone(), |h| images::heat_over(&grey, w, h));
                         self.step_tex.push(texture(ctx, &format!("heat{k}-{j}"), w, &rgba));
+                    }
+                    self.attention_tex = step
+                        .attention
+                        .iter()
+                        .filter(|m| m.width == m.height && m.values.len() == (m.width * m.height) as usize)
+                        .map(|m| {
+                            let peak = m.values.iter().copied().fold(0.0_f32, f32::max);
+                            let rgba: Vec<u8> =
+                                m.values.iter().flat_map(|&v| foldsformer_stream::colour::attention(v, peak)).collect();
+                            (m.name.clone(), texture(ctx, &format!("attention {}", m.name), m.width, &rgba))
+                        })
+                        .collect();
+                    // Keep the chosen block; else show the last (deepest) one.
+                    let block_of = |n: &str| n.split('/').next().unwrap_or_default().to_string();
+                    if !self.attention_tex.iter().any(|(n, _)| block_of(n) == self.block) {
+                        self.block = self.attention_tex.last().map(|(n, _)| block_of(n)).unwrap_or_default();
                     }
                     self.steps.push(step);
                 }
@@ -429,6 +450,7 @@ impl Workbench {
             ui.label("Each particle's distance to the expert's (green 0, red 50 mm)");
             ui.add(egui::Image::new((tex.id(), size)).alt_text("particle errors"));
         }
+        self.attention_view(ui);
         // The error per step, as a small line plot.
         let (rect, _) = ui.allocate_exact_size(vec2(224.0, 80.0), Sense::hover());
         let painter = ui.painter_at(rect);
@@ -459,6 +481,42 @@ impl Workbench {
             egui::FontId::proportional(11.0),
             Color32::GRAY,
         );
+    }
+}
+
+impl Workbench {
+    /// Which sub-goal each patch attends to: the chosen block's cross
+    /// attention (mean over heads), one map per sub-goal frame over the
+    /// observation's patches, each scaled to its own peak.
+    fn attention_view(&mut self, ui: &mut egui::Ui) {
+        if self.attention_tex.is_empty() {
+            return;
+        }
+        let mut blocks: Vec<String> = Vec::new();
+        for (n, _) in &self.attention_tex {
+            let b = n.split('/').next().unwrap_or_default().to_string();
+            if !blocks.contains(&b) {
+                blocks.push(b);
+            }
+        }
+        ui.horizontal(|ui| {
+            ui.label("Cross-attention to each sub-goal frame (mean over heads)");
+            egui::ComboBox::from_label("block").selected_text(self.block.clone()).show_ui(ui, |ui| {
+                for b in &blocks {
+                    ui.selectable_value(&mut self.block, b.clone(), b);
+                }
+            });
+        });
+        ui.horizontal(|ui| {
+            for (name, tex) in
+                self.attention_tex.iter().filter(|(n, _)| n.split('/').next() == Some(self.block.as_str()))
+            {
+                ui.vertical(|ui| {
+                    ui.add(egui::Image::new((tex.id(), vec2(80.0, 80.0))).alt_text(name.as_str()));
+                    ui.label(name.rsplit('/').next().unwrap_or_default());
+                });
+            }
+        });
     }
 }
 
