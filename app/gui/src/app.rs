@@ -526,20 +526,30 @@ impl eframe::App for Workbench {
     }
 }
 
-/// Opens the window (blocks until it is closed).
-pub fn run_native(paths: Paths) -> Result<(), String> {
+/// Opens the window titled `title` around the app that `wrap` makes of a
+/// workbench (blocks until the window is closed).
+pub fn open_window<A: eframe::App + 'static>(
+    title: &str,
+    paths: Paths,
+    wrap: impl FnOnce(Workbench) -> A + 'static,
+) -> Result<(), String> {
     let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default().with_inner_size([1400.0, 900.0]).with_title("Foldsformer workbench"),
+        viewport: egui::ViewportBuilder::default().with_inner_size([1400.0, 900.0]).with_title(title),
         ..Default::default()
     };
     eframe::run_native(
-        "foldsformer-workbench",
+        title,
         options,
         Box::new(move |cc| {
             let ctx = cc.egui_ctx.clone();
             let wb = Workbench::new(paths, move || ctx.request_repaint())?;
-            Ok(Box::new(wb))
+            Ok(Box::new(wrap(wb)))
         }),
     )
-    .map_err(|e| format!("cannot open the window: {e}"))
+    .map_err(|e| format!("cannot open the window: {e} (no display? try xvfb-run)"))
+}
+
+/// Opens the workbench (blocks until it is closed).
+pub fn run_native(paths: Paths) -> Result<(), String> {
+    open_window("Foldsformer workbench", paths, |wb| wb)
 }

@@ -6,6 +6,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use crate::app::{Paths, Workbench};
+
 use crate::session::Job;
 
 /// What `bench gui` measured.
@@ -81,31 +82,16 @@ pub fn bench_gui(paths: Paths) -> Result<GuiBench, String> {
     let started = Instant::now();
     let out = Arc::new(Mutex::new(GuiBench::default()));
     let o = out.clone();
-    let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default()
-            .with_inner_size([1400.0, 900.0])
-            .with_title("Foldsformer workbench (bench)"),
-        ..Default::default()
-    };
-    eframe::run_native(
-        "foldsformer-workbench-bench",
-        options,
-        Box::new(move |cc| {
-            let ctx = cc.egui_ctx.clone();
-            let wb = Workbench::new(paths, move || ctx.request_repaint())?;
-            Ok(Box::new(Probe {
-                wb,
-                started,
-                out: o,
-                first: true,
-                fold_from: None,
-                last: None,
-                intervals: Vec::new(),
-                done: false,
-            }))
-        }),
-    )
-    .map_err(|e| format!("cannot open the window: {e} (no display? try xvfb-run)"))?;
+    crate::app::open_window("Foldsformer workbench (bench)", paths, move |wb| Probe {
+        wb,
+        started,
+        out: o,
+        first: true,
+        fold_from: None,
+        last: None,
+        intervals: Vec::new(),
+        done: false,
+    })?;
     let r = out.lock().map(|g| g.clone()).map_err(|_| "the measurement was lost".to_string())?;
     if r.frames < 2 {
         return Err(format!("the window drew {} frames while the fold animated ({r:?})", r.frames));
