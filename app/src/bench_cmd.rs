@@ -56,8 +56,8 @@ pub fn run(command: BenchCommand) -> Result<()> {
         BenchCommand::Model { preset, batch, runs, json } => (preset, batch, runs, json),
         BenchCommand::Gui { demos } => {
             let model = demos.join("model");
-            let r = foldsformer_gui::bench::bench_gui(foldsformer_gui::app::Paths { demos, model })
-                .map_err(anyhow::Error::msg)?;
+            let paths = foldsformer_gui::app::Paths { demos, model, recordings: None };
+            let r = foldsformer_gui::bench::bench_gui(paths).map_err(anyhow::Error::msg)?;
             say!(
                 "gui: first frame {:.0} ms after start; {} frames in {:.2} s of animated fold, median frame {:.1} ms ({:.0} frames/s)",
                 r.startup_ms,

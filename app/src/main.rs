@@ -103,7 +103,8 @@ fn main() {
         Command::Inspect(args) => inspect_cmd::run(args),
         Command::Replay(args) => replay_cmd::run(args),
         Command::Gui { demos, model } => {
-            foldsformer_gui::run_native(foldsformer_gui::app::Paths { demos, model }).map_err(anyhow::Error::msg)
+            let paths = foldsformer_gui::app::Paths { demos, model, ..Default::default() };
+            foldsformer_gui::run_native(paths).map_err(anyhow::Error::msg)
         }
         Command::Plot { command } => plot_cmd::run(command),
     };

@@ -8,7 +8,10 @@ use std::path::PathBuf;
 use egui::{Color32, ColorImage, Pos2, Sense, Stroke, TextureHandle, TextureOptions, pos2, vec2};
 use foldsformer_sim::{Camera, ClothShape, ClothSpec, Garment, Task};
 
+use foldsformer_stream::Target;
+
 use crate::images;
+use crate::recording::RecordingSettings;
 use crate::session::{Event, Job, PolicyStep, Session, View};
 
 /// Where things are found by default, relative to the working directory.
@@ -18,13 +21,22 @@ pub struct Paths {
     pub demos: PathBuf,
     /// The shipped model.
     pub model: PathBuf,
+    /// Where each episode's archive goes (`recordings/RUN-ID/`); `None`: none.
+    pub recordings: Option<PathBuf>,
 }
 
 impl Default for Paths {
     fn default() -> Self {
-        Self { demos: PathBuf::from("demos"), model: PathBuf::from("demos/model") }
+        Self {
+            demos: PathBuf::from("demos"),
+            model: PathBuf::from("demos/model"),
+            recordings: Some(PathBuf::from("recordings")),
+        }
     }
 }
+
+/// The Recording panel's Rerun choices.
+const RERUN_TARGETS: [&str; 5] = ["off", "spawn", "connect", "serve", "save"];
 
 /// The cloth chooser's shape kinds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -64,6 +76,10 @@ pub struct Workbench {
     // The last step's cross-attention maps (name, texture), and the block shown.
     attention_tex: Vec<(String, TextureHandle)>,
     block: String,
+    // Recording.
+    recording: String,
+    archive_on: bool,
+    rerun_target: &'static str,
     // Messages.
     message: String,
     error: Option<String>,
@@ -85,8 +101,12 @@ impl Workbench {
     /// worker has news (`egui::Context::request_repaint`).
     pub fn new(paths: Paths, repaint: impl Fn() + Send + 'static) -> Result<Self, String> {
         let cloth = ClothSpec::square(50);
-        let session = Session::start(cloth, repaint)?;
+        let settings = RecordingSettings { archive_dir: paths.recordings.clone(), rerun: Target::Off };
+        let session = Session::start(cloth, settings, repaint)?;
         Ok(Self {
+            recording: String::new(),
+            archive_on: paths.recordings.is_some(),
+            rerun_target: "off",
             session,
             checkpoint: paths.model.display().to_string(),
             paths,
@@ -144,6 +164,11 @@ impl Workbench {
     pub fn set_demo_target(&mut self, name: &str, task: Task) {
         self.demo_name = name.into();
         self.task = task;
+    }
+
+    /// Where the recordings go, as the Recording panel says.
+    pub fn recording(&self) -> &str {
+        &self.recording
     }
 
     /// The current view.
@@ -228,6 +253,7 @@ impl Workbench {
                     self.demo = Some((task, frames));
                 }
                 Event::PolicyLoaded(name) => self.policy = Some(name),
+                Event::Recording(where_) => self.recording = where_,
                 Event::Policy(step) => {
                     let w = step.observation.width_px;
                     let grey = images::depth_rgba(&step.observation.depth_m, self.camera.height_m, 0.05);
@@ -345,6 +371,26 @@ impl Workbench {
                 self.session.cancel();
             }
         });
+        ui.separator();
+        ui.heading("Recording");
+        ui.label("Every episode (from a reset to the next) is archived as MCAP, and streamed to Rerun if chosen.");
+        ui.checkbox(&mut self.archive_on, "archive episodes");
+        egui::ComboBox::from_label("Rerun").selected_text(self.rerun_target).show_ui(ui, |ui| {
+            for t in RERUN_TARGETS {
+                ui.selectable_value(&mut self.rerun_target, t, t);
+            }
+        });
+        if ui.add_enabled(!busy, egui::Button::new("Apply")).clicked() {
+            let dir = self.paths.recordings.clone().unwrap_or_else(|| PathBuf::from("recordings"));
+            match self.rerun_target.parse::<Target>() {
+                Ok(rerun) => self.submit(Job::SetRecording(RecordingSettings {
+                    archive_dir: self.archive_on.then_some(dir),
+                    rerun,
+                })),
+                Err(e) => self.error = Some(e.to_string()),
+            }
+        }
+        ui.label(&self.recording);
         ui.separator();
         if busy {
             ui.add(egui::ProgressBar::new(0.5).animate(true).text("working"));

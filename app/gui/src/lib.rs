@@ -7,6 +7,7 @@
 pub mod app;
 pub mod bench;
 pub mod images;
+pub mod recording;
 pub mod session;
 
 pub use app::{Workbench, run_native};

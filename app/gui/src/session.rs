@@ -11,10 +11,14 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::thread::JoinHandle;
 
 use foldsformer_lab::policies::Learned;
-use foldsformer_lab::{Demonstration, Observation, Policy, Setup, StepContext, expert_states};
+use foldsformer_lab::{
+    Demonstration, Diagnostics, Observation, Policy, Setup, StepContext, StepMetrics, StepRecord, expert_states,
+};
 use foldsformer_record::Authored;
 use foldsformer_sim::{ClothSpec, Frame, PickPlace, Renderer, Sim, Task, pick_and_place_with};
 use nalgebra::{Vector2, Vector3};
+
+use crate::recording::{Recorder, RecordingSettings};
 
 /// What the UI asks for.
 #[derive(Debug, Clone)]
@@ -46,6 +50,8 @@ pub enum Job {
     PolicyStep,
     /// The policy's remaining actions of the task (cancellable).
     PolicyRun,
+    /// Change where recordings go; a new episode starts from this state.
+    SetRecording(RecordingSettings),
 }
 
 /// The view of the cloth the UI draws.
@@ -111,6 +117,8 @@ pub enum Event {
     },
     /// A policy was loaded: its name.
     PolicyLoaded(String),
+    /// Where the recordings go now.
+    Recording(String),
 }
 
 /// The handle the UI keeps.
@@ -129,11 +137,16 @@ impl std::fmt::Debug for Session {
 }
 
 impl Session {
-    /// Starts the worker on `cloth`; `repaint` is called after every event.
-    pub fn start(cloth: ClothSpec, repaint: impl Fn() + Send + 'static) -> Result<Self, String> {
-        let mut w = Worker::new(&cloth)?;
+    /// Starts the worker on `cloth`, recording as `recording` says;
+    /// `repaint` is called after every event.
+    pub fn start(
+        cloth: ClothSpec,
+        recording: RecordingSettings,
+        repaint: impl Fn() + Send + 'static,
+    ) -> Result<Self, String> {
         let (jobs, job_rx) = channel::<Job>();
         let (event_tx, events) = channel::<Event>();
+        let (ready_tx, ready) = channel::<Result<(), String>>();
         // Busy until the first view is out.
         let busy = Arc::new(AtomicBool::new(true));
         let cancel = Arc::new(AtomicBool::new(false));
@@ -145,7 +158,17 @@ impl Session {
                     let _ = event_tx.send(e);
                     repaint();
                 };
+                // Built on this thread: the recorders stay on it.
+                let mut w = match Worker::new(&cloth, recording) {
+                    Ok(w) => w,
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return;
+                    }
+                };
+                let _ = ready_tx.send(Ok(()));
                 w.show(&send);
+                w.begin_recording(&send);
                 b.store(false, Ordering::SeqCst);
                 repaint();
                 for job in job_rx {
@@ -158,8 +181,12 @@ impl Session {
                     b.store(false, Ordering::SeqCst);
                     repaint();
                 }
+                if let Some(e) = w.recorder.end() {
+                    send(Event::Failed(e));
+                }
             })
             .map_err(|e| format!("cannot start the worker thread: {e}"))?;
+        ready.recv().map_err(|_| "the worker thread stopped before it started".to_string())??;
         Ok(Self { jobs, events, busy, cancel, worker: Some(worker) })
     }
 
@@ -214,6 +241,7 @@ struct Worker {
     demo: Option<Demonstration>,
     policy: Option<Learned>,
     expert: Option<(Task, Vec<Vec<Vector3<f32>>>)>,
+    recorder: Recorder,
 }
 
 /// Simulated frames between two animation frames sent (4 at 100 frames a
@@ -221,8 +249,9 @@ struct Worker {
 const ANIMATION_EVERY: u32 = 4;
 
 impl Worker {
-    fn new(cloth: &ClothSpec) -> Result<Self, String> {
+    fn new(cloth: &ClothSpec, recording: RecordingSettings) -> Result<Self, String> {
         let setup = Setup::default();
+        let recorder = Recorder::new(recording, &foldsformer_stream::run_id("gui", "session"), setup.camera)?;
         let sim = Sim::new(setup.sim.clone(), cloth).map_err(|e| format!("the cloth: {e}"))?;
         let mut renderer = Renderer::new(setup.camera);
         let frame = renderer.render(sim.cloth());
@@ -238,7 +267,17 @@ impl Worker {
             demo: None,
             policy: None,
             expert: None,
+            recorder,
         })
+    }
+
+    /// Starts recording a new episode from the current state.
+    fn begin_recording(&mut self, send: &dyn Fn(Event)) {
+        let policy = self.policy.as_ref().map_or("by hand".to_string(), |p| p.name());
+        if let Some(w) = self.recorder.begin(&self.sim, &self.frame, &self.cloth, &policy) {
+            send(Event::Failed(w));
+        }
+        send(Event::Recording(self.recorder.describe()));
     }
 
     fn view(&self, picker: Option<(Vector3<f32>, bool)>) -> View {
@@ -258,13 +297,25 @@ impl Worker {
         send(Event::Strip(self.strip.clone()));
     }
 
-    /// One pick-and-place, animated.
-    fn act(&mut self, action: &PickPlace, send: &dyn Fn(Event), animate: bool) -> Result<(), String> {
+    /// One pick-and-place, animated and recorded; it joins the actions
+    /// made and the strip.
+    fn act(
+        &mut self,
+        (pick_px, place_px, action): ([f32; 2], [f32; 2], PickPlace),
+        diagnostics: Diagnostics,
+        send: &dyn Fn(Event),
+        animate: bool,
+    ) -> Result<(), String> {
         let mut n = 0u32;
-        let (renderer, cam_frame) = (&mut self.renderer, &mut self.frame);
-        let steps = self.actions.len();
-        pick_and_place_with(&mut self.sim, action, &self.setup.pick, |sim, picker| {
+        let step = self.actions.len();
+        let mut warning = None;
+        let (renderer, cam_frame, recorder) = (&mut self.renderer, &mut self.frame, &mut self.recorder);
+        let observation_depth_m = cam_frame.depth_m.clone();
+        let report = pick_and_place_with(&mut self.sim, &action, &self.setup.pick, |sim, picker| {
             n += 1;
+            if warning.is_none() {
+                warning = recorder.motion(step, sim, &picker);
+            }
             if animate && n % ANIMATION_EVERY == 0 {
                 renderer.render_into(sim.cloth(), cam_frame);
                 send(Event::View(View {
@@ -274,12 +325,28 @@ impl Worker {
                     mask: cam_frame.mask.clone(),
                     positions: sim.cloth().positions.clone(),
                     picker: Some((picker.picker_m, picker.holding)),
-                    steps,
+                    steps: step,
                 }));
             }
         })
         .map_err(|e| e.to_string())?;
         self.renderer.render_into(self.sim.cloth(), &mut self.frame);
+        let record = StepRecord {
+            observation_depth_m,
+            pick_px,
+            place_px,
+            action,
+            grasped: report.grasped,
+            frames: report.frames,
+            positions_after: self.sim.cloth().positions.clone(),
+            metrics: StepMetrics::measure(&self.sim, &self.frame, report.settled),
+            diagnostics,
+        };
+        if let Some(w) = warning.or_else(|| self.recorder.step(step, &record, &self.sim, &self.frame)) {
+            send(Event::Failed(w));
+        }
+        self.actions.push((pick_px, place_px, action));
+        self.strip.push(self.frame.depth_m.clone());
         Ok(())
     }
 
@@ -299,6 +366,7 @@ impl Worker {
             Job::Reset(cloth) => {
                 self.reset(&cloth)?;
                 self.show(send);
+                self.begin_recording(send);
                 Ok(format!("{} laid flat", cloth.shape))
             }
             Job::Act { pick_px, place_px } => {
@@ -309,9 +377,7 @@ impl Worker {
                     Vector2::new(place_px[0], place_px[1]),
                 )
                 .map_err(|e| e.to_string())?;
-                self.act(&action, send, true)?;
-                self.actions.push((pick_px, place_px, action));
-                self.strip.push(self.frame.depth_m.clone());
+                self.act((pick_px, place_px, action), Diagnostics::default(), send, true)?;
                 self.show(send);
                 Ok(format!("action {} done", self.actions.len()))
             }
@@ -320,10 +386,9 @@ impl Worker {
                 let keep = std::mem::take(&mut self.actions);
                 let cloth = self.cloth.clone();
                 self.reset(&cloth)?;
+                self.begin_recording(send);
                 for a in keep {
-                    self.act(&a.2, send, false)?;
-                    self.actions.push(a);
-                    self.strip.push(self.frame.depth_m.clone());
+                    self.act(a, Diagnostics::default(), send, false)?;
                 }
                 self.show(send);
                 Ok(format!("back to {} actions", self.actions.len()))
@@ -357,6 +422,11 @@ impl Worker {
                 Ok(format!("loaded {name}"))
             }
             Job::PolicyStep => self.policy_step(send).map(|s| format!("policy step {}", s + 1)),
+            Job::SetRecording(settings) => {
+                self.recorder.set(settings)?;
+                self.begin_recording(send);
+                Ok(self.recorder.describe())
+            }
             Job::PolicyRun => {
                 let task = self.demo.as_ref().map(|d| d.task).ok_or("load a demonstration first")?;
                 while self.actions.len() < task.steps() {
@@ -417,23 +487,22 @@ impl Worker {
             )
             .map_err(|e| e.to_string())?,
         };
-        self.act(&action, send, true)?;
-        self.actions.push((decision.pick_px, decision.place_px, action));
-        self.strip.push(self.frame.depth_m.clone());
+        let d = decision.diagnostics;
+        let shown = (d.pick_heatmap.clone(), d.place_heatmap.clone(), d.attention.clone());
+        self.act((decision.pick_px, decision.place_px, action), d, send, true)?;
         let expert = self.expert.as_ref().and_then(|(_, s)| s.get(step));
         let errors_m: Vec<f32> = match expert {
             Some(e) => self.sim.cloth().positions.iter().zip(e).map(|(p, q)| (p - q).norm()).collect(),
             None => Vec::new(),
         };
         let mean_error_mm = errors_m.iter().map(|&e| f64::from(e)).sum::<f64>() / errors_m.len().max(1) as f64 * 1000.0;
-        let d = decision.diagnostics;
         send(Event::Policy(PolicyStep {
             step,
             observation,
-            heatmaps: [d.pick_heatmap, d.place_heatmap],
+            heatmaps: [shown.0, shown.1],
             pick_px: decision.pick_px,
             place_px: decision.place_px,
-            attention: d.attention,
+            attention: shown.2,
             errors_m,
             mean_error_mm,
         }));

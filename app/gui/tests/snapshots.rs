@@ -23,17 +23,18 @@ fn harness() -> Harness<'static, Workbench> {
     // Relative paths, as a user starting from the repository's root sees
     // them (and the same text on every machine).
     std::env::set_current_dir(root()).unwrap();
-    let paths = Paths::default();
+    let paths = Paths { recordings: None, ..Paths::default() };
     let wb = Workbench::new(paths, || {}).unwrap();
     Harness::builder().with_size(egui::vec2(1300.0, 900.0)).build_ui_state(|ui, wb: &mut Workbench| wb.show(ui), wb)
 }
 
-/// Per-pixel colour tolerance, and how many pixels may differ: font
+/// Per-pixel colour tolerance, and how many pixels may differ (a line of
+/// new text is a few thousand): font
 /// rasterisation varies a little between renderers.
 fn options() -> SnapshotOptions {
     SnapshotOptions::new()
         .threshold(2.0)
-        .max_failed_pixels(6_000)
+        .max_failed_pixels(1_500)
         .output_path(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots"))
 }
 

@@ -33,7 +33,11 @@ fn harness(paths: Paths) -> Harness<'static, Workbench> {
 #[test]
 fn a_demonstration_authored_by_clicks_saves_and_loads_back_the_same_frames() {
     let dir = tmp("author");
-    let mut h = harness(Paths { demos: dir.clone(), model: root().join("demos/model") });
+    let mut h = harness(Paths {
+        demos: dir.clone(),
+        model: root().join("demos/model"),
+        recordings: Some(dir.join("recordings")),
+    });
     settle(&mut h);
     assert_eq!(h.state().strip().len(), 1, "the flat cloth starts the strip");
     // Double Triangle by hand on the 50 x 50 square: a corner to its
@@ -61,11 +65,20 @@ fn a_demonstration_authored_by_clicks_saves_and_loads_back_the_same_frames() {
     h.get_by_label("Undo").click();
     settle(&mut h);
     assert_eq!(h.state().strip(), &seen[..2]);
+    // The episode before the undo is archived, whole: its views are the ones seen.
+    assert!(h.state().recording().contains("episode-002.mcap"), "{}", h.state().recording());
+    let run = std::fs::read_dir(dir.join("recordings")).unwrap().flatten().next().expect("a run folder").path();
+    let a = foldsformer_record::archive::read_archive(&run.join("episode-001.mcap")).unwrap();
+    assert_eq!(a.truncated, None);
+    assert_eq!(a.actions.len(), 2);
+    let depths: Vec<Vec<f32>> = a.observations.into_iter().map(|o| o.depth_m).collect();
+    assert_eq!(depths, seen, "the archive holds the views the author saw");
+    assert_eq!(a.run.command, "gui");
 }
 
 #[test]
 fn the_policy_panel_shows_the_networks_own_heatmap_and_action() {
-    let mut h = harness(Paths { demos: root().join("demos"), model: root().join("demos/model") });
+    let mut h = harness(Paths { demos: root().join("demos"), model: root().join("demos/model"), recordings: None });
     settle(&mut h);
     h.get_by_label("demos/double-triangle").click();
     settle(&mut h);
@@ -104,7 +117,7 @@ fn a_bad_file_is_a_message_and_nothing_made_is_lost() {
     std::fs::write(dir.join("broken/demo.mcap"), b"not an archive").unwrap();
     std::fs::create_dir_all(dir.join("ckpt")).unwrap();
     std::fs::write(dir.join("ckpt/checkpoint.json"), b"{").unwrap();
-    let mut h = harness(Paths { demos: dir.clone(), model: dir.join("ckpt") });
+    let mut h = harness(Paths { demos: dir.clone(), model: dir.join("ckpt"), recordings: None });
     settle(&mut h);
     click_view(&mut h, 60.0, 60.0);
     click_view(&mut h, 112.0, 112.0);

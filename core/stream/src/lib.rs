@@ -23,6 +23,6 @@ pub use episode::{ActionView, EpisodeLog, Map, StreamConfig};
 pub use error::StreamError;
 pub use observer::RerunObserver;
 pub use replay::{replay, trajectory};
-pub use streamer::{APP_ID, Streamer};
+pub use streamer::{APP_ID, Streamer, run_id};
 pub use target::Target;
 pub use training::TrainingLog;

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Duration;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use rerun::sink::{FileSink, LogSink, SinkFlushError};
 use rerun::{RecordingStream, RecordingStreamBuilder};
@@ -23,6 +23,23 @@ pub const SERVE_GRPC_PORT: u16 = rerun::DEFAULT_SERVER_PORT;
 
 /// The web viewer's port for `--rerun serve`.
 pub const SERVE_WEB_PORT: u16 = 9090;
+
+/// A run id: the command, what it ran, and the time (UTC, to the second).
+pub fn run_id(command: &str, what: &str) -> String {
+    let secs = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{command}-{what}-{y:04}{m:02}{d:02}-{:02}{:02}{:02}", rem / 3600, rem / 60 % 60, rem % 60)
+}
 
 /// One sink shared by every recording of a command.
 struct Shared(Arc<dyn LogSink>);
