@@ -226,10 +226,15 @@ impl Workbench {
                         ),
                         None => self.view_tex = Some(texture(ctx, "view", v.width_px, &rgba)),
                     }
-                    if v.steps == 0 && v.picker.is_none() {
-                        self.steps.clear();
-                        self.step_tex.clear();
-                        self.errors_tex = None;
+                    // After a reset or an undo: forget the policy's steps past this state.
+                    if v.picker.is_none() {
+                        let keep = self.steps.iter().take_while(|s| s.step < v.steps).count();
+                        if keep < self.steps.len() {
+                            self.steps.truncate(keep);
+                            self.step_tex.truncate(2 * keep);
+                            self.errors_tex = None;
+                            self.attention_tex.clear();
+                        }
                     }
                     // After a policy step: its particles' errors, drawn into the new view.
                     if let Some(last) = self

@@ -108,6 +108,12 @@ fn the_policy_panel_shows_the_networks_own_heatmap_and_action() {
     assert!(!s.errors_m.is_empty() && s.mean_error_mm.is_finite());
     h.get_by_label("pick heatmap");
     h.get_by_label("particle errors");
+    // Undo takes the step back, and the panel forgets it.
+    h.get_by_label("Undo").click();
+    settle(&mut h);
+    assert!(h.state().policy_steps().is_empty());
+    assert_eq!(h.state().view().unwrap().depth_m, before.depth_m, "the cloth is as it was before the step");
+    assert!(h.query_by_label("pick heatmap").is_none());
 }
 
 #[test]
