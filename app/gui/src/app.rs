@@ -76,6 +76,7 @@ pub struct Workbench {
     // The last step's cross-attention maps (name, texture), and the block shown.
     attention_tex: Vec<(String, TextureHandle)>,
     block: String,
+    patch: Option<usize>,
     // Recording.
     recording: String,
     archive_on: bool,
@@ -130,6 +131,7 @@ impl Workbench {
             errors_tex: None,
             attention_tex: Vec::new(),
             block: String::new(),
+            patch: None,
             message: "click a pick point on the cloth, then a place point".into(),
             error: None,
         })
@@ -558,16 +560,83 @@ impl Workbench {
                 }
             });
         });
+        let mut clicked = None;
         ui.horizontal(|ui| {
             for (name, tex) in
                 self.attention_tex.iter().filter(|(n, _)| n.split('/').next() == Some(self.block.as_str()))
             {
                 ui.vertical(|ui| {
-                    ui.add(egui::Image::new((tex.id(), vec2(80.0, 80.0))).alt_text(name.as_str()));
+                    let side = vec2(80.0, 80.0);
+                    let r = ui.add(egui::Image::new((tex.id(), side)).sense(Sense::click()).alt_text(name.as_str()));
+                    let g = tex.size()[0].max(1);
+                    if let Some(p) = self.patch.filter(|&p| p < g * g) {
+                        let cell = side.x / g as f32;
+                        let min = r.rect.min + vec2((p % g) as f32 * cell, (p / g) as f32 * cell);
+                        ui.painter_at(r.rect).rect_stroke(
+                            egui::Rect::from_min_size(min, vec2(cell, cell)),
+                            0.0,
+                            Stroke::new(1.5, Color32::from_rgb(0, 220, 255)),
+                            egui::StrokeKind::Inside,
+                        );
+                    }
+                    if r.clicked()
+                        && let Some(pos) = r.interact_pointer_pos()
+                    {
+                        let l = (pos - r.rect.min) / side * g as f32;
+                        clicked = Some(
+                            (l.y.floor().clamp(0.0, (g - 1) as f32) as usize) * g
+                                + l.x.floor().clamp(0.0, (g - 1) as f32) as usize,
+                        );
+                    }
                     ui.label(name.rsplit('/').next().unwrap_or_default());
                 });
             }
         });
+        if clicked.is_some() {
+            self.patch = clicked;
+        }
+        // The clicked patch's weights over the sub-goal frames, a bar each.
+        let Some(weights) = self.patch_weights() else {
+            ui.label("click a patch of a map to see its weights over the sub-goal frames");
+            return;
+        };
+        ui.label(format!("patch {}: attention to each sub-goal frame", self.patch.unwrap_or_default()));
+        let (rect, _) = ui.allocate_exact_size(vec2(300.0, 70.0), Sense::hover());
+        let painter = ui.painter_at(rect);
+        let w = rect.width() / weights.len().max(1) as f32;
+        for (k, v) in weights.iter().enumerate() {
+            let h = v.clamp(0.0, 1.0) * (rect.height() - 14.0);
+            let x = rect.left() + k as f32 * w;
+            painter.rect_filled(
+                egui::Rect::from_min_max(
+                    pos2(x + 4.0, rect.bottom() - 14.0 - h),
+                    pos2(x + w - 4.0, rect.bottom() - 14.0),
+                ),
+                0.0,
+                Color32::from_rgb(220, 80, 140),
+            );
+            painter.text(
+                pos2(x + w / 2.0, rect.bottom()),
+                egui::Align2::CENTER_BOTTOM,
+                format!("{k}: {:.0} %", v * 100.0),
+                egui::FontId::proportional(11.0),
+                Color32::GRAY,
+            );
+        }
+    }
+
+    /// The clicked patch's cross-attention weights over the sub-goal
+    /// frames in the chosen block (last step), if a patch was clicked.
+    pub fn patch_weights(&self) -> Option<Vec<f32>> {
+        let p = self.patch?;
+        let last = self.steps.last()?;
+        let w: Vec<f32> = last
+            .attention
+            .iter()
+            .filter(|m| m.name.split('/').next() == Some(self.block.as_str()))
+            .filter_map(|m| m.values.get(p).copied())
+            .collect();
+        (!w.is_empty()).then_some(w)
     }
 }
 

@@ -108,6 +108,32 @@ fn the_policy_panel_shows_the_networks_own_heatmap_and_action() {
     assert!(!s.errors_m.is_empty() && s.mean_error_mm.is_finite());
     h.get_by_label("pick heatmap");
     h.get_by_label("particle errors");
+    // Clicking a patch of an attention map shows its weights over the
+    // sub-goal frames: the network's cross-attention, summing to 1.
+    let name = s.attention.iter().rev().find(|m| m.name.ends_with("subgoal0")).map(|m| m.name.clone()).unwrap();
+    let map = h.get_by_label(&name).rect();
+    let g = s.attention.iter().find(|m| m.name == name).unwrap().width as f32;
+    // The patch at column 2, row 3.
+    let p = map.min + egui::vec2((2.5 / g) * map.width(), (3.5 / g) * map.height());
+    h.hover_at(p);
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos: p,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: Default::default(),
+        });
+    }
+    h.step();
+    h.step();
+    let weights = h.state().patch_weights().expect("a patch was clicked");
+    let block = name.split('/').next().unwrap();
+    let index = 3 * g as usize + 2;
+    let expected: Vec<f32> =
+        s.attention.iter().filter(|m| m.name.starts_with(&format!("{block}/"))).map(|m| m.values[index]).collect();
+    assert_eq!(weights, expected);
+    assert_eq!(weights.len(), 5, "one weight per sub-goal frame");
+    assert!((weights.iter().sum::<f32>() - 1.0).abs() < 1e-3, "softmax weights: {weights:?}");
     // Undo takes the step back, and the panel forgets it.
     h.get_by_label("Undo").click();
     settle(&mut h);
