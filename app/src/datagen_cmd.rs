@@ -112,10 +112,7 @@ pub fn run(command: DatagenCommand) -> Result<()> {
     };
     let seed = common.seed;
     let run_id = crate::recording::run_id("datagen", task.map_or(kind, |t| t.name()));
-    let streamer = foldsformer_stream::Streamer::open(&common.rerun, &run_id, std::path::Path::new("recordings"))?;
-    if let Some(url) = streamer.web_viewer() {
-        eprintln!("Rerun web viewer: {url}");
-    }
+    let streamer = crate::recording::open_stream(&common.rerun, &run_id)?;
     let make = |index: u64| {
         let traj = match task {
             None => random_trajectory(seed, index, &plan, &setup.sim, &setup.pick, setup.camera),

@@ -70,11 +70,7 @@ impl RerunArgs {
         if let Some(f) = self.motion_fps.filter(|f| !f.is_finite() || *f < 0.0) {
             anyhow::bail!("--motion-fps {f}: give 0 (off) or a positive number of frames per second");
         }
-        let s = foldsformer_stream::Streamer::open(&self.rerun, run_id, std::path::Path::new("recordings"))?;
-        if let Some(url) = s.web_viewer() {
-            eprintln!("Rerun web viewer: {url}");
-        }
-        Ok(s)
+        open_stream(&self.rerun, run_id)
     }
 
     /// The stream's settings; `many`: the command runs many episodes (their
@@ -84,6 +80,16 @@ impl RerunArgs {
         let motion_fps = self.motion_fps.unwrap_or(if many { 0.0 } else { default.motion_fps });
         foldsformer_stream::StreamConfig { motion_fps, ..default }
     }
+}
+
+/// Opens `target` for `run_id` (`save` defaults to recordings/RUN-ID.rrd)
+/// and, for `serve`, says where the web viewer is.
+pub fn open_stream(target: &foldsformer_stream::Target, run_id: &str) -> Result<foldsformer_stream::Streamer> {
+    let s = foldsformer_stream::Streamer::open(target, run_id, std::path::Path::new("recordings"))?;
+    if let Some(url) = s.web_viewer() {
+        eprintln!("Rerun web viewer: {url}");
+    }
+    Ok(s)
 }
 
 /// Ends a command's stream: writes the file out and says where it is; for

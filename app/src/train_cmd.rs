@@ -143,14 +143,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let total_steps = (cfg.epochs * train.len().div_ceil(cfg.batch)) as u64;
     let interrupted = crate::recording::interrupt_flag()?;
     let run_name = args.out.file_name().map_or("run".into(), |n| n.to_string_lossy().into_owned());
-    let streamer = foldsformer_stream::Streamer::open(
-        &args.rerun,
-        &crate::recording::run_id("train", &run_name),
-        Path::new("recordings"),
-    )?;
-    if let Some(url) = streamer.web_viewer() {
-        eprintln!("Rerun web viewer: {url}");
-    }
+    let streamer = crate::recording::open_stream(&args.rerun, &crate::recording::run_id("train", &run_name))?;
     let curves = match streamer.recording("", &format!("training {}", args.out.display()))? {
         Some(rec) => {
             let c = foldsformer_stream::TrainingLog::new(rec)?;

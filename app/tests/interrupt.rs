@@ -4,6 +4,8 @@
 
 use std::path::Path;
 use std::process::Command;
+
+mod common;
 use std::time::{Duration, Instant};
 
 #[test]
@@ -62,14 +64,5 @@ fn sigint_leaves_valid_archives_of_the_completed_steps() {
     // The Rerun recording is closed properly too.
     let rrd = dir.join("eval.rrd");
     assert!(rrd.exists(), "the recording is written");
-    if Command::new("rerun").arg("--version").output().is_ok_and(|o| o.status.success()) {
-        let v = Command::new("rerun").arg("rrd").arg("verify").arg(&rrd).output().unwrap();
-        let text = format!("{}{}", String::from_utf8_lossy(&v.stdout), String::from_utf8_lossy(&v.stderr));
-        assert!(v.status.success() && !text.contains("failed"), "rerun rrd verify: {text}");
-    } else {
-        assert!(
-            std::env::var_os("FOLDSFORMER_REQUIRE_RERUN").is_none(),
-            "FOLDSFORMER_REQUIRE_RERUN: no `rerun` on PATH"
-        );
-    }
+    common::rerun_verifies(&rrd);
 }

@@ -5,6 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod common;
+
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
@@ -23,17 +25,6 @@ fn tmp(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-/// Whether the `rerun` CLI is here (pip install rerun-sdk==0.36.3); with
-/// FOLDSFORMER_REQUIRE_RERUN set (.ci/run) its absence fails the test.
-fn foldsformer_tests_rerun_cli() -> bool {
-    let ok = Command::new("rerun").arg("--version").output().is_ok_and(|o| o.status.success());
-    assert!(
-        ok || std::env::var_os("FOLDSFORMER_REQUIRE_RERUN").is_none(),
-        "FOLDSFORMER_REQUIRE_RERUN: no `rerun` on PATH"
-    );
-    ok
 }
 
 #[test]
@@ -58,11 +49,7 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
     let rrd = dir.join("run.rrd");
     assert!(out.contains(&format!("recording: {}", rrd.display())), "{out}");
     assert!(std::fs::metadata(&rrd).unwrap().len() > 100_000, "the recording holds the episode");
-    if foldsformer_tests_rerun_cli() {
-        let v = Command::new("rerun").arg("rrd").arg("verify").arg(&rrd).output().unwrap();
-        let text = format!("{}{}", String::from_utf8_lossy(&v.stdout), String::from_utf8_lossy(&v.stderr));
-        assert!(v.status.success() && !text.contains("failed"), "rerun rrd verify: {text}");
-    }
+    common::rerun_verifies(&rrd);
     for k in 1..=4 {
         assert!(out.contains(&format!("step {k}: pick")), "{out}");
     }

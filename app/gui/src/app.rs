@@ -207,8 +207,12 @@ impl Workbench {
 
     /// Takes the worker's news.
     fn absorb(&mut self, ctx: &egui::Context) {
-        for e in self.session.poll() {
+        let events = self.session.poll();
+        // An animation sends many views between two frames: only the last is drawn.
+        let last_view = events.iter().rposition(|e| matches!(e, Event::View(_)));
+        for (i, e) in events.into_iter().enumerate() {
             match e {
+                Event::View(_) if Some(i) != last_view => {}
                 Event::View(v) => {
                     let grey = images::depth_rgba(&v.depth_m, self.camera.height_m, 0.05);
                     let mut rgba = Vec::with_capacity(v.rgb.len() / 3 * 4);

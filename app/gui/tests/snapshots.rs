@@ -12,6 +12,7 @@ use egui_kittest::{Harness, SnapshotOptions};
 use foldsformer_gui::Workbench;
 use foldsformer_gui::app::Paths;
 
+#[allow(dead_code)] // click_at is the other file's
 mod common;
 use common::{click_view, settle};
 

@@ -11,7 +11,7 @@ use foldsformer_gui::Workbench;
 use foldsformer_gui::app::Paths;
 
 mod common;
-use common::{click_view, settle};
+use common::{click_at, click_view, settle};
 use foldsformer_sim::Task;
 
 fn root() -> PathBuf {
@@ -114,18 +114,7 @@ fn the_policy_panel_shows_the_networks_own_heatmap_and_action() {
     let map = h.get_by_label(&name).rect();
     let g = s.attention.iter().find(|m| m.name == name).unwrap().width as f32;
     // The patch at column 2, row 3.
-    let p = map.min + egui::vec2((2.5 / g) * map.width(), (3.5 / g) * map.height());
-    h.hover_at(p);
-    for pressed in [true, false] {
-        h.event(egui::Event::PointerButton {
-            pos: p,
-            button: egui::PointerButton::Primary,
-            pressed,
-            modifiers: Default::default(),
-        });
-    }
-    h.step();
-    h.step();
+    click_at(&mut h, map.min + egui::vec2((2.5 / g) * map.width(), (3.5 / g) * map.height()));
     let weights = h.state().patch_weights().expect("a patch was clicked");
     let block = name.split('/').next().unwrap();
     let index = 3 * g as usize + 2;

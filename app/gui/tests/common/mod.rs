@@ -25,7 +25,11 @@ pub fn settle(h: &mut Harness<'static, Workbench>) {
 /// Clicks pixel (u, v) of the 224-pixel view.
 pub fn click_view(h: &mut Harness<'static, Workbench>, u: f32, v: f32) {
     let r = h.get_by_label("view").rect();
-    let p = r.min + egui::vec2((u + 0.5) / 224.0 * r.width(), (v + 0.5) / 224.0 * r.height());
+    click_at(h, r.min + egui::vec2((u + 0.5) / 224.0 * r.width(), (v + 0.5) / 224.0 * r.height()));
+}
+
+/// Clicks the window at `p` (logical points) and draws the result.
+pub fn click_at(h: &mut Harness<'static, Workbench>, p: egui::Pos2) {
     h.hover_at(p);
     for pressed in [true, false] {
         h.event(egui::Event::PointerButton {
