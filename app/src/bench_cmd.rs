@@ -121,6 +121,26 @@ pub fn run(command: BenchCommand) -> Result<()> {
             samples_per_s: None,
         })?;
     }
+    // A closed-loop step: the demonstration was encoded once (it does not
+    // change within an episode), so a step is the observation's pass alone.
+    let goals = model.encode_goals(&x1.narrow(1, 1, cfg.frames - 1)?, false)?;
+    let obs = x1.narrow(1, 0, 1)?;
+    let timed = |f: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
+        f()?; // warm-up
+        let times: Vec<f64> = (0..runs)
+            .map(|_| {
+                let t = Instant::now();
+                f().map(|_| t.elapsed().as_secs_f64() * 1000.0)
+            })
+            .collect::<Result<_>>()?;
+        Ok(crate::sim_cmd::stats(times).0)
+    };
+    let encode_ms =
+        timed(&mut || model.encode_goals(&x1.narrow(1, 1, cfg.frames - 1)?, false).map(|_| ()).map_err(Into::into))?;
+    let step_ms = timed(&mut || model.forward_encoded(&obs, &goals, false).map(|_| ()).map_err(Into::into))?;
+    for (bench, median_ms) in [("encode_demo", encode_ms), ("forward_step", step_ms)] {
+        print(Line { bench, preset: &preset, batch: 1, median_ms, params, samples_per_s: None })?;
+    }
     let xb = Tensor::rand(0f32, 1f32, (batch, cfg.frames, n, n), &dev)?;
     let target = Tensor::rand(0f32, 1f32, (batch, 1, n, n), &dev)?;
     // The trainer's own step: stable BCE on both heads, backward, Adam.

@@ -241,13 +241,13 @@ fn bench_model_prints_one_json_line_per_figure() {
     let lines: Vec<serde_json::Value> =
         String::from_utf8_lossy(&o.stdout).lines().map(|l| serde_json::from_str(l).expect("a JSON line")).collect();
     let benches: Vec<&str> = lines.iter().map(|l| l["bench"].as_str().unwrap()).collect();
-    assert_eq!(benches, ["forward", "forward_attention", "train_step"]);
+    assert_eq!(benches, ["forward", "forward_attention", "encode_demo", "forward_step", "train_step"]);
     for l in &lines {
         assert_eq!(l["preset"], "cpu");
         assert!(l["median_ms"].as_f64().unwrap() > 0.0);
         assert!(l["params"].as_u64().unwrap() > 100_000);
     }
-    assert!(lines[2]["samples_per_s"].as_f64().unwrap() > 0.0);
+    assert!(lines[4]["samples_per_s"].as_f64().unwrap() > 0.0);
     let bad = foldsformer(&["bench", "model", "--preset", "huge"]);
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("use paper, cpu"));
 }

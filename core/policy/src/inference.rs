@@ -5,7 +5,7 @@
 use candle_core::{Device, Tensor};
 
 use crate::error::{Context, PolicyError};
-use crate::model::{BlockAttention, Foldsformer};
+use crate::model::{BlockAttention, Foldsformer, GoalEncoding};
 
 /// Depth preprocessing, documented once for training and inference.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,12 +85,75 @@ pub struct Inference {
     pub attention: Option<Vec<BlockAttention>>,
 }
 
+/// Sub-goal encodings kept between steps (`Foldsformer::encode_goals`):
+/// within an episode the demonstration does not change, so each step runs
+/// only the observation's pass. Keyed by the preprocessed sub-goal frames
+/// themselves, so a changed demonstration is never served a stale entry.
+#[derive(Debug, Clone, Default)]
+pub struct GoalCache {
+    entries: Vec<(Vec<f32>, GoalEncoding)>,
+}
+
+impl GoalCache {
+    /// How many encodings are kept: a goal-conditioned model sees one
+    /// sub-goal a step, so one entry per step of the longest task.
+    pub const CAPACITY: usize = 8;
+
+    /// An empty cache.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The encoding of `frames` (preprocessed, [1, S, n, n] row-major),
+    /// computed on a miss. An entry without attention is recomputed when
+    /// `capture` asks for it.
+    fn get(&mut self, model: &Foldsformer, frames: Vec<f32>, capture: bool) -> Result<&GoalEncoding, PolicyError> {
+        let hit = self.entries.iter().position(|(k, e)| *k == frames && (e.has_attention() || !capture));
+        let k = match hit {
+            Some(k) => k,
+            None => {
+                let n = model.config().img_px;
+                let s = frames.len() / (n * n);
+                let x = Tensor::from_vec(frames.clone(), (1, s, n, n), &Device::Cpu).ctx("sub-goals")?;
+                let encoding = model.encode_goals(&x, capture)?;
+                self.entries.retain(|(k, _)| *k != frames);
+                if self.entries.len() >= Self::CAPACITY {
+                    self.entries.remove(0);
+                }
+                self.entries.push((frames, encoding));
+                self.entries.len() - 1
+            }
+        };
+        Ok(&self.entries[k].1)
+    }
+
+    /// Forgets every encoding.
+    pub fn clear(&mut self) {
+        self.entries.clear();
+    }
+}
+
 /// Runs the network on one observation and its sub-goals (depth, m, all
 /// `src_px` square) and reads off the action. The pick is the pick
 /// heatmap's maximum moved to the nearest cloth pixel of `mask`; the place
 /// is the place heatmap's maximum. Goal-conditioned models take one sub-goal.
 pub fn infer(
     model: &Foldsformer,
+    observation_m: &[f32],
+    subgoals_m: &[&[f32]],
+    mask: &[bool],
+    src_px: usize,
+    capture: bool,
+) -> Result<Inference, PolicyError> {
+    infer_cached(model, &mut GoalCache::new(), observation_m, subgoals_m, mask, src_px, capture)
+}
+
+/// `infer`, keeping the sub-goals' encoding in `cache` for the next call:
+/// the same output, bit for bit, and only the observation's pass when the
+/// sub-goals are ones the cache has seen.
+pub fn infer_cached(
+    model: &Foldsformer,
+    cache: &mut GoalCache,
     observation_m: &[f32],
     subgoals_m: &[&[f32]],
     mask: &[bool],
@@ -110,13 +173,14 @@ pub fn infer(
     }
     let pre = Preprocess::default();
     let n = cfg.img_px;
-    let mut input = Vec::with_capacity(cfg.frames * n * n);
-    input.extend(pre.frame(observation_m, src_px, n)?);
+    let obs = pre.frame(observation_m, src_px, n)?;
+    let mut goals = Vec::with_capacity(subgoals_m.len() * n * n);
     for g in subgoals_m {
-        input.extend(pre.frame(g, src_px, n)?);
+        goals.extend(pre.frame(g, src_px, n)?);
     }
-    let x = Tensor::from_vec(input, (1, cfg.frames, n, n), &Device::Cpu).ctx("input")?;
-    let out = model.forward(&x, capture)?;
+    let x = Tensor::from_vec(obs, (1, 1, n, n), &Device::Cpu).ctx("input")?;
+    let encoding = cache.get(model, goals, capture)?;
+    let out = model.forward_encoded(&x, encoding, capture)?;
     let probs = |t: &Tensor| -> Result<Vec<f32>, PolicyError> {
         candle_nn::ops::sigmoid(t).and_then(|p| p.flatten_all()).and_then(|p| p.to_vec1()).ctx("heatmap")
     };

@@ -13,5 +13,5 @@ pub mod upsample;
 
 pub use config::{FoldsformerConfig, Variant};
 pub use error::PolicyError;
-pub use inference::{Inference, Preprocess, infer};
-pub use model::{BlockAttention, Foldsformer, Output};
+pub use inference::{GoalCache, Inference, Preprocess, infer, infer_cached};
+pub use model::{BlockAttention, Foldsformer, GoalEncoding, Output};

@@ -42,6 +42,26 @@ pub struct BlockAttention {
     pub cross: Option<Tensor>,
 }
 
+/// Sub-goal frames run through the encoder (`Foldsformer::encode_goals`):
+/// everything the observation's pass needs of them.
+#[derive(Debug, Clone)]
+pub struct GoalEncoding {
+    batch: usize,
+    /// Per block with time layers: the cross-attention's keys and values, in heads `[B * P, heads, S, D / heads]`.
+    kv: Vec<Option<(Tensor, Tensor)>>,
+    /// The last sub-goal's tokens after the final norm `[B, P, D]`.
+    last: Tensor,
+    /// Per block, when captured: space attention `[B, S, heads, P, P]`, time self-attention `[B, P, heads, S, S]`.
+    attention: Option<Vec<(Tensor, Option<Tensor>)>>,
+}
+
+impl GoalEncoding {
+    /// Whether the sub-goals' attention was kept (`capture`).
+    pub fn has_attention(&self) -> bool {
+        self.attention.is_some()
+    }
+}
+
 /// What a forward pass returns.
 #[derive(Debug, Clone)]
 pub struct Output {
@@ -203,6 +223,13 @@ impl Foldsformer {
     }
 
     /// The forward pass; `capture` also returns every block's attention weights.
+    ///
+    /// The sub-goal frames never see the observation (space attention stays
+    /// within a frame, time self-attention among the sub-goals, the MLP per
+    /// token; only the observation's cross-attention reads them), so the pass
+    /// is `encode_goals` of frames 1.. followed by `forward_encoded` of frame
+    /// 0, and a caller whose demonstration stays the same may keep the
+    /// encoding and run only the second half.
     pub fn forward(&self, x: &Tensor, capture: bool) -> Result<Output, PolicyError> {
         let cfg = &self.cfg;
         let (b, f, h, w) = x.dims4().ctx("input")?;
@@ -213,73 +240,159 @@ impl Foldsformer {
                 px = cfg.img_px
             )));
         }
+        let goals = self.encode_goals(&x.narrow(1, 1, f - 1).ctx("input")?, capture)?;
+        self.forward_encoded(&x.narrow(1, 0, 1).ctx("input")?, &goals, capture)
+    }
+
+    /// Patch, position and time embeddings of `x` [B, k, H, W], frames
+    /// `first..first + k` of the input: tokens [B, k, P, D].
+    fn embed(&self, x: &Tensor, first: usize) -> Result<Tensor, PolicyError> {
+        let cfg = &self.cfg;
+        let (b, k, _, _) = x.dims4().ctx("input")?;
         let (d, p, g, n) = (cfg.dim, cfg.patch_px, cfg.grid(), cfg.patches());
-        // Patch embedding: patch (row, col) -> token row * g + col.
+        // Patch (row, col) -> token row * g + col.
         let patches = x
-            .reshape((b * f, g, p, g, p))
+            .reshape((b * k, g, p, g, p))
             .and_then(|t| t.permute((0, 1, 3, 2, 4)))
             .and_then(|t| t.contiguous())
-            .and_then(|t| t.reshape((b * f, n, p * p)))
+            .and_then(|t| t.reshape((b * k * n, p * p)))
             .ctx("patches")?;
-        let tokens = patches
-            .reshape((b * f * n, p * p))
-            .and_then(|t| t.matmul(&self.patch_weight_t))
+        patches
+            .matmul(&self.patch_weight_t)
             .and_then(|t| t.broadcast_add(&self.patch_bias))
-            .and_then(|t| t.reshape((b, f, n, d)))
+            .and_then(|t| t.reshape((b, k, n, d)))
             .and_then(|t| t.broadcast_add(&self.pos_embed.unsqueeze(0)?))
-            .and_then(|t| t.broadcast_add(&self.time_embed.reshape((1, f, 1, d))?))
-            .ctx("embeddings")?;
-        let mut t = tokens;
+            .and_then(|t| t.broadcast_add(&self.time_embed.narrow(1, first, k)?.reshape((1, k, 1, d))?))
+            .ctx("embeddings")
+    }
+
+    /// Runs the sub-goal frames `goals` [B, S, H, W] (S = frames - 1,
+    /// preprocessed) through the encoder; `capture` keeps their attention.
+    pub fn encode_goals(&self, goals: &Tensor, capture: bool) -> Result<GoalEncoding, PolicyError> {
+        let cfg = &self.cfg;
+        let (b, s, h, w) = goals.dims4().ctx("sub-goals")?;
+        if s + 1 != cfg.frames || h != cfg.img_px || w != cfg.img_px {
+            return Err(PolicyError::Input(format!(
+                "sub-goal frames of shape [{b}, {s}, {h}, {w}], expected [B, {}, {px}, {px}]",
+                cfg.frames - 1,
+                px = cfg.img_px
+            )));
+        }
+        let (d, n) = (cfg.dim, cfg.patches());
+        let mut t = self.embed(goals, 1)?;
+        let mut kv = Vec::with_capacity(self.blocks.len());
         let mut attention = Vec::new();
+        let last_block = self.blocks.len() - 1;
         for (i, block) in self.blocks.iter().enumerate() {
-            let op = |what: &str| format!("block {i} {what}");
+            let op = |what: &str| format!("block {i} sub-goal {what}");
             // 1. Space attention within every frame.
-            let xs = t.reshape((b * f, n, d)).ctx(&op("space"))?;
+            let xs = t.reshape((b * s, n, d)).ctx(&op("space"))?;
             let (a, space_w) = block.attn.forward(&block.norm1.forward(&xs)?)?;
             let xs = (xs + a).ctx(&op("space residual"))?;
-            let (mut time_w, mut cross_w) = (None, None);
+            let mut time_w = None;
             t = match &block.time {
-                None => xs.reshape((b, f, n, d)).ctx(&op("tokens"))?,
+                None => {
+                    kv.push(None);
+                    xs.reshape((b, s, n, d)).ctx(&op("tokens"))?
+                }
                 Some(tl) => {
-                    let s = f - 1;
                     let per_patch = xs
-                        .reshape((b, f, n, d))
+                        .reshape((b, s, n, d))
                         .and_then(|t| t.permute((0, 2, 1, 3)))
                         .and_then(|t| t.contiguous())
-                        .and_then(|t| t.reshape((b * n, f, d)))
+                        .and_then(|t| t.reshape((b * n, s, d)))
                         .ctx(&op("time layout"))?;
-                    let obs = per_patch.narrow(1, 0, 1).ctx(&op("obs"))?;
-                    let goals = per_patch.narrow(1, 1, s).ctx(&op("goals"))?;
                     // 2. Time self-attention over the sub-goals at each patch position.
-                    let (a, tw) = tl.temporal_attn.forward(&tl.temporal_norm1.forward(&goals)?)?;
-                    let goals = (goals + tl.temporal_fc.forward(&a)?).ctx(&op("time residual"))?;
-                    // 3. Cross-attention from the observation to the sub-goals (inputs not normed).
-                    let (a, cw) = tl.fusion_attn.forward(&obs, &goals)?;
-                    let obs = (obs + tl.fusion_norm.forward(&a)?).ctx(&op("cross residual"))?;
+                    let (a, tw) = tl.temporal_attn.forward(&tl.temporal_norm1.forward(&per_patch)?)?;
+                    let goals = (per_patch + tl.temporal_fc.forward(&a)?).ctx(&op("time residual"))?;
+                    // The keys and values of step 3, the observation's cross-attention.
+                    kv.push(Some(tl.fusion_attn.keys_values(&goals)?));
                     if capture {
                         time_w = Some(tw.reshape((b, n, cfg.heads, s, s)).ctx(&op("capture"))?);
-                        cross_w = Some(cw.reshape((b, n, cfg.heads, s)).ctx(&op("capture"))?);
                     }
-                    Tensor::cat(&[&obs, &goals], 1)
-                        .and_then(|t| t.reshape((b, n, f, d)))
+                    goals
+                        .reshape((b, n, s, d))
                         .and_then(|t| t.permute((0, 2, 1, 3)))
                         .and_then(|t| t.contiguous())
                         .ctx(&op("tokens"))?
                 }
             };
-            // 4. MLP over all tokens.
-            t = (&t + block.mlp.forward(&block.norm2.forward(&t)?)?).ctx(&op("mlp residual"))?;
             if capture {
-                let space = space_w.reshape((b, f, cfg.heads, n, n)).ctx(&op("capture"))?;
-                attention.push(BlockAttention { space, time: time_w, cross: cross_w });
+                let space = space_w.reshape((b, s, cfg.heads, n, n)).ctx(&op("capture"))?;
+                attention.push((space, time_w));
+            }
+            // 4. MLP per token; after the last block only the last sub-goal's
+            // tokens are used (feature filtering).
+            if i == last_block {
+                t = t.narrow(1, s - 1, 1).ctx(&op("filter"))?;
+            }
+            t = (&t + block.mlp.forward(&block.norm2.forward(&t)?)?).ctx(&op("mlp residual"))?;
+        }
+        let last = self.norm.forward(&t)?.reshape((b, n, d)).ctx("filter")?;
+        Ok(GoalEncoding { batch: b, kv, last, attention: capture.then_some(attention) })
+    }
+
+    /// The observation's pass, `obs` [B, 1, H, W] (preprocessed), against
+    /// sub-goals already encoded: the same output as `forward` of the
+    /// observation and those sub-goals. `capture` needs an encoding made with
+    /// `capture`.
+    pub fn forward_encoded(&self, obs: &Tensor, goals: &GoalEncoding, capture: bool) -> Result<Output, PolicyError> {
+        let cfg = &self.cfg;
+        let (b, one, h, w) = obs.dims4().ctx("observation")?;
+        if one != 1 || h != cfg.img_px || w != cfg.img_px {
+            return Err(PolicyError::Input(format!(
+                "an observation of shape [{b}, {one}, {h}, {w}], expected [B, 1, {px}, {px}]",
+                px = cfg.img_px
+            )));
+        }
+        if b != goals.batch || goals.kv.len() != self.blocks.len() {
+            return Err(PolicyError::Input(format!(
+                "{b} observations against sub-goals encoded for {} (by a network of {} blocks, this one has {})",
+                goals.batch,
+                goals.kv.len(),
+                self.blocks.len()
+            )));
+        }
+        let goal_attention = match (&goals.attention, capture) {
+            (Some(a), true) => Some(a),
+            (None, true) => {
+                return Err(PolicyError::Input(
+                    "attention asked for, but the sub-goals were encoded without it: encode them with capture".into(),
+                ));
+            }
+            (_, false) => None,
+        };
+        let (d, g, n) = (cfg.dim, cfg.grid(), cfg.patches());
+        let mut t = self.embed(obs, 0)?.reshape((b, n, d)).ctx("observation tokens")?;
+        let mut attention = Vec::new();
+        for (i, block) in self.blocks.iter().enumerate() {
+            let op = |what: &str| format!("block {i} observation {what}");
+            // 1. Space attention within the frame.
+            let (a, space_w) = block.attn.forward(&block.norm1.forward(&t)?)?;
+            t = (t + a).ctx(&op("space residual"))?;
+            let mut cross_w = None;
+            if let (Some(tl), Some((k, v))) = (&block.time, &goals.kv[i]) {
+                // 3. Cross-attention to the sub-goals at the same patch position (inputs not normed).
+                let q = t.reshape((b * n, 1, d)).ctx(&op("cross layout"))?;
+                let (a, cw) = tl.fusion_attn.forward_kv(&q, k, v)?;
+                let s = k.dim(2).ctx(&op("cross"))?;
+                t = (q + tl.fusion_norm.forward(&a)?).and_then(|t| t.reshape((b, n, d))).ctx(&op("cross residual"))?;
+                if capture {
+                    cross_w = Some(cw.reshape((b, n, cfg.heads, s)).ctx(&op("capture"))?);
+                }
+            }
+            // 4. MLP.
+            t = (&t + block.mlp.forward(&block.norm2.forward(&t)?)?).ctx(&op("mlp residual"))?;
+            if let Some(ga) = goal_attention {
+                let (goal_space, time) = &ga[i];
+                let own = space_w.reshape((b, 1, cfg.heads, n, n)).ctx(&op("capture"))?;
+                let space = Tensor::cat(&[&own, goal_space], 1).ctx(&op("capture"))?;
+                attention.push(BlockAttention { space, time: time.clone(), cross: cross_w });
             }
         }
         let t = self.norm.forward(&t)?;
         // Feature filtering: the observation's tokens and the last sub-goal's.
-        let obs = t.narrow(1, 0, 1).ctx("filter")?;
-        let last = t.narrow(1, f - 1, 1).ctx("filter")?;
-        let features = Tensor::cat(&[&obs, &last], D::Minus1)
-            .and_then(|t| t.reshape((b, n, 2 * d)))
+        let features = Tensor::cat(&[&t, &goals.last], D::Minus1)
             .and_then(|t| t.transpose(1, 2))
             .and_then(|t| t.contiguous())
             .and_then(|t| t.reshape((b, 2 * d, g, g)))

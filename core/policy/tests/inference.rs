@@ -5,7 +5,7 @@ use candle_core::{DType, Device};
 use candle_nn::VarBuilder;
 use foldsformer_policy::inference::nearest_cloth_pixel;
 use foldsformer_policy::init::init_varmap;
-use foldsformer_policy::{Foldsformer, FoldsformerConfig, Preprocess, Variant, infer};
+use foldsformer_policy::{Foldsformer, FoldsformerConfig, GoalCache, Preprocess, Variant, infer, infer_cached};
 
 fn model(cfg: &FoldsformerConfig) -> Foldsformer {
     let varmap = init_varmap(cfg, 7, &Device::Cpu).unwrap();
@@ -74,4 +74,51 @@ fn bad_input_is_refused() {
     assert!(infer(&m, &depth, &five, &mask[..100], 224, false).is_err());
     let bad = FoldsformerConfig { heads: 7, ..FoldsformerConfig::cpu() };
     assert!(init_varmap(&bad, 0, &Device::Cpu).err().is_some_and(|e| e.to_string().contains("heads")));
+}
+
+#[test]
+fn cached_sub_goals_give_the_same_action_and_heatmaps_bit_for_bit() {
+    let (depth, mask) = scene();
+    // A second scene: the cloth moved and thicker, as after a fold.
+    let mut other = vec![0.65f32; 224 * 224];
+    for v in 80..150 {
+        for u in 90..200 {
+            other[v * 224 + u] = 0.64;
+        }
+    }
+    for variant in [Variant::Full, Variant::NoTimeAttn, Variant::GoalConditioned] {
+        let cfg = FoldsformerConfig::cpu().with_variant(variant);
+        let m = model(&cfg);
+        let demo_a: Vec<&[f32]> = (1..cfg.frames).map(|k| if k % 2 == 0 { &other[..] } else { &depth[..] }).collect();
+        let demo_b: Vec<&[f32]> = (1..cfg.frames).map(|_| &other[..]).collect();
+        let mut cache = GoalCache::new();
+        for (obs, goals, capture) in
+            [(&depth, &demo_a, false), (&other, &demo_a, false), (&other, &demo_a, true), (&depth, &demo_b, false)]
+        {
+            let want = infer(&m, obs, goals, &mask, 224, capture).unwrap();
+            let got = infer_cached(&m, &mut cache, obs, goals, &mask, 224, capture).unwrap();
+            assert_eq!(got.pick_heatmap, want.pick_heatmap, "{variant:?}: pick heatmap");
+            assert_eq!(got.place_heatmap, want.place_heatmap, "{variant:?}: place heatmap");
+            assert_eq!((got.pick_px, got.place_px), (want.pick_px, want.place_px));
+            assert_eq!(got.attention.is_some(), capture);
+        }
+        // The demonstration matters: demo B's heatmap is not demo A's.
+        let a = infer_cached(&m, &mut cache, &depth, &demo_a, &mask, 224, false).unwrap();
+        let b = infer_cached(&m, &mut cache, &depth, &demo_b, &mask, 224, false).unwrap();
+        assert_ne!(a.place_heatmap, b.place_heatmap, "{variant:?}: a changed demonstration changes the output");
+    }
+}
+
+#[test]
+fn an_encoding_must_fit_the_observation_pass() {
+    let cfg = FoldsformerConfig::cpu();
+    let m = model(&cfg);
+    let n = cfg.img_px;
+    let goals = candle_core::Tensor::zeros((2, cfg.frames - 1, n, n), DType::F32, &Device::Cpu).unwrap();
+    let obs = candle_core::Tensor::zeros((1, 1, n, n), DType::F32, &Device::Cpu).unwrap();
+    let enc = m.encode_goals(&goals, false).unwrap();
+    assert!(m.forward_encoded(&obs, &enc, false).unwrap_err().to_string().contains("2"), "batch 1 against 2");
+    let enc1 = m.encode_goals(&goals.narrow(0, 0, 1).unwrap(), false).unwrap();
+    assert!(m.forward_encoded(&obs, &enc1, true).unwrap_err().to_string().contains("capture"));
+    assert!(m.encode_goals(&goals.narrow(1, 0, 3).unwrap(), false).is_err(), "3 sub-goals for a 5-sub-goal model");
 }

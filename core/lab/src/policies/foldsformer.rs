@@ -5,7 +5,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use foldsformer_policy::{Foldsformer, Variant, infer};
+use foldsformer_policy::{Foldsformer, GoalCache, Variant, infer_cached};
 use foldsformer_sim::Task;
 
 use crate::error::LabError;
@@ -18,12 +18,15 @@ pub struct Learned {
     name: String,
     /// Also report the attention maps (slower).
     pub capture_attention: bool,
+    /// The demonstration's encoding, kept between steps and episodes (it
+    /// does not change; the output is the same as without it).
+    cache: GoalCache,
 }
 
 impl Learned {
     /// The policy of `model`, reported as `name` (for example the checkpoint's folder).
     pub fn new(model: Arc<Foldsformer>, name: impl Into<String>) -> Self {
-        Self { model, name: name.into(), capture_attention: false }
+        Self { model, name: name.into(), capture_attention: false, cache: GoalCache::new() }
     }
 }
 
@@ -62,8 +65,9 @@ impl Policy for Learned {
             demo.subgoals().map_err(|e| fail(e.to_string()))?.to_vec()
         };
         let src = ctx.observation.width_px as usize;
+        let obs = &ctx.observation;
         let out =
-            infer(&self.model, ctx.observation.depth_m, &goals, ctx.observation.mask, src, self.capture_attention)
+            infer_cached(&self.model, &mut self.cache, obs.depth_m, &goals, obs.mask, src, self.capture_attention)
                 .map_err(|e| fail(e.to_string()))?;
         let n = out.heatmap_px;
         let mut attention = Vec::new();
