@@ -10,6 +10,7 @@ use foldsformer_sim::{Camera, ClothShape, ClothSpec, Garment, Task};
 
 use foldsformer_stream::Target;
 
+use crate::attention::AttentionPanel;
 use crate::images;
 use crate::recording::RecordingSettings;
 use crate::session::{Event, Job, PolicyStep, Session, View};
@@ -73,10 +74,7 @@ pub struct Workbench {
     steps: Vec<PolicyStep>,
     step_tex: Vec<TextureHandle>,
     errors_tex: Option<TextureHandle>,
-    // The last step's cross-attention maps (name, texture), and the block shown.
-    attention_tex: Vec<(String, TextureHandle)>,
-    block: String,
-    patch: Option<usize>,
+    attention: AttentionPanel,
     // Recording.
     recording: String,
     archive_on: bool,
@@ -129,9 +127,7 @@ impl Workbench {
             steps: Vec::new(),
             step_tex: Vec::new(),
             errors_tex: None,
-            attention_tex: Vec::new(),
-            block: String::new(),
-            patch: None,
+            attention: AttentionPanel::default(),
             message: "click a pick point on the cloth, then a place point".into(),
             error: None,
         })
@@ -239,7 +235,7 @@ impl Workbench {
                             self.steps.truncate(keep);
                             self.step_tex.truncate(2 * keep);
                             self.errors_tex = None;
-                            self.attention_tex.clear();
+                            self.attention.clear();
                         }
                     }
                     // After a policy step: its particles' errors, drawn into the new view.
@@ -272,22 +268,6 @@ impl Workbench {
                     for (j, heat) in step.heatmaps.iter().enumerate() {
                         let rgba = heat.as_deref().map_or(grey.clone(), |h| images::heat_over(&grey, w, h));
                         self.step_tex.push(texture(ctx, &format!("heat{k}-{j}"), w, &rgba));
-                    }
-                    self.attention_tex = step
-                        .attention
-                        .iter()
-                        .filter(|m| m.width == m.height && m.values.len() == (m.width * m.height) as usize)
-                        .map(|m| {
-                            let peak = m.values.iter().copied().fold(0.0_f32, f32::max);
-                            let rgba: Vec<u8> =
-                                m.values.iter().flat_map(|&v| foldsformer_stream::colour::attention(v, peak)).collect();
-                            (m.name.clone(), texture(ctx, &format!("attention {}", m.name), m.width, &rgba))
-                        })
-                        .collect();
-                    // Keep the chosen block; else show the last (deepest) one.
-                    let block_of = |n: &str| n.split('/').next().unwrap_or_default().to_string();
-                    if !self.attention_tex.iter().any(|(n, _)| block_of(n) == self.block) {
-                        self.block = self.attention_tex.last().map(|(n, _)| block_of(n)).unwrap_or_default();
                     }
                     self.steps.push(step);
                 }
@@ -452,6 +432,12 @@ impl Workbench {
             });
             ui.vertical(|ui| self.policy_views(ui));
         });
+        if let Some(step) = self.steps.last() {
+            ui.separator();
+            let frames = self.demo.as_ref().map_or(&[][..], |(_, f)| f.as_slice());
+            self.attention.show(ui, step, frames, &self.camera);
+            ui.separator();
+        }
         ui.label("Sub-goal strip (the flat cloth, then after each action)");
         ui.horizontal_wrapped(|ui| {
             for t in &self.strip_tex {
@@ -507,7 +493,6 @@ impl Workbench {
             ui.label("Each particle's distance to the expert's (green 0, red 50 mm)");
             ui.add(egui::Image::new((tex.id(), size)).alt_text("particle errors"));
         }
-        self.attention_view(ui);
         // The error per step, as a small line plot.
         let (rect, _) = ui.allocate_exact_size(vec2(224.0, 80.0), Sense::hover());
         let painter = ui.painter_at(rect);
@@ -542,105 +527,15 @@ impl Workbench {
 }
 
 impl Workbench {
-    /// Which sub-goal each patch attends to: the chosen block's cross
-    /// attention (mean over heads), one map per sub-goal frame over the
-    /// observation's patches, each scaled to its own peak.
-    fn attention_view(&mut self, ui: &mut egui::Ui) {
-        if self.attention_tex.is_empty() {
-            return;
-        }
-        let mut blocks: Vec<String> = Vec::new();
-        for (n, _) in &self.attention_tex {
-            let b = n.split('/').next().unwrap_or_default().to_string();
-            if !blocks.contains(&b) {
-                blocks.push(b);
-            }
-        }
-        ui.horizontal(|ui| {
-            ui.label("Cross-attention to each sub-goal frame (mean over heads)");
-            egui::ComboBox::from_label("block").selected_text(self.block.clone()).show_ui(ui, |ui| {
-                for b in &blocks {
-                    ui.selectable_value(&mut self.block, b.clone(), b);
-                }
-            });
-        });
-        let mut clicked = None;
-        ui.horizontal(|ui| {
-            for (name, tex) in
-                self.attention_tex.iter().filter(|(n, _)| n.split('/').next() == Some(self.block.as_str()))
-            {
-                ui.vertical(|ui| {
-                    let side = vec2(80.0, 80.0);
-                    let r = ui.add(egui::Image::new((tex.id(), side)).sense(Sense::click()).alt_text(name.as_str()));
-                    let g = tex.size()[0].max(1);
-                    if let Some(p) = self.patch.filter(|&p| p < g * g) {
-                        let cell = side.x / g as f32;
-                        let min = r.rect.min + vec2((p % g) as f32 * cell, (p / g) as f32 * cell);
-                        ui.painter_at(r.rect).rect_stroke(
-                            egui::Rect::from_min_size(min, vec2(cell, cell)),
-                            0.0,
-                            Stroke::new(1.5, Color32::from_rgb(0, 220, 255)),
-                            egui::StrokeKind::Inside,
-                        );
-                    }
-                    if r.clicked()
-                        && let Some(pos) = r.interact_pointer_pos()
-                    {
-                        let l = (pos - r.rect.min) / side * g as f32;
-                        clicked = Some(
-                            (l.y.floor().clamp(0.0, (g - 1) as f32) as usize) * g
-                                + l.x.floor().clamp(0.0, (g - 1) as f32) as usize,
-                        );
-                    }
-                    ui.label(name.rsplit('/').next().unwrap_or_default());
-                });
-            }
-        });
-        if clicked.is_some() {
-            self.patch = clicked;
-        }
-        // The clicked patch's weights over the sub-goal frames, a bar each.
-        let Some(weights) = self.patch_weights() else {
-            ui.label("click a patch of a map to see its weights over the sub-goal frames");
-            return;
-        };
-        ui.label(format!("patch {}: attention to each sub-goal frame", self.patch.unwrap_or_default()));
-        let (rect, _) = ui.allocate_exact_size(vec2(300.0, 70.0), Sense::hover());
-        let painter = ui.painter_at(rect);
-        let w = rect.width() / weights.len().max(1) as f32;
-        for (k, v) in weights.iter().enumerate() {
-            let h = v.clamp(0.0, 1.0) * (rect.height() - 14.0);
-            let x = rect.left() + k as f32 * w;
-            painter.rect_filled(
-                egui::Rect::from_min_max(
-                    pos2(x + 4.0, rect.bottom() - 14.0 - h),
-                    pos2(x + w - 4.0, rect.bottom() - 14.0),
-                ),
-                0.0,
-                Color32::from_rgb(220, 80, 140),
-            );
-            painter.text(
-                pos2(x + w / 2.0, rect.bottom()),
-                egui::Align2::CENTER_BOTTOM,
-                format!("{k}: {:.0} %", v * 100.0),
-                egui::FontId::proportional(11.0),
-                Color32::GRAY,
-            );
-        }
+    /// The Attention panel's chosen patch: its cross-attention weights over
+    /// the sub-goal frames at the policy's last step.
+    pub fn patch_weights(&self) -> Option<Vec<f32>> {
+        self.attention.patch_weights(self.steps.last()?, &self.camera)
     }
 
-    /// The clicked patch's cross-attention weights over the sub-goal
-    /// frames in the chosen block (last step), if a patch was clicked.
-    pub fn patch_weights(&self) -> Option<Vec<f32>> {
-        let p = self.patch?;
-        let last = self.steps.last()?;
-        let w: Vec<f32> = last
-            .attention
-            .iter()
-            .filter(|m| m.name.split('/').next() == Some(self.block.as_str()))
-            .filter_map(|m| m.values.get(p).copied())
-            .collect();
-        (!w.is_empty()).then_some(w)
+    /// The chosen patch's space attention over the observation's patches.
+    pub fn space_weights(&self) -> Option<Vec<f32>> {
+        self.attention.space_weights(self.steps.last()?, &self.camera)
     }
 }
 

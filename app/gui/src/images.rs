@@ -22,11 +22,16 @@ pub fn depth_rgba(depth_m: &[f32], table_m: f32, range_m: f32) -> Vec<u8> {
 /// A heatmap (probabilities, `side` x `side`) blended over a grey depth
 /// image of `width` x `width`, sampled to the depth's size.
 pub fn heat_over(depth_rgba: &[u8], width: u32, heat: &[f32]) -> Vec<u8> {
+    heat_over_scaled(depth_rgba, width, heat, heat.iter().copied().fold(0.0_f32, f32::max))
+}
+
+/// `heat_over` with `peak` the value drawn hottest (so that several maps
+/// share one scale).
+pub fn heat_over_scaled(depth_rgba: &[u8], width: u32, heat: &[f32], peak: f32) -> Vec<u8> {
     let side = (heat.len() as f64).sqrt().round() as u32;
     if side == 0 || (side * side) as usize != heat.len() || depth_rgba.len() != (width * width * 4) as usize {
         return depth_rgba.to_vec();
     }
-    let peak = heat.iter().copied().fold(0.0_f32, f32::max);
     let mut out = depth_rgba.to_vec();
     for v in 0..width {
         for u in 0..width {

@@ -5,6 +5,7 @@
 //! panels only draw what it reports.
 
 pub mod app;
+pub mod attention;
 pub mod bench;
 pub mod images;
 pub mod recording;

@@ -87,8 +87,10 @@ pub struct PolicyStep {
     pub pick_px: [f32; 2],
     /// Place pixel.
     pub place_px: [f32; 2],
-    /// Attention maps.
+    /// Attention maps (the mean cross-attention per block and sub-goal).
     pub attention: Vec<foldsformer_lab::NamedMap>,
+    /// Every block's attention weights, for the Attention panel.
+    pub weights: Option<Arc<foldsformer_lab::AttentionWeights>>,
     /// Each particle's distance to the expert's after as many steps (m).
     pub errors_m: Vec<f32>,
     /// Their mean (mm).
@@ -488,7 +490,7 @@ impl Worker {
             .map_err(|e| e.to_string())?,
         };
         let d = decision.diagnostics;
-        let shown = (d.pick_heatmap.clone(), d.place_heatmap.clone(), d.attention.clone());
+        let shown = (d.pick_heatmap.clone(), d.place_heatmap.clone(), d.attention.clone(), d.weights.clone());
         self.act((decision.pick_px, decision.place_px, action), d, send, true)?;
         let expert = self.expert.as_ref().and_then(|(_, s)| s.get(step));
         let errors_m: Vec<f32> = match expert {
@@ -503,6 +505,7 @@ impl Worker {
             pick_px: decision.pick_px,
             place_px: decision.place_px,
             attention: shown.2,
+            weights: shown.3,
             errors_m,
             mean_error_mm,
         }));

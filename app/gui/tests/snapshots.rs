@@ -1,7 +1,7 @@
 //! Image snapshots of the window (egui_kittest, rendered offscreen by wgpu
 //! on a CPU adapter): the Scene and Demonstration panels after two
-//! authored actions, and the Policy panel after a step of the shipped
-//! model. The PNGs under tests/snapshots/ are the user guide's pictures
+//! authored actions, the Policy panel after a step of the shipped model,
+//! and its Attention panel with a patch chosen. The PNGs under tests/snapshots/ are the user guide's pictures
 //! (docs/WORKBENCH.md); a change beyond the tolerance fails, and
 //! `UPDATE_SNAPSHOTS=1` rewrites them.
 
@@ -12,7 +12,6 @@ use egui_kittest::{Harness, SnapshotOptions};
 use foldsformer_gui::Workbench;
 use foldsformer_gui::app::Paths;
 
-#[allow(dead_code)] // click_at is the other file's
 mod common;
 use common::{click_view, settle};
 
@@ -70,4 +69,12 @@ fn snapshots_of_the_panels() {
     h.get_by_label("Step").click();
     settle(&mut h);
     snapshot(&mut h, "policy");
+    // The Attention panel below: a taller window shows it whole; choose
+    // the patch at column 3, row 2 of the space attention map.
+    h.set_size(egui::vec2(1300.0, 1500.0));
+    settle(&mut h);
+    let map = h.get_by_label("space attention").rect();
+    common::click_at(&mut h, map.min + egui::vec2(3.5 / 7.0 * map.width(), 2.5 / 7.0 * map.height()));
+    settle(&mut h);
+    snapshot(&mut h, "attention");
 }

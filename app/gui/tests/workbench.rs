@@ -108,21 +108,33 @@ fn the_policy_panel_shows_the_networks_own_heatmap_and_action() {
     assert!(!s.errors_m.is_empty() && s.mean_error_mm.is_finite());
     h.get_by_label("pick heatmap");
     h.get_by_label("particle errors");
-    // Clicking a patch of an attention map shows its weights over the
-    // sub-goal frames: the network's cross-attention, summing to 1.
-    let name = s.attention.iter().rev().find(|m| m.name.ends_with("subgoal0")).map(|m| m.name.clone()).unwrap();
-    let map = h.get_by_label(&name).rect();
-    let g = s.attention.iter().find(|m| m.name == name).unwrap().width as f32;
-    // The patch at column 2, row 3.
+    // The Attention panel: clicking the patch at column 2, row 3 of the
+    // map over sub-goal 0 shows that patch's cross-attention, a bar per
+    // sub-goal frame, and its space attention over the observation.
+    let w = s.weights.as_ref().expect("the step's attention weights");
+    let g = w.grid as f32;
+    let map = h.get_by_label("cross-attention to sub-goal 0").rect();
     click_at(&mut h, map.min + egui::vec2((2.5 / g) * map.width(), (3.5 / g) * map.height()));
-    let weights = h.state().patch_weights().expect("a patch was clicked");
-    let block = name.split('/').next().unwrap();
-    let index = 3 * g as usize + 2;
-    let expected: Vec<f32> =
-        s.attention.iter().filter(|m| m.name.starts_with(&format!("{block}/"))).map(|m| m.values[index]).collect();
-    assert_eq!(weights, expected);
+    let index = 3 * w.grid + 2;
+    let weights = h.state().patch_weights().expect("a patch was chosen");
+    // The default block is the last; the default head the mean.
+    let last = w.blocks.len() - 1;
+    let archived: Vec<f32> =
+        s.attention.iter().filter(|m| m.name.starts_with(&format!("block{last}/"))).map(|m| m.values[index]).collect();
+    assert_eq!(weights, archived, "the bars are the archived maps at that patch");
     assert_eq!(weights.len(), 5, "one weight per sub-goal frame");
     assert!((weights.iter().sum::<f32>() - 1.0).abs() < 1e-3, "softmax weights: {weights:?}");
+    // The network's own capture outside the workbench: cross [1, P, heads, S].
+    let cap = foldsformer_policy::infer(&model, &before.depth_m, &goals, &before.mask, 224, true).unwrap();
+    let cross = &cap.attention.unwrap()[last];
+    let mean = cross.cross.as_ref().unwrap().mean(2).unwrap().squeeze(0).unwrap().to_vec2::<f32>().unwrap();
+    for (a, b) in weights.iter().zip(&mean[index]) {
+        assert!((a - b).abs() < 1e-5, "bars {weights:?} against the network's {:?}", mean[index]);
+    }
+    let space = h.state().space_weights().expect("the patch's space attention");
+    assert_eq!(space.len(), w.patches());
+    assert!((space.iter().sum::<f32>() - 1.0).abs() < 1e-3, "a softmax row over the observation's patches");
+    h.get_by_label("space attention");
     // Undo takes the step back, and the panel forgets it.
     h.get_by_label("Undo").click();
     settle(&mut h);

@@ -15,6 +15,7 @@
 //! # Ok::<(), foldsformer_lab::LabError>(())
 //! ```
 
+pub mod attention;
 pub mod datagen;
 pub mod demonstration;
 pub mod episode;
@@ -24,6 +25,7 @@ pub mod policies;
 pub mod policy;
 pub mod symmetry;
 
+pub use attention::{AttentionWeights, BlockWeights, Head};
 pub use demonstration::{DemoAction, Demonstration};
 pub use episode::{
     Episode, EpisodeConfig, EpisodeObserver, NoObserver, Observers, Setup, StepMetrics, StepRecord, expert_final,

@@ -1,9 +1,12 @@
 //! The `Policy` trait: from an observation and a general demonstration to
 //! one pick-and-place, with what the policy wants to show about its choice.
 
+use std::sync::Arc;
+
 use foldsformer_sim::{Camera, PickPlace, Sim, Task};
 use serde::{Deserialize, Serialize};
 
+use crate::attention::AttentionWeights;
 use crate::demonstration::Demonstration;
 use crate::error::LabError;
 
@@ -53,8 +56,13 @@ pub struct Diagnostics {
     pub pick_heatmap: Option<Vec<f32>>,
     /// Place heatmap as probabilities.
     pub place_heatmap: Option<Vec<f32>>,
-    /// Attention maps, if asked for.
+    /// Attention maps, if asked for (the mean cross-attention to each
+    /// sub-goal per block: what archives and Rerun streams keep).
     pub attention: Vec<NamedMap>,
+    /// Every block's attention weights, if asked for (what the workbench's
+    /// Attention panel reads; not archived).
+    #[serde(skip)]
+    pub weights: Option<Arc<AttentionWeights>>,
     /// Time the policy took to decide (ms).
     pub policy_ms: f64,
 }

@@ -1,6 +1,6 @@
 //! Runs the paper preset's forward pass a few times, for profilers.
 //!
-//! `cargo run --release -p foldsformer-policy --example forward_profile`
+//! `cargo run --release -p foldsformer-policy --example forward_profile [-- step]`
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::VarBuilder;
@@ -12,10 +12,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let varmap = init_varmap(&cfg, 0, &Device::Cpu)?;
     let model = Foldsformer::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu))?;
     let x = Tensor::rand(0f32, 1f32, (1, cfg.frames, cfg.img_px, cfg.img_px), &Device::Cpu)?;
-    for _ in 0..6 {
+    // `-- step`: the closed-loop step alone (the sub-goals encoded once).
+    let step = std::env::args().any(|a| a == "step");
+    let goals = model.encode_goals(&x.narrow(1, 1, cfg.frames - 1)?, false)?;
+    let obs = x.narrow(1, 0, 1)?;
+    for _ in 0..if step { 30 } else { 6 } {
         let t = std::time::Instant::now();
-        model.forward(&x, false)?;
-        println!("forward {:.1} ms", t.elapsed().as_secs_f64() * 1000.0);
+        if step {
+            model.forward_encoded(&obs, &goals, false)?;
+        } else {
+            model.forward(&x, false)?;
+        }
+        println!("{} {:.1} ms", if step { "step" } else { "forward" }, t.elapsed().as_secs_f64() * 1000.0);
     }
     Ok(())
 }

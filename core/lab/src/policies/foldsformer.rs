@@ -5,9 +5,10 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use foldsformer_policy::{Foldsformer, GoalCache, Variant, infer_cached};
+use foldsformer_policy::{BlockAttention, Foldsformer, GoalCache, Variant, infer_cached};
 use foldsformer_sim::Task;
 
+use crate::attention::{AttentionWeights, BlockWeights, Head};
 use crate::error::LabError;
 use crate::policy::{Decision, Diagnostics, NamedMap, Policy, StepContext};
 
@@ -57,34 +58,40 @@ impl Policy for Learned {
                 demo.width_px, ctx.observation.width_px
             )));
         }
-        let goals: Vec<&[f32]> = if self.model.config().variant == Variant::GoalConditioned {
+        // Which demonstration frames are the sub-goals.
+        let frames: Vec<usize> = if self.model.config().variant == Variant::GoalConditioned {
             // One sub-goal at a time: the state after this step's action.
-            let k = (ctx.step + 1).min(demo.frames_m.len().saturating_sub(1));
-            vec![demo.frames_m[k].as_slice()]
+            vec![(ctx.step + 1).min(demo.frames_m.len().saturating_sub(1))]
         } else {
-            demo.subgoals().map_err(|e| fail(e.to_string()))?.to_vec()
+            demo.subgoals().map_err(|e| fail(e.to_string()))?;
+            demo.task.subgoal_frames().to_vec()
         };
+        let goals: Vec<&[f32]> = frames.iter().map(|&k| demo.frames_m[k].as_slice()).collect();
         let src = ctx.observation.width_px as usize;
         let obs = &ctx.observation;
         let out =
             infer_cached(&self.model, &mut self.cache, obs.depth_m, &goals, obs.mask, src, self.capture_attention)
                 .map_err(|e| fail(e.to_string()))?;
         let n = out.heatmap_px;
+        let weights = match &out.attention {
+            Some(blocks) => {
+                Some(Arc::new(attention_weights(blocks, self.model.config().grid(), frames).map_err(&fail)?))
+            }
+            None => None,
+        };
+        // For archives and streams: per block, the mean cross-attention to each sub-goal.
         let mut attention = Vec::new();
-        if let Some(blocks) = &out.attention {
-            for (b, block) in blocks.iter().enumerate() {
-                if let Some(cross) = &block.cross {
-                    // [1, P, heads, S] -> mean over heads: one map per sub-goal.
-                    if let Ok(mean) = cross.mean(2).and_then(|m| m.squeeze(0)).and_then(|m| m.to_vec2::<f32>()) {
-                        let g = self.model.config().grid();
-                        for s in 0..mean.first().map_or(0, Vec::len) {
-                            attention.push(NamedMap {
-                                name: format!("block{b}/mean/cross/subgoal{s}"),
-                                width: g as u32,
-                                height: g as u32,
-                                values: mean.iter().map(|row| row[s]).collect(),
-                            });
-                        }
+        if let Some(w) = &weights {
+            let g = w.grid as u32;
+            for b in 0..w.blocks.len() {
+                for s in 0..w.subgoals {
+                    if let Some(values) = w.cross_map(b, Head::Mean, s) {
+                        attention.push(NamedMap {
+                            name: format!("block{b}/mean/cross/subgoal{s}"),
+                            width: g,
+                            height: g,
+                            values,
+                        });
                     }
                 }
             }
@@ -97,8 +104,30 @@ impl Policy for Learned {
                 pick_heatmap: Some(to_image(&out.pick_heatmap, n, src)),
                 place_heatmap: Some(to_image(&out.place_heatmap, n, src)),
                 attention,
+                weights,
                 policy_ms: started.elapsed().as_secs_f64() * 1000.0,
             },
         })
     }
+}
+
+/// The network's captured tensors (batch 1) as plain weights: the
+/// observation's space attention, the time self-attention and the
+/// cross-attention of every block.
+fn attention_weights(blocks: &[BlockAttention], grid: usize, frames: Vec<usize>) -> Result<AttentionWeights, String> {
+    let flat = |t: &candle_core::Tensor| t.flatten_all().and_then(|t| t.to_vec1::<f32>()).map_err(|e| e.to_string());
+    let (mut heads, mut subgoals) = (0, 0);
+    let mut out = Vec::with_capacity(blocks.len());
+    for b in blocks {
+        // space [1, F, H, P, P]: frame 0 is the observation.
+        let dims = b.space.dims().to_vec();
+        heads = dims.get(2).copied().unwrap_or(0);
+        let space = b.space.narrow(1, 0, 1).map_err(|e| e.to_string()).and_then(|t| flat(&t))?;
+        let cross = b.cross.as_ref().map(flat).transpose()?;
+        if let Some(c) = &b.cross {
+            subgoals = c.dims().last().copied().unwrap_or(0);
+        }
+        out.push(BlockWeights { space, time: b.time.as_ref().map(flat).transpose()?, cross });
+    }
+    Ok(AttentionWeights { heads, grid, subgoals, frames, blocks: out })
 }
