@@ -8,11 +8,9 @@ use std::path::PathBuf;
 use egui::{Color32, ColorImage, Pos2, Sense, Stroke, TextureHandle, TextureOptions, pos2, vec2};
 use foldsformer_sim::{Camera, ClothShape, ClothSpec, Garment, Task};
 
-use foldsformer_stream::Target;
-
 use crate::attention::AttentionPanel;
 use crate::images;
-use crate::recording::RecordingSettings;
+use crate::recording::{RecordingSettings, Target};
 use crate::session::{Event, Job, PolicyStep, Session, View};
 
 /// Where things are found by default, relative to the working directory.
@@ -37,6 +35,7 @@ impl Default for Paths {
 }
 
 /// The Recording panel's Rerun choices.
+#[cfg(not(target_arch = "wasm32"))]
 const RERUN_TARGETS: [&str; 5] = ["off", "spawn", "connect", "serve", "save"];
 
 /// The cloth chooser's shape kinds.
@@ -77,7 +76,9 @@ pub struct Workbench {
     attention: AttentionPanel,
     // Recording.
     recording: String,
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     archive_on: bool,
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     rerun_target: &'static str,
     // Messages.
     message: String,
@@ -364,6 +365,26 @@ impl Workbench {
         });
         ui.separator();
         ui.heading("Recording");
+        #[cfg(not(target_arch = "wasm32"))]
+        self.recording_controls(ui, busy);
+        #[cfg(target_arch = "wasm32")]
+        ui.label(
+            "In the browser nothing is archived or streamed (there are no files to write): \
+             the desktop app, `foldsformer gui`, archives every episode and streams to Rerun.",
+        );
+        ui.label(&self.recording);
+        ui.separator();
+        if busy {
+            ui.add(egui::ProgressBar::new(0.5).animate(true).text("working"));
+        }
+        ui.label(&self.message);
+        if let Some(e) = &self.error {
+            ui.colored_label(Color32::from_rgb(220, 60, 40), e);
+        }
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn recording_controls(&mut self, ui: &mut egui::Ui, busy: bool) {
         ui.label("Every episode (from a reset to the next) is archived as MCAP, and streamed to Rerun if chosen.");
         ui.checkbox(&mut self.archive_on, "archive episodes");
         egui::ComboBox::from_label("Rerun").selected_text(self.rerun_target).show_ui(ui, |ui| {
@@ -380,15 +401,6 @@ impl Workbench {
                 })),
                 Err(e) => self.error = Some(e.to_string()),
             }
-        }
-        ui.label(&self.recording);
-        ui.separator();
-        if busy {
-            ui.add(egui::ProgressBar::new(0.5).animate(true).text("working"));
-        }
-        ui.label(&self.message);
-        if let Some(e) = &self.error {
-            ui.colored_label(Color32::from_rgb(220, 60, 40), e);
         }
     }
 
@@ -545,6 +557,7 @@ impl eframe::App for Workbench {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// Opens the window titled `title` around the app that `wrap` makes of a
 /// workbench (blocks until the window is closed).
 pub fn open_window<A: eframe::App + 'static>(
@@ -569,6 +582,7 @@ pub fn open_window<A: eframe::App + 'static>(
 }
 
 /// Opens the workbench (blocks until it is closed).
+#[cfg(not(target_arch = "wasm32"))]
 pub fn run_native(paths: Paths) -> Result<(), String> {
     open_window("Foldsformer workbench", paths, |wb| wb)
 }

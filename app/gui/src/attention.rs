@@ -239,7 +239,7 @@ fn matrix(ui: &mut egui::Ui, m: &[f32], s: usize) {
     let painter = ui.painter_at(rect);
     let peak = m.iter().copied().fold(0.0_f32, f32::max);
     for (k, v) in m.iter().enumerate() {
-        let [r, g, b, _] = foldsformer_stream::colour::attention(*v, peak);
+        let [r, g, b, _] = foldsformer_lab::colour::attention(*v, peak);
         let min = rect.min + vec2((k % s) as f32 * cell, (k / s) as f32 * cell);
         let cell_rect = Rect::from_min_size(min, vec2(cell, cell));
         painter.rect_filled(cell_rect.shrink(1.0), 0.0, Color32::from_rgb(r, g, b));

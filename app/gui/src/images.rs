@@ -2,8 +2,8 @@
 //! particle errors projected into the view. Pure functions (the colour
 //! maps are the Rerun stream's, so both show the same colours).
 
+use foldsformer_lab::colour;
 use foldsformer_sim::Camera;
-use foldsformer_stream::colour;
 use nalgebra::Vector3;
 
 /// Depth as grey: near (cloth) light, the table dark; `range_m` below the

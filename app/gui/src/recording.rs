@@ -8,7 +8,33 @@ use std::path::PathBuf;
 use foldsformer_lab::{EpisodeObserver, Observers, StepRecord};
 use foldsformer_record::archive::{ArchiveObserver, RunInfo};
 use foldsformer_sim::{Camera, ClothSpec, Frame, PickerFrame, Sim};
-use foldsformer_stream::{RerunObserver, StreamConfig, Streamer, Target};
+#[cfg(not(target_arch = "wasm32"))]
+pub use foldsformer_stream::Target;
+#[cfg(not(target_arch = "wasm32"))]
+use foldsformer_stream::{RerunObserver, StreamConfig, Streamer};
+
+/// In the browser there is no Rerun stream (the viewer is a separate program).
+#[cfg(target_arch = "wasm32")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    /// No stream.
+    Off,
+}
+
+#[cfg(target_arch = "wasm32")]
+impl std::fmt::Display for Target {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("off (not in the browser)")
+    }
+}
+
+/// The run id of a workbench session.
+pub(crate) fn session_run_id() -> String {
+    #[cfg(not(target_arch = "wasm32"))]
+    return foldsformer_stream::run_id("gui", "session");
+    #[cfg(target_arch = "wasm32")]
+    return "browser".to_string();
+}
 
 /// Where the workbench's recordings go.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,6 +48,7 @@ pub struct RecordingSettings {
 /// The episode being recorded.
 pub(crate) struct Recorder {
     settings: RecordingSettings,
+    #[cfg(not(target_arch = "wasm32"))]
     streamer: Streamer,
     run_id: String,
     camera: Camera,
@@ -32,9 +59,17 @@ pub(crate) struct Recorder {
 
 impl Recorder {
     pub(crate) fn new(settings: RecordingSettings, run_id: &str, camera: Camera) -> Result<Self, String> {
-        let streamer =
-            Streamer::open(&settings.rerun, run_id, std::path::Path::new("recordings")).map_err(|e| e.to_string())?;
-        Ok(Self { settings, streamer, run_id: run_id.to_string(), camera, episode: 0, current: None, archive: None })
+        Ok(Self {
+            #[cfg(not(target_arch = "wasm32"))]
+            streamer: Streamer::open(&settings.rerun, run_id, std::path::Path::new("recordings"))
+                .map_err(|e| e.to_string())?,
+            settings,
+            run_id: run_id.to_string(),
+            camera,
+            episode: 0,
+            current: None,
+            archive: None,
+        })
     }
 
     /// Where things go, for the Recording panel.
@@ -44,11 +79,14 @@ impl Recorder {
             (None, Some(d)) => format!("archive: {} (from the next reset)", d.display()),
             (None, None) => "archive: off".to_string(),
         };
+        #[cfg(not(target_arch = "wasm32"))]
         let rerun = match (self.streamer.saved(), self.streamer.web_viewer()) {
             (Some(p), _) => format!("Rerun: {}", p.display()),
             (_, Some(u)) => format!("Rerun: {u}"),
             _ => format!("Rerun: {}", self.settings.rerun),
         };
+        #[cfg(target_arch = "wasm32")]
+        let rerun = format!("Rerun: {}", self.settings.rerun);
         format!("{archive}; {rerun}")
     }
 
@@ -64,6 +102,7 @@ impl Recorder {
 
     /// Starts recording a new episode from this state.
     pub(crate) fn begin(&mut self, sim: &Sim, frame: &Frame, cloth: &ClothSpec, policy: &str) -> Option<String> {
+        #[cfg_attr(target_arch = "wasm32", allow(unused_mut))]
         let mut warning = self.end();
         self.episode += 1;
         let mut observers = Observers::default();
@@ -82,7 +121,9 @@ impl Recorder {
             observers.0.push(Box::new(ArchiveObserver::new(&path, run, self.camera)));
             self.archive = Some(path);
         }
+        #[cfg(not(target_arch = "wasm32"))]
         let name = format!("workbench episode {}: {}", self.episode, cloth.shape);
+        #[cfg(not(target_arch = "wasm32"))]
         match self.streamer.recording(&format!("{:03}", self.episode), &name) {
             Ok(Some(rec)) => {
                 observers.0.push(Box::new(RerunObserver::new(rec, self.camera, StreamConfig::default(), name)))
@@ -114,10 +155,12 @@ impl Recorder {
 
     /// Changes where recordings go (from the next reset).
     pub(crate) fn set(&mut self, settings: RecordingSettings) -> Result<(), String> {
-        let streamer = Streamer::open(&settings.rerun, &self.run_id, std::path::Path::new("recordings"))
-            .map_err(|e| e.to_string())?;
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            self.streamer = Streamer::open(&settings.rerun, &self.run_id, std::path::Path::new("recordings"))
+                .map_err(|e| e.to_string())?;
+        }
         self.end();
-        self.streamer = streamer;
         self.settings = settings;
         Ok(())
     }

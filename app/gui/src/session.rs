@@ -7,7 +7,9 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+#[cfg(not(target_arch = "wasm32"))]
 use std::sync::mpsc::{Receiver, Sender, channel};
+#[cfg(not(target_arch = "wasm32"))]
 use std::thread::JoinHandle;
 
 use foldsformer_lab::policies::Learned;
@@ -124,6 +126,7 @@ pub enum Event {
 }
 
 /// The handle the UI keeps.
+#[cfg(not(target_arch = "wasm32"))]
 pub struct Session {
     jobs: Sender<Job>,
     events: Receiver<Event>,
@@ -132,12 +135,14 @@ pub struct Session {
     worker: Option<JoinHandle<()>>,
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl std::fmt::Debug for Session {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Session").field("busy", &self.is_busy()).finish_non_exhaustive()
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl Session {
     /// Starts the worker on `cloth`, recording as `recording` says;
     /// `repaint` is called after every event.
@@ -219,6 +224,7 @@ impl Session {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl Drop for Session {
     fn drop(&mut self) {
         self.cancel();
@@ -229,6 +235,103 @@ impl Drop for Session {
             let _ = w.join();
         }
     }
+}
+
+/// The browser has no threads: the worker lives on the UI's thread, and
+/// `poll` runs one queued job (a Run goes a step per call, so the window
+/// draws between steps and Cancel works). The window waits while an action
+/// runs, and an action's animation shows as its last frame.
+#[cfg(target_arch = "wasm32")]
+pub struct Session {
+    worker: std::cell::RefCell<Worker>,
+    queue: std::cell::RefCell<std::collections::VecDeque<Job>>,
+    events: std::rc::Rc<std::cell::RefCell<Vec<Event>>>,
+    cancel: AtomicBool,
+    repaint: Box<dyn Fn()>,
+}
+
+#[cfg(target_arch = "wasm32")]
+impl std::fmt::Debug for Session {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Session").field("busy", &self.is_busy()).finish_non_exhaustive()
+    }
+}
+
+#[cfg(target_arch = "wasm32")]
+impl Session {
+    /// The worker on `cloth`, recording as `recording` says.
+    pub fn start(
+        cloth: ClothSpec,
+        recording: RecordingSettings,
+        repaint: impl Fn() + Send + 'static,
+    ) -> Result<Self, String> {
+        let mut worker = Worker::new(&cloth, recording)?;
+        let events = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+        let sink = events.clone();
+        let send = move |e: Event| sink.borrow_mut().push(e);
+        worker.show(&send);
+        worker.begin_recording(&send);
+        Ok(Self {
+            worker: std::cell::RefCell::new(worker),
+            queue: Default::default(),
+            events,
+            cancel: AtomicBool::new(false),
+            repaint: Box::new(repaint),
+        })
+    }
+
+    /// Queues a job.
+    pub fn submit(&self, job: Job) {
+        self.cancel.store(false, Ordering::SeqCst);
+        self.queue.borrow_mut().push_back(job);
+        (self.repaint)();
+    }
+
+    /// Whether a job is queued.
+    pub fn is_busy(&self) -> bool {
+        !self.queue.borrow().is_empty()
+    }
+
+    /// Stops a Run before its next step.
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::SeqCst);
+    }
+
+    /// Runs the next queued job (of a Run, its next step), then returns the
+    /// events since the last call.
+    pub fn poll(&self) -> Vec<Event> {
+        let job = self.queue.borrow_mut().pop_front();
+        if let Some(job) = job {
+            let sink = self.events.clone();
+            let send = move |e: Event| sink.borrow_mut().push(e);
+            let mut w = self.worker.borrow_mut();
+            let result = match job {
+                Job::PolicyRun => w.policy_run_step(&send, &self.cancel).map(|next| match next {
+                    RunStep::More => {
+                        self.queue.borrow_mut().push_front(Job::PolicyRun);
+                        None
+                    }
+                    RunStep::Finished(done) => Some(done),
+                }),
+                job => w.run(job, &send, &self.cancel).map(Some),
+            };
+            match result {
+                Ok(Some(done)) => send(Event::Done(done)),
+                Ok(None) => {}
+                Err(e) => send(Event::Failed(e)),
+            }
+            (self.repaint)();
+        }
+        std::mem::take(&mut *self.events.borrow_mut())
+    }
+}
+
+/// Where a Run stands after one of its steps.
+enum RunStep {
+    /// Steps remain.
+    More,
+    /// Done or cancelled: the message.
+    Finished(String),
 }
 
 /// The worker's state.
@@ -253,7 +356,7 @@ const ANIMATION_EVERY: u32 = 4;
 impl Worker {
     fn new(cloth: &ClothSpec, recording: RecordingSettings) -> Result<Self, String> {
         let setup = Setup::default();
-        let recorder = Recorder::new(recording, &foldsformer_stream::run_id("gui", "session"), setup.camera)?;
+        let recorder = Recorder::new(recording, &crate::recording::session_run_id(), setup.camera)?;
         let sim = Sim::new(setup.sim.clone(), cloth).map_err(|e| format!("the cloth: {e}"))?;
         let mut renderer = Renderer::new(setup.camera);
         let frame = renderer.render(sim.cloth());
@@ -429,17 +532,26 @@ impl Worker {
                 self.begin_recording(send);
                 Ok(self.recorder.describe())
             }
-            Job::PolicyRun => {
-                let task = self.demo.as_ref().map(|d| d.task).ok_or("load a demonstration first")?;
-                while self.actions.len() < task.steps() {
-                    if cancel.load(Ordering::SeqCst) {
-                        return Ok(format!("cancelled after {} steps", self.actions.len()));
-                    }
-                    self.policy_step(send)?;
+            Job::PolicyRun => loop {
+                if let RunStep::Finished(done) = self.policy_run_step(send, cancel)? {
+                    return Ok(done);
                 }
-                Ok(format!("{task}: {} steps done", task.steps()))
-            }
+            },
         }
+    }
+
+    /// One step of a Run: the policy's next action, unless the task's steps
+    /// are done or `cancel` is set.
+    fn policy_run_step(&mut self, send: &dyn Fn(Event), cancel: &AtomicBool) -> Result<RunStep, String> {
+        let task = self.demo.as_ref().map(|d| d.task).ok_or("load a demonstration first")?;
+        if self.actions.len() >= task.steps() {
+            return Ok(RunStep::Finished(format!("{task}: {} steps done", task.steps())));
+        }
+        if cancel.load(Ordering::SeqCst) {
+            return Ok(RunStep::Finished(format!("cancelled after {} steps", self.actions.len())));
+        }
+        self.policy_step(send)?;
+        Ok(RunStep::More)
     }
 
     fn policy_step(&mut self, send: &dyn Fn(Event)) -> Result<usize, String> {

@@ -16,6 +16,7 @@
 //! ```
 
 pub mod attention;
+pub mod colour;
 pub mod datagen;
 pub mod demonstration;
 pub mod episode;

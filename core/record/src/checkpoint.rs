@@ -76,7 +76,11 @@ pub struct CheckpointFiles {
 
 /// `path` is a run folder or its `checkpoint.json`: the folder.
 fn run_dir(path: &Path) -> PathBuf {
-    if path.is_dir() { path.to_path_buf() } else { path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf) }
+    if crate::files::is_dir(path) {
+        path.to_path_buf()
+    } else {
+        path.parent().map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+    }
 }
 
 /// Reads the state and weights of the checkpoint at `path` (a run folder
@@ -85,13 +89,13 @@ fn run_dir(path: &Path) -> PathBuf {
 pub fn read_checkpoint(path: &Path) -> Result<CheckpointFiles, RecordError> {
     let dir = run_dir(path);
     let state_path = dir.join(STATE_FILE);
-    if !state_path.exists() {
+    if !crate::files::exists(&state_path) {
         return Err(RecordError::invalid(
             path,
             format!("no {STATE_FILE} here: a checkpoint is a run folder written by `foldsformer train`"),
         ));
     }
-    let text = fs::read(&state_path).map_err(RecordError::io(&state_path))?;
+    let text = crate::files::read(&state_path).map_err(RecordError::io(&state_path))?;
     let state: TrainState = serde_json::from_slice(&text).map_err(|e| {
         RecordError::invalid(
             &state_path,
@@ -99,7 +103,7 @@ pub fn read_checkpoint(path: &Path) -> Result<CheckpointFiles, RecordError> {
         )
     })?;
     let wpath = dir.join(weights_file(state.step));
-    let bytes = fs::read(&wpath).map_err(RecordError::io(&wpath))?;
+    let bytes = crate::files::read(&wpath).map_err(RecordError::io(&wpath))?;
     if fnv1a(&[&bytes]) != state.weights_digest {
         return Err(RecordError::invalid(
             &wpath,

@@ -137,10 +137,10 @@ pub fn write_authored(
 /// Reads a demonstration: a folder holding `demo.mcap`, or the file.
 pub fn read_demo(path: &Path) -> Result<Demonstration, RecordError> {
     let file = demo_path(path);
-    if !file.exists() {
-        let why = if path.join("demo.json").exists() {
+    if !crate::files::exists(&file) {
+        let why = if crate::files::exists(&path.join("demo.json")) {
             "this folder holds a demonstration in the old PNG + demo.json format: make it again with `foldsformer demo make`"
-        } else if path.is_dir() || path.extension().is_some_and(|e| e == "mcap") {
+        } else if crate::files::is_dir(path) || path.extension().is_some_and(|e| e == "mcap") {
             "missing: no demonstration archive here (`foldsformer demo make --task T --out FOLDER` writes one)"
         } else {
             "no such demonstration folder: make one with `foldsformer demo make`"

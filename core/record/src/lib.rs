@@ -7,6 +7,7 @@ pub mod checkpoint;
 pub mod dataset;
 pub mod demo;
 pub mod error;
+pub mod files;
 pub mod images;
 pub mod plot;
 pub mod training_data;

@@ -9,7 +9,7 @@
 //! - `paths` lists the entities and timelines (docs/LOOKING.md shows them).
 
 pub mod blueprint;
-pub mod colour;
+pub use foldsformer_lab::colour;
 pub mod episode;
 pub mod error;
 pub mod observer;

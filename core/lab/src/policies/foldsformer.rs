@@ -3,7 +3,7 @@
 //! state, and reports its heatmaps (and, if asked, its attention).
 
 use std::sync::Arc;
-use std::time::Instant;
+use web_time::Instant;
 
 use foldsformer_policy::{BlockAttention, Foldsformer, GoalCache, Variant, infer_cached};
 use foldsformer_sim::Task;

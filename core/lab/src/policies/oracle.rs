@@ -2,7 +2,7 @@
 //! true particle state, so it scores 0 mm by construction: a check of the
 //! protocol, not a baseline.
 
-use std::time::Instant;
+use web_time::Instant;
 
 use foldsformer_sim::{Demonstrator, Task};
 

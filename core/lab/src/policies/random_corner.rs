@@ -3,7 +3,7 @@
 //! ways) and places uniformly at random inside the view. A floor: what a
 //! policy that knows corners matter, and nothing else, achieves.
 
-use std::time::Instant;
+use web_time::Instant;
 
 use foldsformer_sim::Task;
 use rand::{Rng, SeedableRng};

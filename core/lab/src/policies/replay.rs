@@ -2,7 +2,7 @@
 //! without adapting them. On the demonstration's own cloth it folds as the
 //! demonstrator did; on another size or pose it shows what that change does.
 
-use std::time::Instant;
+use web_time::Instant;
 
 use foldsformer_sim::Task;
 

@@ -134,7 +134,7 @@ fn f32s(data: &[u8]) -> Vec<f32> {
 /// the steps before the break (`truncated` says why); a file that is not
 /// an episode archive is an error naming it.
 pub fn read_archive(path: &Path) -> Result<ArchivedEpisode, RecordError> {
-    let bytes = std::fs::read(path).map_err(RecordError::io(path))?;
+    let bytes = crate::files::read(path).map_err(RecordError::io(path))?;
     let mut chans: BTreeMap<u16, String> = BTreeMap::new();
     let mut run: Option<RunInfo> = None;
     let mut width_px = 0u32;

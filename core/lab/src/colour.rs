@@ -1,5 +1,6 @@
-//! Colour maps for what the stream shows: particle errors, heights and
-//! heatmaps. Each is a few linear stops, documented where it is used.
+//! Colour maps for what the Rerun stream and the workbench show: particle
+//! errors, heights, heatmaps and attention. Each is a few linear stops,
+//! documented where it is used.
 
 /// An RGBA colour, 0..255 per channel.
 pub type Rgba = [u8; 4];
