@@ -1,0 +1,147 @@
+// The browser build of the workbench, end to end in headless Chromium:
+// serve app/web/dist (what `trunk build --release` wrote), open the page,
+// load the shipped Double Triangle demonstration and the shipped model, click
+// Step, and check that the pick heatmap is drawn (hot pixels where the
+// Policy panel shows it). Writes the screenshot to SCREENSHOT (default
+// app/web/dist/step.png).
+//
+//   trunk build --release app/web/index.html && node app/web/tests/browser.mjs
+//
+// The window is drawn on a canvas, so the buttons are clicked at their
+// places in a 1300 x 900 window; the places are the egui_kittest harness's
+// for the same window size (app/gui/tests: `get_by_label(..).rect()`), and
+// the page's title follows the window's last message, which is how the test
+// knows that a job is done.
+
+import { createServer } from "node:http";
+import { readFile } from "node:fs/promises";
+import { extname, join, normalize, resolve } from "node:path";
+import { chromium } from "playwright-core";
+
+const here = new URL(".", import.meta.url).pathname;
+const dist = resolve(process.env.DIST ?? join(here, "../dist"));
+const screenshot = process.env.SCREENSHOT ?? join(dist, "step.png");
+const chromiumPath = process.env.CHROMIUM ?? "/usr/bin/chromium";
+// Centres of the buttons in a 1300 x 900 window (logical px).
+const BUTTONS = {
+  "demos/double-triangle": [90, 297],
+  "Load checkpoint": [71, 486],
+  Step: [37, 527],
+};
+// The pick heatmap's image in the Policy panel after a step (x, y, w, h).
+const PICK_HEATMAP = { x: 752, y: 34, width: 224, height: 224 };
+
+const types = {
+  ".html": "text/html",
+  ".js": "text/javascript",
+  ".wasm": "application/wasm",
+  ".json": "application/json",
+  ".css": "text/css",
+};
+
+function serve() {
+  const server = createServer(async (req, res) => {
+    const path = normalize(decodeURIComponent(new URL(req.url, "http://x").pathname));
+    const file = join(dist, path.endsWith("/") ? join(path, "index.html") : path);
+    if (!file.startsWith(dist)) {
+      res.writeHead(403).end();
+      return;
+    }
+    try {
+      const body = await readFile(file);
+      res.writeHead(200, { "content-type": types[extname(file)] ?? "application/octet-stream" }).end(body);
+    } catch {
+      res.writeHead(404).end();
+    }
+  });
+  return new Promise((ok) => server.listen(0, "127.0.0.1", () => ok(server)));
+}
+
+function fail(message) {
+  console.error(`browser test FAILED: ${message}`);
+  process.exitCode = 1;
+}
+
+const server = await serve();
+const url = `http://127.0.0.1:${server.address().port}/`;
+const browser = await chromium.launch({
+  executablePath: chromiumPath,
+  args: [
+    "--no-sandbox",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    // WebGL on the CPU (no GPU here).
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+  ],
+});
+const logs = [];
+try {
+  const page = await browser.newPage({ viewport: { width: 1300, height: 900 }, deviceScaleFactor: 1 });
+  page.on("console", (m) => logs.push(`${m.type()}: ${m.text()}`));
+  page.on("pageerror", (e) => logs.push(`page error: ${e.message}`));
+  const title = async (want, timeout) => {
+    try {
+      await page.waitForFunction((w) => document.title.includes(w) || document.title.includes("error:"), want, {
+        timeout,
+      });
+    } catch {
+      throw new Error(`the title never said "${want}" (it says "${await page.title()}")`);
+    }
+    const t = await page.title();
+    if (t.includes("error:")) throw new Error(`the window reported ${t}`);
+    console.log(`  ${t}`);
+  };
+  const click = async (label, want, timeout = 120000) => {
+    const [x, y] = BUTTONS[label];
+    const started = Date.now();
+    await page.mouse.click(x, y);
+    await title(want, timeout);
+    console.log(`  ${label}: ${Date.now() - started} ms from the click to the message`);
+  };
+  console.log(`browser test: ${url}`);
+  const loading = Date.now();
+  await page.goto(url);
+  await title("click a pick point", 120000);
+  console.log(`  page load to the first message: ${Date.now() - loading} ms`);
+  await click("demos/double-triangle", "loaded the double-triangle demonstration");
+  await click("Load checkpoint", "loaded demos/model");
+  await click("Step", "policy step 1", 300000);
+  // Two frames to draw the step's news.
+  await page.waitForTimeout(1000);
+  await page.screenshot({ path: screenshot });
+  console.log(`  screenshot: ${screenshot}`);
+  // Hot pixels (the heatmap's red and yellow over the grey depth) in the
+  // pick heatmap's image: read back from the screenshot in the page.
+  const png = (await page.screenshot({ clip: PICK_HEATMAP })).toString("base64");
+  const hot = await page.evaluate(async (data) => {
+    const img = new Image();
+    img.src = `data:image/png;base64,${data}`;
+    await img.decode();
+    const c = document.createElement("canvas");
+    c.width = img.width;
+    c.height = img.height;
+    const g = c.getContext("2d");
+    g.drawImage(img, 0, 0);
+    const px = g.getImageData(0, 0, c.width, c.height).data;
+    let n = 0;
+    for (let i = 0; i < px.length; i += 4) if (px[i] > 180 && px[i] > px[i + 2] + 80) n += 1;
+    return n;
+  }, png);
+  console.log(`  hot pixels in the pick heatmap: ${hot}`);
+  if (hot < 20) fail(`the pick heatmap shows ${hot} hot pixels (at least 20 expected): see ${screenshot}`);
+  else console.log("browser test passed");
+} catch (e) {
+  fail(e.message);
+} finally {
+  if (process.exitCode) {
+    // What the page said, printed only on failure.
+    console.error("page console:");
+    for (const l of logs) console.error(`  ${l}`);
+  }
+  await browser.close();
+  server.close();
+}
