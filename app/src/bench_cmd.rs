@@ -59,12 +59,13 @@ pub fn run(command: BenchCommand) -> Result<()> {
             let paths = foldsformer_gui::app::Paths { demos, model, recordings: None };
             let r = foldsformer_gui::bench::bench_gui(paths).map_err(anyhow::Error::msg)?;
             say!(
-                "gui: first frame {:.0} ms after start; {} frames in {:.2} s of animated fold, median frame {:.1} ms ({:.0} frames/s)",
+                "gui: first frame {:.0} ms after start; {} frames in {:.2} s of animated folds, median frame {:.1} ms ({:.0} frames/s), of which building it {:.1} ms",
                 r.startup_ms,
                 r.frames,
                 r.animation_s,
                 r.median_frame_ms,
-                1000.0 / r.median_frame_ms
+                1000.0 / r.median_frame_ms,
+                r.median_build_ms
             );
             return Ok(());
         }

@@ -441,6 +441,9 @@ impl Workbench {
                         }
                     }
                 }
+                if let Some(v) = &self.view {
+                    crate::oblique::show(ui, &v.positions, v.picker, vec2(448.0, 240.0));
+                }
             });
             ui.vertical(|ui| self.policy_views(ui));
         });
@@ -557,6 +560,19 @@ impl eframe::App for Workbench {
     }
 }
 
+/// The renderer: OpenGL (glow) by default, wgpu with
+/// `FOLDSFORMER_RENDERER=wgpu`. On a machine without a GPU, Mesa's OpenGL
+/// rasteriser (llvmpipe) draws the window about 5 times as fast as wgpu on
+/// its Vulkan one (docs/BENCHMARKS.md).
+#[cfg(not(target_arch = "wasm32"))]
+fn renderer() -> Result<eframe::Renderer, String> {
+    match std::env::var("FOLDSFORMER_RENDERER").as_deref() {
+        Err(_) | Ok("") | Ok("glow") => Ok(eframe::Renderer::Glow),
+        Ok("wgpu") => Ok(eframe::Renderer::Wgpu),
+        Ok(other) => Err(format!("FOLDSFORMER_RENDERER={other:?}: use wgpu or glow")),
+    }
+}
+
 #[cfg(not(target_arch = "wasm32"))]
 /// Opens the window titled `title` around the app that `wrap` makes of a
 /// workbench (blocks until the window is closed).
@@ -567,6 +583,7 @@ pub fn open_window<A: eframe::App + 'static>(
 ) -> Result<(), String> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default().with_inner_size([1400.0, 900.0]).with_title(title),
+        renderer: renderer()?,
         ..Default::default()
     };
     eframe::run_native(

@@ -1,6 +1,7 @@
 //! `foldsformer bench gui`: opens the real window, measures the time from
-//! the call to its first drawn frame, then runs one pick-and-place by hand
-//! (animated) and measures the frame rate while it animates, and closes.
+//! the call to its first drawn frame, then runs pick-and-places by hand
+//! (animated; each after an Undo) and measures the frame rate while they
+//! animate, and closes.
 
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -20,7 +21,14 @@ pub struct GuiBench {
     pub animation_s: f64,
     /// Median frame interval while it animated (ms).
     pub median_frame_ms: f64,
+    /// Median time the window's code took to build a frame while it
+    /// animated (ms): the rest of the interval is drawing and presenting.
+    pub median_build_ms: f64,
 }
+
+/// Pick-and-places the measurement animates, back and forth between two
+/// corners of the 50 x 50 square.
+const FOLDS: usize = 6;
 
 struct Probe {
     wb: Workbench,
@@ -30,13 +38,22 @@ struct Probe {
     fold_from: Option<Instant>,
     last: Option<Instant>,
     intervals: Vec<f64>,
+    builds: Vec<f64>,
+    folds: usize,
     done: bool,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 impl eframe::App for Probe {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let built = Instant::now();
         self.wb.show(ui);
         let now = Instant::now();
+        let build_ms = now.duration_since(built).as_secs_f64() * 1000.0;
         let busy = self.wb.session().is_busy();
         if self.first {
             self.first = false;
@@ -48,26 +65,36 @@ impl eframe::App for Probe {
             None if !busy && self.wb.view().is_some() => {
                 // A corner to the opposite one, on the 50 x 50 square.
                 self.wb.session().submit(Job::Act { pick_px: [60.0, 60.0], place_px: [163.0, 163.0] });
+                self.folds = 1;
                 self.fold_from = Some(now);
                 self.last = Some(now);
             }
             Some(_) if busy => {
                 if let Some(last) = self.last.replace(now) {
                     self.intervals.push(now.duration_since(last).as_secs_f64() * 1000.0);
+                    self.builds.push(build_ms);
                 }
             }
             Some(_) if self.done => {}
+            Some(_) if self.folds < FOLDS => {
+                // The next fold: lay the cloth flat again, then fold it.
+                self.wb.session().submit(Job::Undo);
+                let (a, b) =
+                    if self.folds % 2 == 0 { ([60.0, 60.0], [163.0, 163.0]) } else { ([163.0, 60.0], [60.0, 163.0]) };
+                self.wb.session().submit(Job::Act { pick_px: a, place_px: b });
+                self.folds += 1;
+            }
             Some(from) => {
                 self.done = true;
                 if let Some(last) = self.last.replace(now) {
                     self.intervals.push(now.duration_since(last).as_secs_f64() * 1000.0);
                 }
-                let mut v = std::mem::take(&mut self.intervals);
-                v.sort_by(f64::total_cmp);
+                let v = std::mem::take(&mut self.intervals);
                 if let Ok(mut o) = self.out.lock() {
                     o.frames = v.len();
                     o.animation_s = now.duration_since(from).as_secs_f64();
-                    o.median_frame_ms = v.get(v.len() / 2).copied().unwrap_or(f64::NAN);
+                    o.median_frame_ms = median(v);
+                    o.median_build_ms = median(std::mem::take(&mut self.builds));
                 }
                 ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
             }
@@ -90,6 +117,8 @@ pub fn bench_gui(paths: Paths) -> Result<GuiBench, String> {
         fold_from: None,
         last: None,
         intervals: Vec::new(),
+        builds: Vec::new(),
+        folds: 0,
         done: false,
     })?;
     let r = out.lock().map(|g| g.clone()).map_err(|_| "the measurement was lost".to_string())?;

@@ -9,6 +9,7 @@ pub mod attention;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
 pub mod images;
+pub mod oblique;
 pub mod recording;
 pub mod session;
 

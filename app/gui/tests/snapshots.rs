@@ -1,6 +1,6 @@
 //! Image snapshots of the window (egui_kittest, rendered offscreen by wgpu
-//! on a CPU adapter): the Scene and Demonstration panels after two
-//! authored actions, the Policy panel after a step of the shipped model,
+//! on a CPU adapter): the Scene panel with a T-shirt laid out, the
+//! Demonstration panel after two authored actions, the Policy panel after a step of the shipped model,
 //! and its Attention panel with a patch chosen. The PNGs under tests/snapshots/ are the user guide's pictures
 //! (docs/WORKBENCH.md); a change beyond the tolerance fails, and
 //! `UPDATE_SNAPSHOTS=1` rewrites them.
@@ -53,6 +53,20 @@ fn snapshot(h: &mut Harness<'static, Workbench>, name: &str) {
 #[test]
 fn snapshots_of_the_panels() {
     let mut h = harness();
+    settle(&mut h);
+    // Scene: the cloth chooser set to the T-shirt, laid flat.
+    h.get_by_label("cloth").click();
+    h.run();
+    h.get_by_label("Tshirt").click();
+    h.run();
+    h.get_by_label("Reset").click();
+    settle(&mut h);
+    snapshot(&mut h, "scene");
+    h.get_by_label("cloth").click();
+    h.run();
+    h.get_by_label("Square").click();
+    h.run();
+    h.get_by_label("Reset").click();
     settle(&mut h);
     click_view(&mut h, 60.0, 60.0);
     click_view(&mut h, 163.0, 163.0);

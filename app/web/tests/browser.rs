@@ -60,12 +60,8 @@ fn the_page_loads_steps_the_shipped_model_and_shows_the_heatmap() {
     );
     let shot = web_dir().join("dist/step.png");
     let _ = std::fs::remove_file(&shot);
-    let run = Command::new("node")
-        .arg("tests/browser.mjs")
-        .env("SCREENSHOT", &shot)
-        .current_dir(web_dir())
-        .output()
-        .unwrap();
+    let run =
+        Command::new("node").arg("tests/browser.mjs").env("SCREENSHOT", &shot).current_dir(web_dir()).output().unwrap();
     let said = format!("{}\n{}", String::from_utf8_lossy(&run.stdout), String::from_utf8_lossy(&run.stderr));
     assert!(run.status.success(), "the browser test failed:\n{said}");
     assert!(said.contains("browser test passed") && said.contains("policy step 1"), "{said}");
