@@ -74,6 +74,8 @@ pub struct Workbench {
     step_tex: Vec<TextureHandle>,
     errors_tex: Option<TextureHandle>,
     attention: AttentionPanel,
+    /// A Run in progress: the actions made when it started, and the task's count.
+    running: Option<(usize, usize)>,
     // Recording.
     recording: String,
     #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
@@ -129,6 +131,7 @@ impl Workbench {
             step_tex: Vec::new(),
             errors_tex: None,
             attention: AttentionPanel::default(),
+            running: None,
             message: "click a pick point on the cloth, then a place point".into(),
             error: None,
         })
@@ -272,8 +275,14 @@ impl Workbench {
                     }
                     self.steps.push(step);
                 }
-                Event::Done(m) => self.message = m,
-                Event::Failed(e) => self.error = Some(e),
+                Event::Done(m) => {
+                    self.message = m;
+                    self.running = None;
+                }
+                Event::Failed(e) => {
+                    self.error = Some(e);
+                    self.running = None;
+                }
             }
         }
     }
@@ -357,6 +366,10 @@ impl Workbench {
                 self.submit(Job::PolicyStep);
             }
             if ui.add_enabled(!busy, egui::Button::new("Run")).clicked() {
+                // The Run's progress: from the actions made to the task's count.
+                let total = self.demo.as_ref().map_or(0, |(t, _)| t.steps());
+                let made = self.view.as_ref().map_or(0, |v| v.steps);
+                self.running = Some((made.min(total), total));
                 self.submit(Job::PolicyRun);
             }
             if ui.add_enabled(busy, egui::Button::new("Cancel")).clicked() {
@@ -375,7 +388,18 @@ impl Workbench {
         ui.label(&self.recording);
         ui.separator();
         if busy {
-            ui.add(egui::ProgressBar::new(0.5).animate(true).text("working"));
+            match self.running {
+                Some((from, total)) if total > from => {
+                    let made = self.view.as_ref().map_or(0, |v| v.steps);
+                    let done = made.saturating_sub(from).min(total - from);
+                    let bar = egui::ProgressBar::new(done as f32 / (total - from) as f32)
+                        .text(format!("Run: {} of {total} steps made", from + done));
+                    ui.add(bar);
+                }
+                _ => {
+                    ui.add(egui::ProgressBar::new(0.5).animate(true).text("working"));
+                }
+            }
         }
         ui.label(&self.message);
         if let Some(e) = &self.error {

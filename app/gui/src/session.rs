@@ -179,7 +179,6 @@ impl Session {
                 b.store(false, Ordering::SeqCst);
                 repaint();
                 for job in job_rx {
-                    c.store(false, Ordering::SeqCst);
                     b.store(true, Ordering::SeqCst);
                     match w.run(job, &send, &c) {
                         Ok(done) => send(Event::Done(done)),
@@ -197,8 +196,9 @@ impl Session {
         Ok(Self { jobs, events, busy, cancel, worker: Some(worker) })
     }
 
-    /// Queues a job.
+    /// Queues a job (a Cancel from here on is this job's).
     pub fn submit(&self, job: Job) {
+        self.cancel.store(false, Ordering::SeqCst);
         self.busy.store(true, Ordering::SeqCst);
         let _ = self.jobs.send(job);
     }

@@ -144,6 +144,33 @@ fn the_policy_panel_shows_the_networks_own_heatmap_and_action() {
 }
 
 #[test]
+fn run_makes_the_tasks_steps_with_progress_and_cancel_stops_it() {
+    let mut h = harness(Paths { demos: root().join("demos"), model: root().join("demos/model"), recordings: None });
+    settle(&mut h);
+    h.get_by_label("demos/double-triangle").click();
+    settle(&mut h);
+    h.get_by_label("Load checkpoint").click();
+    settle(&mut h);
+    // Cancel right after Run: the Run stops after the step under way.
+    h.get_by_label("Run").click();
+    h.run();
+    assert!(h.state().session().is_busy(), "the Run is under way");
+    h.get_by_label("Run: 0 of 2 steps made"); // the progress bar
+    h.get_by_label("Cancel").click();
+    settle(&mut h);
+    let (message, error) = h.state().status();
+    assert_eq!(error, None);
+    assert!(message.starts_with("cancelled after"), "{message}");
+    assert!(h.state().policy_steps().len() < 2, "cancelled before the task's 2 steps");
+    // Run again: it makes the remaining steps of the task, and no more.
+    h.get_by_label("Run").click();
+    settle(&mut h);
+    assert_eq!(h.state().status(), ("double-triangle: 2 steps done", None));
+    assert_eq!(h.state().policy_steps().len(), 2);
+    assert_eq!(h.state().view().unwrap().steps, 2);
+}
+
+#[test]
 fn a_bad_file_is_a_message_and_nothing_made_is_lost() {
     let dir = tmp("bad");
     std::fs::create_dir_all(dir.join("broken")).unwrap();
