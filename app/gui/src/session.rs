@@ -135,7 +135,6 @@ pub struct Session {
     worker: Option<JoinHandle<()>>,
 }
 
-#[cfg(not(target_arch = "wasm32"))]
 impl std::fmt::Debug for Session {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Session").field("busy", &self.is_busy()).finish_non_exhaustive()
@@ -248,13 +247,6 @@ pub struct Session {
     events: std::rc::Rc<std::cell::RefCell<Vec<Event>>>,
     cancel: AtomicBool,
     repaint: Box<dyn Fn()>,
-}
-
-#[cfg(target_arch = "wasm32")]
-impl std::fmt::Debug for Session {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Session").field("busy", &self.is_busy()).finish_non_exhaustive()
-    }
 }
 
 #[cfg(target_arch = "wasm32")]

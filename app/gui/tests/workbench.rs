@@ -76,14 +76,20 @@ fn a_demonstration_authored_by_clicks_saves_and_loads_back_the_same_frames() {
     assert_eq!(a.run.command, "gui");
 }
 
-#[test]
-fn the_policy_panel_shows_the_networks_own_heatmap_and_action() {
+/// The window with the shipped Double Triangle demonstration and model loaded.
+fn with_demo_and_model() -> Harness<'static, Workbench> {
     let mut h = harness(Paths { demos: root().join("demos"), model: root().join("demos/model"), recordings: None });
     settle(&mut h);
     h.get_by_label("demos/double-triangle").click();
     settle(&mut h);
     h.get_by_label("Load checkpoint").click();
     settle(&mut h);
+    h
+}
+
+#[test]
+fn the_policy_panel_shows_the_networks_own_heatmap_and_action() {
+    let mut h = with_demo_and_model();
     assert_eq!(h.state().status().1, None, "{:?}", h.state().status());
     let before = h.state().view().cloned().unwrap();
     h.get_by_label("Step").click();
@@ -145,12 +151,7 @@ fn the_policy_panel_shows_the_networks_own_heatmap_and_action() {
 
 #[test]
 fn run_makes_the_tasks_steps_with_progress_and_cancel_stops_it() {
-    let mut h = harness(Paths { demos: root().join("demos"), model: root().join("demos/model"), recordings: None });
-    settle(&mut h);
-    h.get_by_label("demos/double-triangle").click();
-    settle(&mut h);
-    h.get_by_label("Load checkpoint").click();
-    settle(&mut h);
+    let mut h = with_demo_and_model();
     // Cancel right after Run: the Run stops after the step under way.
     h.get_by_label("Run").click();
     h.run();
