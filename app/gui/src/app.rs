@@ -279,10 +279,9 @@ impl Workbench {
                     self.message = m;
                     self.running = None;
                 }
-                Event::Failed(e) => {
-                    self.error = Some(e);
-                    self.running = None;
-                }
+                // A recording's warning may come in the middle of a Run: the
+                // bar goes when the worker is idle (`show`).
+                Event::Failed(e) => self.error = Some(e),
             }
         }
     }
@@ -291,6 +290,9 @@ impl Workbench {
     pub fn show(&mut self, ui: &mut egui::Ui) {
         let ctx = ui.ctx().clone();
         self.absorb(&ctx);
+        if !self.session.is_busy() {
+            self.running = None;
+        }
         egui::Panel::left("controls").resizable(true).default_size(280.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui));
         });
@@ -473,8 +475,7 @@ impl Workbench {
         });
         if let Some(step) = self.steps.last() {
             ui.separator();
-            let frames = self.demo.as_ref().map_or(&[][..], |(_, f)| f.as_slice());
-            self.attention.show(ui, step, frames, &self.camera);
+            self.attention.show(ui, step, &self.camera);
             ui.separator();
         }
         ui.label("Sub-goal strip (the flat cloth, then after each action)");

@@ -68,8 +68,8 @@ impl AttentionPanel {
         w.space_row(block, head, patch)
     }
 
-    /// Draws the panel for `step`; `demo_frames` are the demonstration's frames (depth, m).
-    pub fn show(&mut self, ui: &mut egui::Ui, step: &PolicyStep, demo_frames: &[Vec<f32>], camera: &Camera) {
+    /// Draws the panel for `step`.
+    pub fn show(&mut self, ui: &mut egui::Ui, step: &PolicyStep, camera: &Camera) {
         ui.heading("Attention");
         let Some(w) = step.weights.clone() else {
             ui.label("this policy reports no attention");
@@ -103,7 +103,7 @@ impl AttentionPanel {
             ));
         });
         let (block, head, patch) = self.choice(&w, step, width);
-        self.make_textures(ui.ctx(), &w, step, demo_frames, camera, (block, head, patch));
+        self.make_textures(ui.ctx(), &w, step, camera, (block, head, patch));
         let mut clicked = None;
         ui.horizontal_top(|ui| {
             ui.vertical(|ui| {
@@ -154,7 +154,6 @@ impl AttentionPanel {
         ctx: &egui::Context,
         w: &AttentionWeights,
         step: &PolicyStep,
-        demo_frames: &[Vec<f32>],
         camera: &Camera,
         (block, head, patch): (usize, Head, usize),
     ) {
@@ -185,7 +184,7 @@ impl AttentionPanel {
             .into_iter()
             .enumerate()
             .filter_map(|(s, map)| {
-                let frame = demo_frames.get(*w.frames.get(s)?)?;
+                let frame = step.subgoals.get(s)?;
                 Some(ctx.load_texture(format!("attention cross {s}"), image(frame, map, Some(peak)), opts))
             })
             .collect();

@@ -93,6 +93,9 @@ pub struct PolicyStep {
     pub attention: Vec<foldsformer_lab::NamedMap>,
     /// Every block's attention weights, for the Attention panel.
     pub weights: Option<Arc<foldsformer_lab::AttentionWeights>>,
+    /// The sub-goal frames the policy was prompted with (depth, m), in the
+    /// order of the attention's sub-goal axis; empty without attention.
+    pub subgoals: Vec<Vec<f32>>,
     /// Each particle's distance to the expert's after as many steps (m).
     pub errors_m: Vec<f32>,
     /// Their mean (mm).
@@ -595,6 +598,10 @@ impl Worker {
         };
         let d = decision.diagnostics;
         let shown = (d.pick_heatmap.clone(), d.place_heatmap.clone(), d.attention.clone(), d.weights.clone());
+        let subgoals: Vec<Vec<f32>> = match (&d.weights, &self.demo) {
+            (Some(w), Some(demo)) => w.frames.iter().filter_map(|&k| demo.frames_m.get(k).cloned()).collect(),
+            _ => Vec::new(),
+        };
         self.act((decision.pick_px, decision.place_px, action), d, send, true)?;
         let expert = self.expert.as_ref().and_then(|(_, s)| s.get(step));
         let errors_m: Vec<f32> = match expert {
@@ -610,6 +617,7 @@ impl Worker {
             place_px: decision.place_px,
             attention: shown.2,
             weights: shown.3,
+            subgoals,
             errors_m,
             mean_error_mm,
         }));

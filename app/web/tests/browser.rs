@@ -18,19 +18,28 @@ fn web_dir() -> PathBuf {
 
 /// What is missing to build and drive the page, if anything.
 fn missing() -> Vec<String> {
-    let runs = |cmd: &str, arg: &str| Command::new(cmd).arg(arg).output().is_ok_and(|o| o.status.success());
+    let says = |cmd: &str, arg: &str, want: &str| {
+        Command::new(cmd)
+            .arg(arg)
+            .output()
+            .is_ok_and(|o| o.status.success() && String::from_utf8_lossy(&o.stdout).contains(want))
+    };
     let mut out = Vec::new();
-    if !runs("trunk", "--version") {
-        out.push("trunk (cargo install trunk --version 0.21.14 --locked)".to_string());
+    if !says("trunk", "--version", "0.21.14") {
+        out.push("trunk 0.21.14 (cargo install trunk --version 0.21.14 --locked)".to_string());
     }
-    if !runs("wasm-bindgen", "--version") {
-        out.push("wasm-bindgen (cargo install wasm-bindgen-cli --version 0.2.130)".to_string());
+    // The version of the lockfile's wasm-bindgen (Cargo.toml pins it).
+    if !says("wasm-bindgen", "--version", "0.2.130") {
+        out.push("wasm-bindgen 0.2.130 (cargo install wasm-bindgen-cli --version 0.2.130)".to_string());
+    }
+    if !says("clang", "--version", "clang") {
+        out.push("clang, for zstd's C code in wasm32 (apt-get install clang)".to_string());
     }
     let targets = Command::new("rustup").args(["target", "list", "--installed"]).output();
     if !targets.is_ok_and(|o| String::from_utf8_lossy(&o.stdout).contains("wasm32-unknown-unknown")) {
         out.push("the wasm32 target (rustup target add wasm32-unknown-unknown)".to_string());
     }
-    if !runs("node", "--version") || !web_dir().join("node_modules/playwright-core").is_dir() {
+    if !says("node", "--version", "v") || !web_dir().join("node_modules/playwright-core").is_dir() {
         out.push("Node.js with playwright-core (npm install in app/web)".to_string());
     }
     if !Path::new("/usr/bin/chromium").exists() && std::env::var_os("CHROMIUM").is_none() {

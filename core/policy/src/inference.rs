@@ -88,7 +88,10 @@ pub struct Inference {
 /// Sub-goal encodings kept between steps (`Foldsformer::encode_goals`):
 /// within an episode the demonstration does not change, so each step runs
 /// only the observation's pass. Keyed by the preprocessed sub-goal frames
-/// themselves, so a changed demonstration is never served a stale entry.
+/// themselves, so a changed demonstration is never served a stale entry;
+/// an entry of another network is refused (`forward_encoded`). Captured
+/// attention keeps the sub-goals' time self-attention, not their space
+/// attention (so `Inference::attention`'s `space` is the observation's).
 #[derive(Debug, Clone, Default)]
 pub struct GoalCache {
     entries: Vec<(Vec<f32>, GoalEncoding)>,
@@ -108,23 +111,27 @@ impl GoalCache {
     /// computed on a miss. An entry without attention is recomputed when
     /// `capture` asks for it.
     fn get(&mut self, model: &Foldsformer, frames: Vec<f32>, capture: bool) -> Result<&GoalEncoding, PolicyError> {
-        let hit = self.entries.iter().position(|(k, e)| *k == frames && (e.has_attention() || !capture));
-        let k = match hit {
-            Some(k) => k,
-            None => {
-                let n = model.config().img_px;
-                let s = frames.len() / (n * n);
-                let x = Tensor::from_vec(frames.clone(), (1, s, n, n), &Device::Cpu).ctx("sub-goals")?;
-                let encoding = model.encode_goals(&x, capture)?;
-                self.entries.retain(|(k, _)| *k != frames);
-                if self.entries.len() >= Self::CAPACITY {
-                    self.entries.remove(0);
-                }
-                self.entries.push((frames, encoding));
-                self.entries.len() - 1
+        let fits = |e: &GoalEncoding| e.model == model.id() && (e.has_attention() || !capture);
+        let hit = self.entries.iter().position(|(k, e)| *k == frames && fits(e));
+        if let Some(k) = hit {
+            // Most recently used last.
+            let entry = self.entries.remove(k);
+            self.entries.push(entry);
+        } else {
+            let n = model.config().img_px;
+            let s = frames.len() / (n * n);
+            let x = Tensor::from_vec(frames.clone(), (1, s, n, n), &Device::Cpu).ctx("sub-goals")?;
+            let mut encoding = model.encode_goals(&x, capture)?;
+            // The sub-goals' own space attention is most of a captured
+            // encoding (about 100 MB for the paper preset) and no step reads it.
+            encoding.drop_space_attention();
+            self.entries.retain(|(k, e)| *k != frames || e.model != model.id());
+            if self.entries.len() >= Self::CAPACITY {
+                self.entries.remove(0);
             }
-        };
-        Ok(&self.entries[k].1)
+            self.entries.push((frames, encoding));
+        }
+        self.entries.last().map(|(_, e)| e).ok_or_else(|| PolicyError::Input("the sub-goal cache is empty".into()))
     }
 
     /// Forgets every encoding.
@@ -149,8 +156,8 @@ pub fn infer(
 }
 
 /// `infer`, keeping the sub-goals' encoding in `cache` for the next call:
-/// the same output, bit for bit, and only the observation's pass when the
-/// sub-goals are ones the cache has seen.
+/// the same output, bit for bit, as encoding them afresh, and only the
+/// observation's pass when the sub-goals are ones the cache has seen.
 pub fn infer_cached(
     model: &Foldsformer,
     cache: &mut GoalCache,

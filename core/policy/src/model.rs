@@ -34,7 +34,9 @@ struct TimeLayers {
 /// Attention weights of one block, captured on request.
 #[derive(Debug, Clone)]
 pub struct BlockAttention {
-    /// Space attention `[B, F, heads, P, P]`: per frame, each patch over the frame's patches.
+    /// Space attention `[B, F, heads, P, P]`: per frame, each patch over the
+    /// frame's patches (frame 0 only, `[B, 1, heads, P, P]`, when the
+    /// sub-goals' encoding dropped theirs: `GoalEncoding::drop_space_attention`).
     pub space: Tensor,
     /// Time self-attention `[B, P, heads, S, S]` over the S sub-goal tokens at each patch position.
     pub time: Option<Tensor>,
@@ -46,13 +48,16 @@ pub struct BlockAttention {
 /// everything the observation's pass needs of them.
 #[derive(Debug, Clone)]
 pub struct GoalEncoding {
+    /// The network that made it (`Foldsformer::id`).
+    pub(crate) model: u64,
     batch: usize,
     /// Per block with time layers: the cross-attention's keys and values, in heads `[B * P, heads, S, D / heads]`.
     kv: Vec<Option<(Tensor, Tensor)>>,
     /// The last sub-goal's tokens after the final norm `[B, P, D]`.
     last: Tensor,
-    /// Per block, when captured: space attention `[B, S, heads, P, P]`, time self-attention `[B, P, heads, S, S]`.
-    attention: Option<Vec<(Tensor, Option<Tensor>)>>,
+    /// Per block, when captured: space attention `[B, S, heads, P, P]`
+    /// (unless dropped), time self-attention `[B, P, heads, S, S]`.
+    attention: Option<Vec<(Option<Tensor>, Option<Tensor>)>>,
 }
 
 impl GoalEncoding {
@@ -60,7 +65,20 @@ impl GoalEncoding {
     pub fn has_attention(&self) -> bool {
         self.attention.is_some()
     }
+
+    /// Forgets the sub-goals' own space attention (S x heads x P x P a
+    /// block: most of a captured encoding), keeping the time self-attention;
+    /// the observation's pass then captures the observation's space
+    /// attention only (`BlockAttention::space` of one frame).
+    pub fn drop_space_attention(&mut self) {
+        for (space, _) in self.attention.iter_mut().flatten() {
+            *space = None;
+        }
+    }
 }
+
+/// Identities of networks, for `GoalEncoding`s.
+static NEXT_MODEL_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// What a forward pass returns.
 #[derive(Debug, Clone)]
@@ -154,6 +172,8 @@ impl Decoder {
 /// The network.
 #[derive(Debug, Clone)]
 pub struct Foldsformer {
+    /// Tells this network's sub-goal encodings from another's (clones share it).
+    id: u64,
     cfg: FoldsformerConfig,
     patch_weight_t: Tensor,
     patch_bias: Tensor,
@@ -199,6 +219,7 @@ impl Foldsformer {
             });
         }
         Ok(Self {
+            id: NEXT_MODEL_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             cfg: cfg.clone(),
             patch_weight_t,
             patch_bias,
@@ -209,6 +230,11 @@ impl Foldsformer {
             pick: Decoder::new(vb.pp("decoder_pick"), 2 * d, &cfg.decoder_channels)?,
             place: Decoder::new(vb.pp("decoder_place"), 2 * d, &cfg.decoder_channels)?,
         })
+    }
+
+    /// This network's identity: its clones share it, other networks differ.
+    pub fn id(&self) -> u64 {
+        self.id
     }
 
     /// The configuration.
@@ -319,7 +345,7 @@ impl Foldsformer {
             };
             if capture {
                 let space = space_w.reshape((b, s, cfg.heads, n, n)).ctx(&op("capture"))?;
-                attention.push((space, time_w));
+                attention.push((Some(space), time_w));
             }
             // 4. MLP per token; after the last block only the last sub-goal's
             // tokens are used (feature filtering).
@@ -329,13 +355,14 @@ impl Foldsformer {
             t = (&t + block.mlp.forward(&block.norm2.forward(&t)?)?).ctx(&op("mlp residual"))?;
         }
         let last = self.norm.forward(&t)?.reshape((b, n, d)).ctx("filter")?;
-        Ok(GoalEncoding { batch: b, kv, last, attention: capture.then_some(attention) })
+        Ok(GoalEncoding { model: self.id, batch: b, kv, last, attention: capture.then_some(attention) })
     }
 
     /// The observation's pass, `obs` [B, 1, H, W] (preprocessed), against
-    /// sub-goals already encoded: the same output as `forward` of the
-    /// observation and those sub-goals. `capture` needs an encoding made with
-    /// `capture`.
+    /// sub-goals already encoded by this network (with its weights as they
+    /// are now: after a training step, encode again): the same output as
+    /// `forward` of the observation and those sub-goals. `capture` needs an
+    /// encoding made with `capture`.
     pub fn forward_encoded(&self, obs: &Tensor, goals: &GoalEncoding, capture: bool) -> Result<Output, PolicyError> {
         let cfg = &self.cfg;
         let (b, one, h, w) = obs.dims4().ctx("observation")?;
@@ -352,6 +379,14 @@ impl Foldsformer {
                 goals.kv.len(),
                 self.blocks.len()
             )));
+        }
+        if goals.model != self.id {
+            return Err(PolicyError::Input(
+                "sub-goals encoded by another network: encode them with this one (encode_goals)".into(),
+            ));
+        }
+        if let Some(i) = self.blocks.iter().zip(&goals.kv).position(|(bl, kv)| bl.time.is_some() != kv.is_some()) {
+            return Err(PolicyError::Input(format!("the sub-goal encoding does not fit block {i} of this network")));
         }
         let goal_attention = match (&goals.attention, capture) {
             (Some(a), true) => Some(a),
@@ -386,7 +421,10 @@ impl Foldsformer {
             if let Some(ga) = goal_attention {
                 let (goal_space, time) = &ga[i];
                 let own = space_w.reshape((b, 1, cfg.heads, n, n)).ctx(&op("capture"))?;
-                let space = Tensor::cat(&[&own, goal_space], 1).ctx(&op("capture"))?;
+                let space = match goal_space {
+                    Some(g) => Tensor::cat(&[&own, g], 1).ctx(&op("capture"))?,
+                    None => own,
+                };
                 attention.push(BlockAttention { space, time: time.clone(), cross: cross_w });
             }
         }

@@ -122,3 +122,24 @@ fn an_encoding_must_fit_the_observation_pass() {
     assert!(m.forward_encoded(&obs, &enc1, true).unwrap_err().to_string().contains("capture"));
     assert!(m.encode_goals(&goals.narrow(1, 0, 3).unwrap(), false).is_err(), "3 sub-goals for a 5-sub-goal model");
 }
+
+#[test]
+fn an_encoding_is_for_the_network_that_made_it() {
+    let cfg = FoldsformerConfig::cpu();
+    let (a, b) = (model(&cfg), model(&cfg));
+    let n = cfg.img_px;
+    let goals = candle_core::Tensor::zeros((1, cfg.frames - 1, n, n), DType::F32, &Device::Cpu).unwrap();
+    let obs = candle_core::Tensor::zeros((1, 1, n, n), DType::F32, &Device::Cpu).unwrap();
+    let enc = a.encode_goals(&goals, false).unwrap();
+    assert!(a.clone().forward_encoded(&obs, &enc, false).is_ok(), "a clone is the same network");
+    let err = b.forward_encoded(&obs, &enc, false).unwrap_err().to_string();
+    assert!(err.contains("another network"), "{err}");
+    // One cache serves both: each gets its own network's encoding.
+    let (depth, mask) = scene();
+    let five: Vec<&[f32]> = vec![&depth; 5];
+    let mut cache = GoalCache::new();
+    for m in [&a, &b, &a] {
+        let got = infer_cached(m, &mut cache, &depth, &five, &mask, 224, false).unwrap();
+        assert_eq!(got.pick_heatmap, infer(m, &depth, &five, &mask, 224, false).unwrap().pick_heatmap);
+    }
+}
