@@ -204,3 +204,38 @@ fn the_viser_bridge_replays_an_archive() {
     assert!(o.status.success(), "{out}{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.contains("ok: 5 observations"), "{out}");
 }
+
+#[test]
+fn an_authored_demonstration_in_memory_is_the_file_byte_for_byte() {
+    // What the browser's Save demonstration downloads is what the desktop writes.
+    let setup = Setup::default();
+    let cloth = ClothSpec::square(30);
+    let flat = Renderer::new(setup.camera).render(Sim::new(setup.sim.clone(), &cloth).unwrap().cloth());
+    let act = |pick: [f32; 2], place: [f32; 2]| {
+        let a = PickPlace::from_pixels(
+            &setup.camera,
+            &flat.depth_m,
+            nalgebra::Vector2::new(pick[0], pick[1]),
+            nalgebra::Vector2::new(place[0], place[1]),
+        )
+        .unwrap();
+        (pick, place, a)
+    };
+    let authored = foldsformer_record::Authored {
+        task: Task::DoubleTriangle,
+        cloth,
+        actions: vec![act([80.0, 80.0], [143.0, 143.0]), act([143.0, 80.0], [80.0, 143.0])],
+    };
+    let dir = tmp("authored");
+    let (on_disk, file) = foldsformer_record::write_authored(&dir, &authored, &setup).unwrap();
+    let (in_memory, bytes) =
+        foldsformer_record::authored_bytes(&dir.join("memory/demo.mcap"), &authored, &setup).unwrap();
+    assert_eq!(in_memory.frames_m, on_disk.frames_m, "the same frames");
+    assert_eq!(in_memory.frames_m.len(), 3);
+    assert_eq!(bytes, std::fs::read(&file).unwrap(), "the same file");
+    assert!(!dir.join("memory").exists(), "nothing written to disk");
+    // The wrong number of actions is refused, before anything is made.
+    let short = foldsformer_record::Authored { actions: authored.actions[..1].to_vec(), ..authored.clone() };
+    let err = foldsformer_record::authored_bytes(&dir.join("short.mcap"), &short, &setup).unwrap_err().to_string();
+    assert!(err.contains("2 steps but 1 actions"), "{err}");
+}

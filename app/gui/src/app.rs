@@ -264,6 +264,14 @@ impl Workbench {
                     self.demo = Some((task, frames));
                 }
                 Event::PolicyLoaded(name) => self.policy = Some(name),
+                #[cfg(target_arch = "wasm32")]
+                Event::Download { name, bytes } => {
+                    if let Err(e) = crate::download::offer(&name, &bytes) {
+                        self.error = Some(format!("the browser did not take the download of {name}: {e}"));
+                    }
+                }
+                #[cfg(not(target_arch = "wasm32"))]
+                Event::Download { .. } => {}
                 Event::Recording(where_) => self.recording = where_,
                 Event::Policy(step) => {
                     let w = step.observation.width_px;

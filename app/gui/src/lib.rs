@@ -8,6 +8,8 @@ pub mod app;
 pub mod attention;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
+#[cfg(target_arch = "wasm32")]
+mod download;
 pub mod images;
 pub mod oblique;
 pub mod recording;

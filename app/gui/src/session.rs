@@ -126,6 +126,13 @@ pub enum Event {
     PolicyLoaded(String),
     /// Where the recordings go now.
     Recording(String),
+    /// A file for the user to keep (the browser: a saved demonstration's archive).
+    Download {
+        /// Its name.
+        name: String,
+        /// Its bytes.
+        bytes: Vec<u8>,
+    },
 }
 
 /// The handle the UI keeps.
@@ -498,11 +505,28 @@ impl Worker {
                     return Err(format!("{task} folds {:?} cloths, not {}", task.cloth_kind(), self.cloth.shape));
                 }
                 let authored = Authored { task, cloth: self.cloth.clone(), actions: self.actions.clone() };
-                let (demo, file) =
-                    foldsformer_record::write_authored(&path, &authored, &self.setup).map_err(|e| e.to_string())?;
+                #[cfg(not(target_arch = "wasm32"))]
+                let (demo, saved) = {
+                    let (demo, file) =
+                        foldsformer_record::write_authored(&path, &authored, &self.setup).map_err(|e| e.to_string())?;
+                    (demo, format!("saved {}", file.display()))
+                };
+                // The browser has no files: the archive is made in memory,
+                // downloaded, and kept for Load demonstration in this page.
+                #[cfg(target_arch = "wasm32")]
+                let (demo, saved) = {
+                    let file = foldsformer_record::demo::demo_path(&path);
+                    let (demo, bytes) =
+                        foldsformer_record::authored_bytes(&file, &authored, &self.setup).map_err(|e| e.to_string())?;
+                    foldsformer_record::files::provide(&file, bytes.clone());
+                    let name = path.file_name().map_or("demo".into(), |n| n.to_string_lossy().to_string());
+                    let name = format!("{name}.mcap");
+                    send(Event::Download { name: name.clone(), bytes });
+                    (demo, format!("saved {} (downloaded as {name})", file.display()))
+                };
                 send(Event::DemoLoaded { task: demo.task, frames: demo.frames_m.clone() });
                 self.demo = Some(demo);
-                Ok(format!("saved {}", file.display()))
+                Ok(saved)
             }
             Job::LoadDemo(path) => {
                 let demo = foldsformer_record::read_demo(&path).map_err(|e| e.to_string())?;

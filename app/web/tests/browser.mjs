@@ -1,15 +1,18 @@
 // The browser build of the workbench, end to end in headless Chromium:
 // serve app/web/dist (what `trunk build --release` wrote), open the page,
-// load the shipped Double Triangle demonstration and the shipped model, click
-// Step, and check that the pick heatmap is drawn (hot pixels where the
-// Policy panel shows it). Writes the screenshot to SCREENSHOT (default
+// author a two-action Double Triangle by clicking on the view and save it
+// (the archive arrives as a download, and must be an MCAP file), reset,
+// load the shipped Double Triangle demonstration and the shipped model,
+// click Step, and check that the pick heatmap is drawn (hot pixels where
+// the Policy panel shows it). Writes the screenshot to SCREENSHOT (default
 // app/web/dist/step.png).
 //
 //   trunk build --release app/web/index.html && node app/web/tests/browser.mjs
 //
 // The window is drawn on a canvas, so the buttons are clicked at their
 // places in a 1300 x 900 window; the places are the egui_kittest harness's
-// for the same window size (app/gui/tests: `get_by_label(..).rect()`), and
+// for the same window size (app/gui/tests: `get_by_label(..).rect()`),
+// less the 8 px margin that harness draws around the window, and
 // the page's title follows the window's last message, which is how the test
 // knows that a job is done.
 
@@ -24,12 +27,16 @@ const screenshot = process.env.SCREENSHOT ?? join(dist, "step.png");
 const chromiumPath = process.env.CHROMIUM ?? "/usr/bin/chromium";
 // Centres of the buttons in a 1300 x 900 window (logical px).
 const BUTTONS = {
-  "demos/double-triangle": [90, 297],
-  "Load checkpoint": [71, 486],
-  Step: [37, 527],
+  Reset: [32, 105],
+  "Save demonstration": [129, 202],
+  "demos/double-triangle": [82, 289],
+  "Load checkpoint": [63, 478],
+  Step: [29, 519],
 };
+// The view: 224 x 224 camera pixels drawn at twice the size from (288, 26).
+const view = (u, v) => [288 + (u + 0.5) * 2, 26 + (v + 0.5) * 2];
 // The pick heatmap's image in the Policy panel after a step (x, y, w, h).
-const PICK_HEATMAP = { x: 752, y: 34, width: 224, height: 224 };
+const PICK_HEATMAP = { x: 744, y: 26, width: 224, height: 224 };
 
 const types = {
   ".html": "text/html",
@@ -96,7 +103,7 @@ try {
     console.log(`  ${t}`);
   };
   const click = async (label, want, timeout = 120000) => {
-    const [x, y] = BUTTONS[label];
+    const [x, y] = typeof label === "string" ? BUTTONS[label] : label;
     const started = Date.now();
     await page.mouse.click(x, y);
     await title(want, timeout);
@@ -107,6 +114,25 @@ try {
   await page.goto(url);
   await title("click a pick point", 120000);
   console.log(`  page load to the first message: ${Date.now() - loading} ms`);
+  // Author: two pick-and-places by clicking, a corner onto the opposite
+  // one and back across, then save; the browser gets the archive.
+  await click(view(60, 60), "pick at (60, 60); now click the place point");
+  await click(view(163, 163), "action 1 done");
+  await click(view(163, 60), "pick at (163, 60); now click the place point");
+  await click(view(60, 163), "action 2 done");
+  const [download] = await Promise.all([
+    page.waitForEvent("download", { timeout: 120000 }),
+    click("Save demonstration", "downloaded as my-demonstration.mcap"),
+  ]);
+  const saved = join(dist, "my-demonstration.mcap");
+  await download.saveAs(saved);
+  const bytes = await readFile(saved);
+  const magic = Buffer.from([0x89, 0x4d, 0x43, 0x41, 0x50, 0x30, 0x0d, 0x0a]);
+  if (download.suggestedFilename() !== "my-demonstration.mcap" || !bytes.subarray(0, 8).equals(magic)) {
+    throw new Error(`the download ${download.suggestedFilename()} (${bytes.length} bytes) is not an MCAP file`);
+  }
+  console.log(`  saved demonstration downloaded: ${bytes.length} bytes of MCAP`);
+  await click("Reset", "laid flat");
   await click("demos/double-triangle", "loaded the double-triangle demonstration");
   await click("Load checkpoint", "loaded demos/model");
   await click("Step", "policy step 1", 300000);

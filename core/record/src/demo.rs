@@ -12,7 +12,7 @@ use foldsformer_lab::{
 };
 use foldsformer_sim::{ClothSpec, PickPlace, Renderer, Sim, Task, pick_and_place};
 
-use crate::archive::{ArchiveObserver, RunInfo, read_archive};
+use crate::archive::{ArchiveObserver, ArchivedEpisode, RunInfo, read_archive, read_archive_bytes};
 use crate::error::RecordError;
 
 /// The archive's file name in a demonstration folder.
@@ -86,6 +86,49 @@ pub fn write_authored(
     setup: &Setup,
 ) -> Result<(Demonstration, PathBuf), RecordError> {
     let file = demo_path(path);
+    let mut archive = ArchiveObserver::new(&file, authored_run(&file, authored)?, setup.camera);
+    record_authored(&file, authored, setup, &mut archive)?;
+    archive.finish()?;
+    Ok((read_demo(&file)?, file))
+}
+
+/// `write_authored` in memory (the browser, which has no files): the
+/// demonstration read back from the archive, and the bytes of its
+/// `demo.mcap`; `name` names it in errors.
+pub fn authored_bytes(
+    name: &Path,
+    authored: &Authored,
+    setup: &Setup,
+) -> Result<(Demonstration, Vec<u8>), RecordError> {
+    let mut archive = ArchiveObserver::in_memory(name, authored_run(name, authored)?, setup.camera);
+    record_authored(name, authored, setup, &mut archive)?;
+    let bytes = archive.finish_bytes()?;
+    let demo = demo_from_archive(read_archive_bytes(&bytes, name)?, name)?;
+    Ok((demo, bytes))
+}
+
+/// The run metadata of an authored demonstration.
+fn authored_run(file: &Path, authored: &Authored) -> Result<RunInfo, RecordError> {
+    let task = authored.task;
+    Ok(RunInfo {
+        command: "demo".into(),
+        task: Some(task.name().into()),
+        cloth: serde_json::to_string(&authored.cloth).map_err(|e| RecordError::invalid(file, e.to_string()))?,
+        seed: 0,
+        policy: "authored".into(),
+        checkpoint: None,
+        program_version: env!("CARGO_PKG_VERSION").into(),
+        extra: [("subgoal_frames".to_string(), format!("{:?}", task.subgoal_frames()))].into(),
+    })
+}
+
+/// Runs the authored actions again from the flat cloth into `archive`.
+fn record_authored(
+    file: &Path,
+    authored: &Authored,
+    setup: &Setup,
+    archive: &mut ArchiveObserver,
+) -> Result<(), RecordError> {
     let task = authored.task;
     if authored.actions.len() != task.steps() {
         return Err(RecordError::invalid(
@@ -97,21 +140,10 @@ pub fn write_authored(
             ),
         ));
     }
-    let bad = |e: String| RecordError::invalid(&file, e);
-    let run = RunInfo {
-        command: "demo".into(),
-        task: Some(task.name().into()),
-        cloth: serde_json::to_string(&authored.cloth).map_err(|e| bad(e.to_string()))?,
-        seed: 0,
-        policy: "authored".into(),
-        checkpoint: None,
-        program_version: env!("CARGO_PKG_VERSION").into(),
-        extra: [("subgoal_frames".to_string(), format!("{:?}", task.subgoal_frames()))].into(),
-    };
+    let bad = |e: String| RecordError::invalid(file, e);
     let mut sim = Sim::new(setup.sim.clone(), &authored.cloth).map_err(|e| bad(e.to_string()))?;
     let mut renderer = Renderer::new(setup.camera);
     let mut frame = renderer.render(sim.cloth());
-    let mut archive = ArchiveObserver::new(&file, run, setup.camera);
     archive.start(&sim, &frame).map_err(bad)?;
     for (step, (pick_px, place_px, action)) in authored.actions.iter().enumerate() {
         let report = pick_and_place(&mut sim, action, &setup.pick).map_err(|e| bad(e.to_string()))?;
@@ -130,8 +162,7 @@ pub fn write_authored(
         };
         archive.step(step, &record, &sim, &frame).map_err(bad)?;
     }
-    archive.finish()?;
-    Ok((read_demo(&file)?, file))
+    Ok(())
 }
 
 /// Reads a demonstration: a folder holding `demo.mcap`, or the file.
@@ -147,7 +178,11 @@ pub fn read_demo(path: &Path) -> Result<Demonstration, RecordError> {
         };
         return Err(RecordError::invalid(&file, why));
     }
-    let a = read_archive(&file)?;
+    demo_from_archive(read_archive(&file)?, &file)
+}
+
+/// The demonstration an archive holds; `file` names it in errors.
+fn demo_from_archive(a: ArchivedEpisode, file: &Path) -> Result<Demonstration, RecordError> {
     if let Some(why) = &a.truncated {
         return Err(RecordError::invalid(&file, format!("an incomplete demonstration ({why}): make it again")));
     }

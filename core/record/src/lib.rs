@@ -12,5 +12,5 @@ pub mod images;
 pub mod plot;
 pub mod training_data;
 
-pub use demo::{Authored, make_demo, make_demo_observed, read_demo, write_authored};
+pub use demo::{Authored, authored_bytes, make_demo, make_demo_observed, read_demo, write_authored};
 pub use error::RecordError;

@@ -20,12 +20,34 @@ pub struct ArchiveObserver {
     camera: Camera,
     last_t: f64,
     interrupt: Option<Arc<AtomicBool>>,
+    /// Archive in memory (`finish_bytes`), not to `path`.
+    memory: bool,
 }
 
 impl ArchiveObserver {
     /// Will write `path` (as `path.part` until `finish`).
     pub fn new(path: &Path, run: RunInfo, camera: Camera) -> Self {
-        Self { archive: None, path: path.to_path_buf(), finished: None, run, camera, last_t: 0.0, interrupt: None }
+        Self {
+            archive: None,
+            path: path.to_path_buf(),
+            finished: None,
+            run,
+            camera,
+            last_t: 0.0,
+            interrupt: None,
+            memory: false,
+        }
+    }
+
+    /// Will archive in memory (the browser); `name` names it in errors.
+    pub fn in_memory(name: &Path, run: RunInfo, camera: Camera) -> Self {
+        Self { memory: true, ..Self::new(name, run, camera) }
+    }
+
+    /// Closes an archive made `in_memory`: the file's bytes.
+    pub fn finish_bytes(&mut self) -> Result<Vec<u8>, RecordError> {
+        let a = self.archive.take().ok_or_else(|| RecordError::invalid(&self.path, "the archive was not started"))?;
+        a.finish_bytes()
     }
 
     /// Stops the episode before its next step once `flag` is set (Ctrl-C).
@@ -46,7 +68,12 @@ impl ArchiveObserver {
 
 impl EpisodeObserver for ArchiveObserver {
     fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), String> {
-        let mut a = EpisodeArchive::create(&self.path, &self.run, &self.camera).map_err(|e| e.to_string())?;
+        let a = if self.memory {
+            EpisodeArchive::in_memory(&self.path, &self.run, &self.camera)
+        } else {
+            EpisodeArchive::create(&self.path, &self.run, &self.camera)
+        };
+        let mut a = a.map_err(|e| e.to_string())?;
         self.last_t = sim.time_s();
         a.observation(0, self.last_t, frame, &sim.cloth().positions).map_err(|e| e.to_string())?;
         self.archive = Some(a);

@@ -135,6 +135,11 @@ fn f32s(data: &[u8]) -> Vec<f32> {
 /// an episode archive is an error naming it.
 pub fn read_archive(path: &Path) -> Result<ArchivedEpisode, RecordError> {
     let bytes = crate::files::read(path).map_err(RecordError::io(path))?;
+    read_archive_bytes(&bytes, path)
+}
+
+/// `read_archive` of a file's bytes; `path` names it in errors.
+pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, RecordError> {
     let mut chans: BTreeMap<u16, String> = BTreeMap::new();
     let mut run: Option<RunInfo> = None;
     let mut width_px = 0u32;

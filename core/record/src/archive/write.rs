@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 use std::fs::{self, File};
-use std::io::BufWriter;
+use std::io::{BufWriter, Cursor, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use foldsformer_sim::{Camera, Frame, PickPlace};
@@ -92,7 +92,7 @@ const METRICS_SCHEMA: &str = r#"{"title":"foldsformer.StepMetrics","type":"objec
 
 /// An archive being written (to `NAME.part`, renamed on `finish`).
 pub struct EpisodeArchive {
-    writer: mcap::Writer<BufWriter<File>>,
+    writer: mcap::Writer<Sink>,
     path: PathBuf,
     part: PathBuf,
     channels: BTreeMap<&'static str, u16>,
@@ -116,6 +116,38 @@ fn stamp(t_ns: u64) -> Option<Timestamp> {
     Some(Timestamp::new((t_ns / 1_000_000_000) as u32, (t_ns % 1_000_000_000) as u32))
 }
 
+/// Where an archive is written: a file (named `.part` until finished), or
+/// memory (the browser, which has no files).
+enum Sink {
+    File(BufWriter<File>),
+    Memory(Cursor<Vec<u8>>),
+}
+
+impl Write for Sink {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self {
+            Sink::File(f) => f.write(buf),
+            Sink::Memory(m) => m.write(buf),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self {
+            Sink::File(f) => f.flush(),
+            Sink::Memory(m) => m.flush(),
+        }
+    }
+}
+
+impl Seek for Sink {
+    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
+        match self {
+            Sink::File(f) => f.seek(pos),
+            Sink::Memory(m) => m.seek(pos),
+        }
+    }
+}
+
 impl EpisodeArchive {
     /// Starts the archive `path` with the run's metadata and the camera.
     pub fn create(path: &Path, run: &RunInfo, camera: &Camera) -> Result<Self, RecordError> {
@@ -124,19 +156,29 @@ impl EpisodeArchive {
         }
         let part = path.with_extension("mcap.part");
         let file = File::create(&part).map_err(RecordError::io(&part))?;
+        Self::start(Sink::File(BufWriter::new(file)), path, part, run, camera)
+    }
+
+    /// The same archive built in memory (`finish_bytes` gives the file's
+    /// bytes); `name` names it in errors.
+    pub fn in_memory(name: &Path, run: &RunInfo, camera: &Camera) -> Result<Self, RecordError> {
+        Self::start(Sink::Memory(Cursor::new(Vec::new())), name, name.to_path_buf(), run, camera)
+    }
+
+    fn start(sink: Sink, path: &Path, part: PathBuf, run: &RunInfo, camera: &Camera) -> Result<Self, RecordError> {
         let mcap_err = |e: mcap::McapError| RecordError::invalid(&part, format!("cannot write MCAP: {e}"));
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .profile("")
             .library(format!("foldsformer {}", env!("CARGO_PKG_VERSION")))
             .chunk_size(None)
-            .create(BufWriter::new(file))
+            .create(sink)
             .map_err(mcap_err)?;
         writer
             .write_metadata(&mcap::records::Metadata { name: RUN_METADATA.into(), metadata: run.to_map() })
             .map_err(mcap_err)?;
         let mut channels = BTreeMap::new();
-        let mut add_proto = |writer: &mut mcap::Writer<BufWriter<File>>,
+        let mut add_proto = |writer: &mut mcap::Writer<Sink>,
                              topic: &'static str,
                              schema: Option<foxglove::Schema>|
          -> Result<(), RecordError> {
@@ -316,13 +358,28 @@ impl EpisodeArchive {
     /// Writes the summary and footer and gives the file its name.
     pub fn finish(mut self) -> Result<PathBuf, RecordError> {
         self.writer.finish().map_err(|e| RecordError::invalid(&self.part, format!("cannot finish MCAP: {e}")))?;
-        let inner = self.writer.into_inner();
-        inner
-            .into_inner()
-            .map_err(|e| RecordError::Io { path: self.part.clone(), reason: e.into_error() })?
-            .sync_all()
-            .map_err(RecordError::io(&self.part))?;
-        fs::rename(&self.part, &self.path).map_err(RecordError::io(&self.path))?;
+        match self.writer.into_inner() {
+            Sink::File(f) => {
+                f.into_inner()
+                    .map_err(|e| RecordError::Io { path: self.part.clone(), reason: e.into_error() })?
+                    .sync_all()
+                    .map_err(RecordError::io(&self.part))?;
+                fs::rename(&self.part, &self.path).map_err(RecordError::io(&self.path))?;
+            }
+            Sink::Memory(_) => {
+                return Err(RecordError::invalid(&self.path, "an archive in memory: use finish_bytes".to_string()));
+            }
+        }
         Ok(self.path)
+    }
+
+    /// Writes the summary and footer of an archive made `in_memory`: the
+    /// file's bytes.
+    pub fn finish_bytes(mut self) -> Result<Vec<u8>, RecordError> {
+        self.writer.finish().map_err(|e| RecordError::invalid(&self.part, format!("cannot finish MCAP: {e}")))?;
+        match self.writer.into_inner() {
+            Sink::Memory(m) => Ok(m.into_inner()),
+            Sink::File(_) => Err(RecordError::invalid(&self.path, "an archive on disk: use finish".to_string())),
+        }
     }
 }
