@@ -392,8 +392,9 @@ impl Workbench {
         self.recording_controls(ui, busy);
         #[cfg(target_arch = "wasm32")]
         ui.label(
-            "In the browser nothing is archived or streamed (there are no files to write): \
-             the desktop app, `foldsformer gui`, archives every episode and streams to Rerun.",
+            "In the browser episodes are not archived or streamed (there are no files to write; \
+             a saved demonstration is downloaded): the desktop app, `foldsformer gui`, archives \
+             every episode and streams to Rerun.",
         );
         ui.label(&self.recording);
         ui.separator();

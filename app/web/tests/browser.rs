@@ -1,7 +1,8 @@
 //! The browser build, end to end: `trunk build --release` of app/web, then
 //! `node tests/browser.mjs` (playwright-core driving Debian's headless
-//! Chromium): the page loads, the shipped demonstration and model are
-//! loaded, Step is clicked, and the screenshot shows the pick heatmap.
+//! Chromium): the page loads, a demonstration authored by clicks is saved
+//! (downloaded as MCAP), the shipped demonstration and model are loaded,
+//! Step is clicked, and the screenshot shows the pick heatmap.
 //!
 //! Needs the wasm32 target, trunk 0.21.14, wasm-bindgen-cli (the lockfile's
 //! version), clang (zstd's C code for wasm32), Node.js with
