@@ -22,6 +22,8 @@ pub struct ArchiveObserver {
     interrupt: Option<Arc<AtomicBool>>,
     /// Archive in memory (`finish_bytes`), not to `path`.
     memory: bool,
+    /// A finished archive in memory, until `finish_bytes` takes it.
+    bytes: Option<Vec<u8>>,
 }
 
 impl ArchiveObserver {
@@ -36,6 +38,7 @@ impl ArchiveObserver {
             last_t: 0.0,
             interrupt: None,
             memory: false,
+            bytes: None,
         }
     }
 
@@ -44,10 +47,13 @@ impl ArchiveObserver {
         Self { memory: true, ..Self::new(name, run, camera) }
     }
 
-    /// Closes an archive made `in_memory`: the file's bytes.
+    /// Closes an archive made `in_memory` (if `finish` or the episode's
+    /// end has not) and takes the file's bytes.
     pub fn finish_bytes(&mut self) -> Result<Vec<u8>, RecordError> {
-        let a = self.archive.take().ok_or_else(|| RecordError::invalid(&self.path, "the archive was not started"))?;
-        a.finish_bytes()
+        self.finish()?;
+        self.bytes.take().ok_or_else(|| {
+            RecordError::invalid(&self.path, "no archive in memory: it was not started, or its bytes were taken")
+        })
     }
 
     /// Stops the episode before its next step once `flag` is set (Ctrl-C).
@@ -57,10 +63,15 @@ impl ArchiveObserver {
     }
 
     /// Closes the archive with the steps completed so far (`end` does this
-    /// when the episode ends): the file then reads as a whole archive.
+    /// when the episode ends): the file then reads as a whole archive (in
+    /// memory: `finish_bytes` then gives it; this returns `None`).
     pub fn finish(&mut self) -> Result<Option<PathBuf>, RecordError> {
         if let Some(a) = self.archive.take() {
-            self.finished = Some(a.finish()?);
+            if self.memory {
+                self.bytes = Some(a.finish_bytes()?);
+            } else {
+                self.finished = Some(a.finish()?);
+            }
         }
         Ok(self.finished.clone())
     }
