@@ -59,6 +59,8 @@ pub struct Workbench {
     rotate_deg: f32,
     view: Option<View>,
     view_tex: Option<TextureHandle>,
+    /// The view shows the depth image, not the shaded cloth.
+    show_depth: bool,
     pending_pick: Option<[f32; 2]>,
     // Demonstration.
     task: Task,
@@ -119,6 +121,7 @@ impl Workbench {
             rotate_deg: 0.0,
             view: None,
             view_tex: None,
+            show_depth: false,
             pending_pick: None,
             task: Task::DoubleTriangle,
             demo_name: "my-demonstration".into(),
@@ -205,6 +208,28 @@ impl Workbench {
             .collect()
     }
 
+    /// The view's texture: the shaded colour on the cloth and the depth's
+    /// grey on the table, or the depth alone (`show_depth`).
+    fn draw_view(&mut self, ctx: &egui::Context, v: &View) {
+        let grey = images::depth_rgba(&v.depth_m, self.camera.height_m, 0.05);
+        let rgba = if self.show_depth {
+            grey
+        } else {
+            let mut rgba = Vec::with_capacity(v.rgb.len() / 3 * 4);
+            for (px, g) in v.rgb.chunks_exact(3).zip(grey.chunks_exact(4)) {
+                let on_cloth = g[0] > 40;
+                rgba.extend_from_slice(&if on_cloth { [px[0], px[1], px[2], 255] } else { [g[0], g[1], g[2], 255] });
+            }
+            rgba
+        };
+        match &mut self.view_tex {
+            Some(t) => {
+                t.set(ColorImage::from_rgba_unmultiplied([v.width_px as usize; 2], &rgba), TextureOptions::NEAREST)
+            }
+            None => self.view_tex = Some(texture(ctx, "view", v.width_px, &rgba)),
+        }
+    }
+
     /// Takes the worker's news.
     fn absorb(&mut self, ctx: &egui::Context) {
         let events = self.session.poll();
@@ -214,24 +239,7 @@ impl Workbench {
             match e {
                 Event::View(_) if Some(i) != last_view => {}
                 Event::View(v) => {
-                    let grey = images::depth_rgba(&v.depth_m, self.camera.height_m, 0.05);
-                    let mut rgba = Vec::with_capacity(v.rgb.len() / 3 * 4);
-                    for (px, g) in v.rgb.chunks_exact(3).zip(grey.chunks_exact(4)) {
-                        // Shaded colour on the cloth, the depth's grey on the table.
-                        let on_cloth = g[0] > 40;
-                        rgba.extend_from_slice(&if on_cloth {
-                            [px[0], px[1], px[2], 255]
-                        } else {
-                            [g[0], g[1], g[2], 255]
-                        });
-                    }
-                    match &mut self.view_tex {
-                        Some(t) => t.set(
-                            ColorImage::from_rgba_unmultiplied([v.width_px as usize; 2], &rgba),
-                            TextureOptions::NEAREST,
-                        ),
-                        None => self.view_tex = Some(texture(ctx, "view", v.width_px, &rgba)),
-                    }
+                    self.draw_view(ctx, &v);
                     // After a reset or an undo: forget the policy's steps past this state.
                     if v.picker.is_none() {
                         let keep = self.steps.iter().take_while(|s| s.step < v.steps).count();
@@ -444,7 +452,18 @@ impl Workbench {
         let size = vec2(448.0, 448.0);
         ui.horizontal(|ui| {
             ui.vertical(|ui| {
-                ui.label("View: click a pick point, then a place point");
+                ui.horizontal(|ui| {
+                    ui.label("View: click a pick point, then a place point");
+                    let before = self.show_depth;
+                    ui.radio_value(&mut self.show_depth, false, "shaded");
+                    ui.radio_value(&mut self.show_depth, true, "depth");
+                    if self.show_depth != before
+                        && let Some(v) = self.view.take()
+                    {
+                        self.draw_view(ui.ctx(), &v);
+                        self.view = Some(v);
+                    }
+                });
                 if let Some(tex) = &self.view_tex {
                     let r = ui.add(egui::Image::new((tex.id(), size)).sense(Sense::click()).alt_text("view"));
                     let to_px = |p: Pos2| {

@@ -1,5 +1,6 @@
 //! Image snapshots of the window (egui_kittest, rendered offscreen by wgpu
-//! on a CPU adapter): the Scene panel with a T-shirt laid out, the
+//! on a CPU adapter): the Scene panel with a T-shirt laid out (its view as
+//! the depth image), the
 //! Demonstration panel after two authored actions, the Policy panel after a step of the shipped model,
 //! and its Attention panel with a patch chosen. The PNGs under tests/snapshots/ are the user guide's pictures
 //! (docs/WORKBENCH.md); a change beyond the tolerance fails, and
@@ -61,7 +62,12 @@ fn snapshots_of_the_panels() {
     h.run();
     h.get_by_label("Reset").click();
     settle(&mut h);
+    // The view as the depth image.
+    h.get_by_label("depth").click();
+    h.run();
     snapshot(&mut h, "scene");
+    h.get_by_label("shaded").click();
+    h.run();
     h.get_by_label("cloth").click();
     h.run();
     h.get_by_label("Square").click();

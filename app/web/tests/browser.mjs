@@ -33,8 +33,8 @@ const BUTTONS = {
   "Load checkpoint": [63, 478],
   Step: [29, 519],
 };
-// The view: 224 x 224 camera pixels drawn at twice the size from (288, 26).
-const view = (u, v) => [288 + (u + 0.5) * 2, 26 + (v + 0.5) * 2];
+// The view: 224 x 224 camera pixels drawn at twice the size from (288, 31).
+const view = (u, v) => [288 + (u + 0.5) * 2, 31 + (v + 0.5) * 2];
 // The pick heatmap's image in the Policy panel after a step (x, y, w, h).
 const PICK_HEATMAP = { x: 744, y: 26, width: 224, height: 224 };
 
