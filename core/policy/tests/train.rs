@@ -249,6 +249,29 @@ fn a_resumed_run_reproduces_the_uninterrupted_run() {
 }
 
 #[test]
+fn resuming_with_no_more_epochs_than_done_completes_the_run() {
+    // An interrupted run can have gone past the epochs it is resumed with:
+    // it is then complete as it stands, and its checkpoint says so.
+    let set = TrainingSet { img_px: N, trajectories: (0..6).map(random_trajectory).collect() };
+    let mut cfg = tiny_config(Variant::Full);
+    cfg.epochs = 3;
+    cfg.data.val_fraction = 0.2;
+    let mut first = Trainer::new(&cfg, &set, &[], None).unwrap();
+    let mut h1 = Memory { stop_at: Some(30), ..Memory::default() };
+    assert_eq!(first.run(&mut h1).unwrap(), Outcome::Stopped);
+    let (state, weights, moments) = h1.saved.take().unwrap();
+    assert_eq!((state.step, state.epoch, state.complete), (30, 1, false));
+    let (w, m): (HashMap<_, _>, HashMap<_, _>) =
+        (from_safetensors(&weights, "w").unwrap(), from_safetensors(&moments, "m").unwrap());
+    cfg.epochs = 1;
+    let mut second = Trainer::resume(&cfg, &set, &[], state, &w, &m).unwrap();
+    let mut h2 = Memory::default();
+    assert_eq!(second.run(&mut h2).unwrap(), Outcome::Complete);
+    let (saved, _, _) = h2.saved.take().expect("the completed state is saved");
+    assert!(saved.complete && saved.step == 30, "complete at step {}", saved.step);
+}
+
+#[test]
 fn resume_refuses_other_data_or_settings() {
     let set = TrainingSet { img_px: N, trajectories: (0..4).map(random_trajectory).collect() };
     let cfg = tiny_config(Variant::Full);
@@ -340,7 +363,7 @@ fn the_whole_networks_gradient_matches_finite_differences() {
             let base: Vec<f64> = var.as_tensor().flatten_all().unwrap().to_vec1().unwrap();
             for k in [0, base.len() / 2, base.len() - 1] {
                 let h = 1e-5;
-                let mut at = |delta: f64| {
+                let at = |delta: f64| {
                     let mut v = base.clone();
                     v[k] += delta;
                     var.set(&Tensor::from_vec(v, var.as_tensor().dims(), &Device::Cpu).unwrap()).unwrap();

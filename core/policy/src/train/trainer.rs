@@ -325,6 +325,12 @@ impl<'a> Trainer<'a> {
         let n = self.net.img_px;
         let max_shift = scaled(f64::from(cfg.data.shift_px_at_224), n).round() as u32;
         let batches = self.batches_per_epoch();
+        if self.state.epoch >= cfg.epochs && !self.state.complete {
+            // Resumed with no more epochs than the run has done (an interrupted
+            // run may have gone past them): it is complete as it stands.
+            self.state.complete = true;
+            hooks.save(self)?;
+        }
         while self.state.epoch < cfg.epochs {
             let epoch = self.state.epoch;
             if self.state.batch_in_epoch == 0 || self.state.order.len() != self.train.len() {
