@@ -648,7 +648,9 @@ pub fn open_window<A: eframe::App + 'static>(
             Ok(Box::new(wrap(wb)))
         }),
     )
-    .map_err(|e| format!("cannot open the window: {e} (no display? try xvfb-run)"))
+    .map_err(|e| {
+        format!("cannot open the window: {e} (no display? try xvfb-run; no OpenGL? try FOLDSFORMER_RENDERER=wgpu)")
+    })
 }
 
 /// Opens the workbench (blocks until it is closed).
