@@ -1,7 +1,7 @@
 #!/bin/bash
-# The longer run of the full model: 4 epochs of pre-training and 20 of
-# fine-tuning on the same data as pipeline.sh (about 2.5 h on the 2-core
-# machine), then the paper's evaluation. Resumable: rerun it. From the
+# The longer run of the full model: 2 epochs of pre-training (the shipped
+# model had 1) and 10 of fine-tuning on the same data as pipeline.sh (about
+# 1.5 h on the 2-core machine), then the paper's evaluation. Resumable: rerun it. From the
 # repository root:
 #   mkdir -p runs && demos/training/pipeline3.sh > runs/pipeline3.log 2>&1
 set -e
