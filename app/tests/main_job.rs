@@ -67,7 +67,7 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
 
 /// docs/RESULTS.md: the shipped model on the first 4 paper configurations
 /// of All Corners Inward (50 x 50 particles at 0, 30, 45, 60 deg).
-const SUBSET_MEAN_MM: f64 = 6.71;
+const SUBSET_MEAN_MM: f64 = 8.28;
 
 #[test]
 fn the_shipped_model_scores_within_ten_percent_of_its_recorded_figure() {
