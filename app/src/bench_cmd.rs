@@ -104,30 +104,9 @@ pub fn run(command: BenchCommand) -> Result<()> {
         }
         Ok(())
     };
-    let x1 = Tensor::rand(0f32, 1f32, (1, cfg.frames, n, n), &dev)?;
-    for (name, capture) in [("forward", false), ("forward_attention", true)] {
-        model.forward(&x1, capture)?; // warm-up
-        let times: Vec<f64> = (0..runs)
-            .map(|_| {
-                let t = Instant::now();
-                model.forward(&x1, capture).map(|_| t.elapsed().as_secs_f64() * 1000.0)
-            })
-            .collect::<Result<_, _>>()?;
-        print(Line {
-            bench: name,
-            preset: &preset,
-            batch: 1,
-            median_ms: crate::sim_cmd::stats(times).0,
-            params,
-            samples_per_s: None,
-        })?;
-    }
-    // A closed-loop step: the demonstration was encoded once (it does not
-    // change within an episode), so a step is the observation's pass alone.
-    let goals = model.encode_goals(&x1.narrow(1, 1, cfg.frames - 1)?, false)?;
-    let obs = x1.narrow(1, 0, 1)?;
+    // The median of `runs` calls after a warm-up (ms).
     let timed = |f: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
-        f()?; // warm-up
+        f()?;
         let times: Vec<f64> = (0..runs)
             .map(|_| {
                 let t = Instant::now();
@@ -136,6 +115,15 @@ pub fn run(command: BenchCommand) -> Result<()> {
             .collect::<Result<_>>()?;
         Ok(crate::sim_cmd::stats(times).0)
     };
+    let x1 = Tensor::rand(0f32, 1f32, (1, cfg.frames, n, n), &dev)?;
+    for (bench, capture) in [("forward", false), ("forward_attention", true)] {
+        let median_ms = timed(&mut || model.forward(&x1, capture).map(|_| ()).map_err(Into::into))?;
+        print(Line { bench, preset: &preset, batch: 1, median_ms, params, samples_per_s: None })?;
+    }
+    // A closed-loop step: the demonstration was encoded once (it does not
+    // change within an episode), so a step is the observation's pass alone.
+    let goals = model.encode_goals(&x1.narrow(1, 1, cfg.frames - 1)?, false)?;
+    let obs = x1.narrow(1, 0, 1)?;
     let encode_ms =
         timed(&mut || model.encode_goals(&x1.narrow(1, 1, cfg.frames - 1)?, false).map(|_| ()).map_err(Into::into))?;
     let step_ms = timed(&mut || model.forward_encoded(&obs, &goals, false).map(|_| ()).map_err(Into::into))?;
@@ -153,16 +141,12 @@ pub fn run(command: BenchCommand) -> Result<()> {
         .map(|(k, v)| (k.clone(), v.clone()))
         .collect();
     let mut opt = Adam::new(OptimizerConfig::default(), vars)?;
-    let mut step = || -> Result<f64> {
-        let t = Instant::now();
+    let ms = timed(&mut || {
         let out = model.forward(&xb, false)?;
         let loss = (bce_with_logits(&out.pick_logits, &target)? + bce_with_logits(&out.place_logits, &target)?)?;
         opt.update(&loss.backward()?)?;
-        Ok(t.elapsed().as_secs_f64() * 1000.0)
-    };
-    step()?; // warm-up
-    let times: Vec<f64> = (0..runs).map(|_| step()).collect::<Result<_>>()?;
-    let ms = crate::sim_cmd::stats(times).0;
+        Ok(())
+    })?;
     print(Line {
         bench: "train_step",
         preset: &preset,

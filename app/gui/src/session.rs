@@ -254,7 +254,7 @@ impl Drop for Session {
 pub struct Session {
     worker: std::cell::RefCell<Worker>,
     queue: std::cell::RefCell<std::collections::VecDeque<Job>>,
-    events: std::rc::Rc<std::cell::RefCell<Vec<Event>>>,
+    events: std::cell::RefCell<Vec<Event>>,
     cancel: AtomicBool,
     repaint: Box<dyn Fn()>,
 }
@@ -267,19 +267,19 @@ impl Session {
         recording: RecordingSettings,
         repaint: impl Fn() + Send + 'static,
     ) -> Result<Self, String> {
-        let mut worker = Worker::new(&cloth, recording)?;
-        let events = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
-        let sink = events.clone();
-        let send = move |e: Event| sink.borrow_mut().push(e);
-        worker.show(&send);
-        worker.begin_recording(&send);
-        Ok(Self {
-            worker: std::cell::RefCell::new(worker),
+        let session = Self {
+            worker: std::cell::RefCell::new(Worker::new(&cloth, recording)?),
             queue: Default::default(),
-            events,
+            events: Default::default(),
             cancel: AtomicBool::new(false),
             repaint: Box::new(repaint),
-        })
+        };
+        let send = |e: Event| session.events.borrow_mut().push(e);
+        let mut w = session.worker.borrow_mut();
+        w.show(&send);
+        w.begin_recording(&send);
+        drop(w);
+        Ok(session)
     }
 
     /// Queues a job.
@@ -304,8 +304,7 @@ impl Session {
     pub fn poll(&self) -> Vec<Event> {
         let job = self.queue.borrow_mut().pop_front();
         if let Some(job) = job {
-            let sink = self.events.clone();
-            let send = move |e: Event| sink.borrow_mut().push(e);
+            let send = |e: Event| self.events.borrow_mut().push(e);
             let mut w = self.worker.borrow_mut();
             let result = match job {
                 Job::PolicyRun => w.policy_run_step(&send, &self.cancel).map(|next| match next {

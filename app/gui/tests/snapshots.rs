@@ -14,7 +14,7 @@ use foldsformer_gui::Workbench;
 use foldsformer_gui::app::Paths;
 
 mod common;
-use common::{click_view, settle};
+use common::{choose, click_view, settle};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -56,10 +56,7 @@ fn snapshots_of_the_panels() {
     let mut h = harness();
     settle(&mut h);
     // Scene: the cloth chooser set to the T-shirt, laid flat.
-    h.get_by_label("cloth").click();
-    h.run();
-    h.get_by_label("Tshirt").click();
-    h.run();
+    choose(&mut h, "cloth", "Tshirt");
     h.get_by_label("Reset").click();
     settle(&mut h);
     // The view as the depth image.
@@ -68,10 +65,7 @@ fn snapshots_of_the_panels() {
     snapshot(&mut h, "scene");
     h.get_by_label("shaded").click();
     h.run();
-    h.get_by_label("cloth").click();
-    h.run();
-    h.get_by_label("Square").click();
-    h.run();
+    choose(&mut h, "cloth", "Square");
     h.get_by_label("Reset").click();
     settle(&mut h);
     click_view(&mut h, 60.0, 60.0);

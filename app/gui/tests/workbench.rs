@@ -11,7 +11,7 @@ use foldsformer_gui::Workbench;
 use foldsformer_gui::app::Paths;
 
 mod common;
-use common::{click_at, click_view, settle};
+use common::{choose, click_at, click_view, settle};
 use foldsformer_sim::Task;
 
 fn root() -> PathBuf {
@@ -142,14 +142,8 @@ fn the_policy_panel_shows_the_networks_own_heatmap_and_action() {
     assert!((space.iter().sum::<f32>() - 1.0).abs() < 1e-3, "a softmax row over the observation's patches");
     h.get_by_label("space attention");
     // Choosing head 0 and block 0 shows that head's weights.
-    h.get_by_label("head").click();
-    h.run();
-    h.get_by_label("head 0").click();
-    h.run();
-    h.get_by_label("block").click();
-    h.run();
-    h.get_by_label("block 0").click();
-    h.run();
+    choose(&mut h, "head", "head 0");
+    choose(&mut h, "block", "block 0");
     let head0 = w.cross_row(0, foldsformer_lab::Head::One(0), index).unwrap();
     assert_eq!(h.state().patch_weights().unwrap(), head0, "block 0, head 0 at the chosen patch");
     assert_ne!(head0, weights, "one head of the first block is not the mean of the last");

@@ -25,24 +25,30 @@ async fn fetch(window: &web_sys::Window, url: &str) -> Result<Vec<u8>, String> {
 /// what is missing is left out (the window says so when it is asked for).
 async fn fetch_shipped(window: &web_sys::Window, paths: &Paths) -> Vec<String> {
     let mut missing = Vec::new();
-    let mut get = async |path: std::path::PathBuf| match fetch(window, &path.display().to_string()).await {
-        Ok(bytes) => {
-            foldsformer_record::files::provide(&path, bytes.clone());
-            Some(bytes)
-        }
+    let mut get = async |path: &std::path::Path| match fetch(window, &path.display().to_string()).await {
+        Ok(bytes) => Some(bytes),
         Err(e) => {
             missing.push(e);
             None
         }
     };
+    let provide = foldsformer_record::files::provide;
     for task in Task::ALL {
-        get(paths.demos.join(task.name()).join("demo.mcap")).await;
+        let path = paths.demos.join(task.name()).join("demo.mcap");
+        if let Some(bytes) = get(&path).await {
+            provide(&path, bytes);
+        }
     }
     let state = paths.model.join("checkpoint.json");
-    if let Some(bytes) = get(state).await {
+    if let Some(bytes) = get(&state).await {
+        // The state names the step, so the weights' file.
         let step = serde_json::from_slice::<serde_json::Value>(&bytes).ok().and_then(|v| v["step"].as_u64());
+        provide(&state, bytes);
         if let Some(step) = step {
-            get(paths.model.join(foldsformer_record::checkpoint::weights_file(step))).await;
+            let weights = paths.model.join(foldsformer_record::checkpoint::weights_file(step));
+            if let Some(bytes) = get(&weights).await {
+                provide(&weights, bytes);
+            }
         }
     }
     missing

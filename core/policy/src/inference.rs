@@ -133,11 +133,6 @@ impl GoalCache {
         }
         self.entries.last().map(|(_, e)| e).ok_or_else(|| PolicyError::Input("the sub-goal cache is empty".into()))
     }
-
-    /// Forgets every encoding.
-    pub fn clear(&mut self) {
-        self.entries.clear();
-    }
 }
 
 /// Runs the network on one observation and its sub-goals (depth, m, all

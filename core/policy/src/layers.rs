@@ -156,19 +156,14 @@ impl CrossAttention {
         })
     }
 
-    /// query [N, Tq, D], keys and values [N, Tk, D] -> ([N, Tq, D], weights [N, H, Tq, Tk]).
-    pub fn forward(&self, query: &Tensor, kv: &Tensor) -> Result<(Tensor, Tensor), PolicyError> {
-        let (k, v) = self.keys_values(kv)?;
-        self.forward_kv(query, &k, &v)
-    }
-
     /// The keys and values of `kv` [N, Tk, D], split into heads [N, H, Tk, D/H]:
     /// what `forward_kv` needs, computed once for inputs that do not change.
     pub fn keys_values(&self, kv: &Tensor) -> Result<(Tensor, Tensor), PolicyError> {
         Ok((heads(&self.k.forward(kv)?, self.heads)?, heads(&self.v.forward(kv)?, self.heads)?))
     }
 
-    /// `forward` with the keys and values of `keys_values`.
+    /// query [N, Tq, D] against the keys and values of `keys_values` ->
+    /// ([N, Tq, D], weights [N, H, Tq, Tk]).
     pub fn forward_kv(&self, query: &Tensor, k: &Tensor, v: &Tensor) -> Result<(Tensor, Tensor), PolicyError> {
         let q = heads(&self.q.forward(query)?, self.heads)?;
         let (out, weights) = attend(&q, k, v, 1.0 / (self.dim as f64).sqrt())?;

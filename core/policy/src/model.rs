@@ -372,21 +372,14 @@ impl Foldsformer {
                 px = cfg.img_px
             )));
         }
-        if b != goals.batch || goals.kv.len() != self.blocks.len() {
-            return Err(PolicyError::Input(format!(
-                "{b} observations against sub-goals encoded for {} (by a network of {} blocks, this one has {})",
-                goals.batch,
-                goals.kv.len(),
-                self.blocks.len()
-            )));
-        }
+        // The same network (clones share its identity) means the same blocks.
         if goals.model != self.id {
             return Err(PolicyError::Input(
                 "sub-goals encoded by another network: encode them with this one (encode_goals)".into(),
             ));
         }
-        if let Some(i) = self.blocks.iter().zip(&goals.kv).position(|(bl, kv)| bl.time.is_some() != kv.is_some()) {
-            return Err(PolicyError::Input(format!("the sub-goal encoding does not fit block {i} of this network")));
+        if b != goals.batch {
+            return Err(PolicyError::Input(format!("{b} observations against sub-goals encoded for {}", goals.batch)));
         }
         let goal_attention = match (&goals.attention, capture) {
             (Some(a), true) => Some(a),

@@ -42,3 +42,11 @@ pub fn click_at(h: &mut Harness<'static, Workbench>, p: egui::Pos2) {
     h.step();
     h.step();
 }
+
+/// Opens the combo box labelled `combo` and picks its entry `entry`.
+pub fn choose(h: &mut Harness<'static, Workbench>, combo: &str, entry: &str) {
+    h.get_by_label(combo).click();
+    h.run();
+    h.get_by_label(entry).click();
+    h.run();
+}

@@ -63,7 +63,7 @@ impl Policy for Learned {
             // One sub-goal at a time: the state after this step's action.
             vec![(ctx.step + 1).min(demo.frames_m.len().saturating_sub(1))]
         } else {
-            demo.subgoals().map_err(|e| fail(e.to_string()))?;
+            demo.validate().map_err(|e| fail(e.to_string()))?;
             demo.task.subgoal_frames().to_vec()
         };
         let goals: Vec<&[f32]> = frames.iter().map(|&k| demo.frames_m[k].as_slice()).collect();
@@ -75,7 +75,8 @@ impl Policy for Learned {
         let n = out.heatmap_px;
         let weights = match &out.attention {
             Some(blocks) => {
-                Some(Arc::new(attention_weights(blocks, self.model.config().grid(), frames).map_err(&fail)?))
+                let cfg = self.model.config();
+                Some(Arc::new(attention_weights(blocks, cfg.heads, cfg.grid(), frames).map_err(&fail)?))
             }
             None => None,
         };
@@ -114,20 +115,24 @@ impl Policy for Learned {
 /// The network's captured tensors (batch 1) as plain weights: the
 /// observation's space attention, the time self-attention and the
 /// cross-attention of every block.
-fn attention_weights(blocks: &[BlockAttention], grid: usize, frames: Vec<usize>) -> Result<AttentionWeights, String> {
+fn attention_weights(
+    blocks: &[BlockAttention],
+    heads: usize,
+    grid: usize,
+    frames: Vec<usize>,
+) -> Result<AttentionWeights, String> {
     let flat = |t: &candle_core::Tensor| t.flatten_all().and_then(|t| t.to_vec1::<f32>()).map_err(|e| e.to_string());
-    let (mut heads, mut subgoals) = (0, 0);
-    let mut out = Vec::with_capacity(blocks.len());
-    for b in blocks {
-        // space [1, F, H, P, P]: frame 0 is the observation.
-        let dims = b.space.dims().to_vec();
-        heads = dims.get(2).copied().unwrap_or(0);
-        let space = b.space.narrow(1, 0, 1).map_err(|e| e.to_string()).and_then(|t| flat(&t))?;
-        let cross = b.cross.as_ref().map(flat).transpose()?;
-        if let Some(c) = &b.cross {
-            subgoals = c.dims().last().copied().unwrap_or(0);
-        }
-        out.push(BlockWeights { space, time: b.time.as_ref().map(flat).transpose()?, cross });
-    }
-    Ok(AttentionWeights { heads, grid, subgoals, frames, blocks: out })
+    let blocks = blocks
+        .iter()
+        .map(|b| {
+            // space [1, F, H, P, P]: frame 0 is the observation.
+            let space = b.space.narrow(1, 0, 1).map_err(|e| e.to_string()).and_then(|t| flat(&t))?;
+            Ok(BlockWeights {
+                space,
+                time: b.time.as_ref().map(flat).transpose()?,
+                cross: b.cross.as_ref().map(flat).transpose()?,
+            })
+        })
+        .collect::<Result<_, String>>()?;
+    Ok(AttentionWeights { heads, grid, subgoals: frames.len(), frames, blocks })
 }
