@@ -2,14 +2,15 @@
 
 use std::time::Instant;
 
-use anyhow::{Result, bail};
-use candle_core::{DType, Device, Tensor};
+use anyhow::{Context, Result, bail};
+use candle_core::{DType, Tensor};
 use candle_nn::VarBuilder;
 use clap::Subcommand;
+use foldsformer_policy::device::synchronize;
 use foldsformer_policy::init::{init_varmap, param_count};
 use foldsformer_policy::train::OptimizerConfig;
 use foldsformer_policy::train::adam::{Adam, bce_with_logits};
-use foldsformer_policy::{Foldsformer, FoldsformerConfig};
+use foldsformer_policy::{Foldsformer, FoldsformerConfig, device_name, parse_device};
 use serde::Serialize;
 
 #[derive(Debug, Subcommand)]
@@ -29,6 +30,9 @@ pub enum BenchCommand {
         /// One JSON object per line.
         #[arg(long)]
         json: bool,
+        /// Where to compute: cpu, or cuda / cuda:N in a build with `--features cuda`.
+        #[arg(long, default_value = "cpu")]
+        device: String,
     },
     /// Opens the workbench window (needs a display; `xvfb-run` without one),
     /// times its start to the first frame, and its frame rate while a
@@ -44,6 +48,7 @@ pub enum BenchCommand {
 struct Line<'a> {
     bench: &'a str,
     preset: &'a str,
+    device: &'a str,
     batch: usize,
     median_ms: f64,
     params: usize,
@@ -52,8 +57,8 @@ struct Line<'a> {
 }
 
 pub fn run(command: BenchCommand) -> Result<()> {
-    let (preset, batch, runs, json) = match command {
-        BenchCommand::Model { preset, batch, runs, json } => (preset, batch, runs, json),
+    let (preset, batch, runs, json, device) = match command {
+        BenchCommand::Model { preset, batch, runs, json, device } => (preset, batch, runs, json, device),
         BenchCommand::Gui { demos } => {
             let model = demos.join("model");
             let paths = foldsformer_gui::app::Paths { demos, model, recordings: None };
@@ -84,7 +89,8 @@ pub fn run(command: BenchCommand) -> Result<()> {
     if batch == 0 {
         bail!("--batch must be at least 1");
     }
-    let dev = Device::Cpu;
+    let dev = parse_device(&device).context("--device")?;
+    let device = device_name(&dev);
     let varmap = init_varmap(&cfg, 0, &dev)?;
     let model = Foldsformer::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F32, &dev))?;
     let n = cfg.img_px;
@@ -94,9 +100,10 @@ pub fn run(command: BenchCommand) -> Result<()> {
             say!("{}", serde_json::to_string(&line)?);
         } else {
             say!(
-                "{:<18} {:<6} batch {:>3}  median {:>9.2} ms{}",
+                "{:<18} {:<6} {:<6} batch {:>3}  median {:>9.2} ms{}",
                 line.bench,
                 line.preset,
+                line.device,
                 line.batch,
                 line.median_ms,
                 line.samples_per_s.map(|s| format!("  {s:.1} samples/s")).unwrap_or_default()
@@ -104,13 +111,17 @@ pub fn run(command: BenchCommand) -> Result<()> {
         }
         Ok(())
     };
-    // The median of `runs` calls after a warm-up (ms).
+    // The median of `runs` calls after a warm-up (ms); each call waits for
+    // the device to finish (a GPU runs its kernels asynchronously).
     let timed = |f: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
         f()?;
+        synchronize(&dev)?;
         let times: Vec<f64> = (0..runs)
             .map(|_| {
                 let t = Instant::now();
-                f().map(|_| t.elapsed().as_secs_f64() * 1000.0)
+                f()?;
+                synchronize(&dev)?;
+                Ok(t.elapsed().as_secs_f64() * 1000.0)
             })
             .collect::<Result<_>>()?;
         Ok(crate::sim_cmd::stats(times).0)
@@ -118,7 +129,7 @@ pub fn run(command: BenchCommand) -> Result<()> {
     let x1 = Tensor::rand(0f32, 1f32, (1, cfg.frames, n, n), &dev)?;
     for (bench, capture) in [("forward", false), ("forward_attention", true)] {
         let median_ms = timed(&mut || model.forward(&x1, capture).map(|_| ()).map_err(Into::into))?;
-        print(Line { bench, preset: &preset, batch: 1, median_ms, params, samples_per_s: None })?;
+        print(Line { bench, preset: &preset, device: &device, batch: 1, median_ms, params, samples_per_s: None })?;
     }
     // A closed-loop step: the demonstration was encoded once (it does not
     // change within an episode), so a step is the observation's pass alone.
@@ -128,7 +139,7 @@ pub fn run(command: BenchCommand) -> Result<()> {
         timed(&mut || model.encode_goals(&x1.narrow(1, 1, cfg.frames - 1)?, false).map(|_| ()).map_err(Into::into))?;
     let step_ms = timed(&mut || model.forward_encoded(&obs, &goals, false).map(|_| ()).map_err(Into::into))?;
     for (bench, median_ms) in [("encode_demo", encode_ms), ("forward_step", step_ms)] {
-        print(Line { bench, preset: &preset, batch: 1, median_ms, params, samples_per_s: None })?;
+        print(Line { bench, preset: &preset, device: &device, batch: 1, median_ms, params, samples_per_s: None })?;
     }
     let xb = Tensor::rand(0f32, 1f32, (batch, cfg.frames, n, n), &dev)?;
     let target = Tensor::rand(0f32, 1f32, (batch, 1, n, n), &dev)?;
@@ -150,6 +161,7 @@ pub fn run(command: BenchCommand) -> Result<()> {
     print(Line {
         bench: "train_step",
         preset: &preset,
+        device: &device,
         batch,
         median_ms: ms,
         params,

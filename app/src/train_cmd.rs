@@ -32,6 +32,10 @@ pub struct TrainArgs {
     /// Start from the weights of this checkpoint (a run folder) instead of the seed.
     #[arg(long, conflicts_with = "resume")]
     init: Option<PathBuf>,
+    /// Where to compute: cpu, or cuda / cuda:N (the N-th GPU) in a build with
+    /// `--features cuda`. A run may resume on another device than it began on.
+    #[arg(long, default_value = "cpu")]
+    device: String,
     /// Where the loss curves go (Rerun): off, save[:PATH.rrd], spawn, connect[:URL] or serve
     /// [default: save to recordings/RUN-ID.rrd; the FOLDSFORMER_RERUN variable sets another].
     #[arg(long, default_value = "save", env = "FOLDSFORMER_RERUN")]
@@ -91,6 +95,7 @@ impl TrainHooks for Hooks<'_> {
 pub fn run(args: TrainArgs) -> Result<()> {
     let cfg = read_train_config(&args.config)?;
     let net = cfg.network()?;
+    let device = foldsformer_policy::parse_device(&args.device).context("--device")?;
     let has_run = args.out.join(STATE_FILE).exists();
     if has_run && !args.resume {
         bail!(
@@ -116,7 +121,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let mut trainer = if args.resume {
         let ckpt = read_checkpoint(&args.out)?;
         let moments = read_moments(&ckpt)?;
-        Trainer::resume(&cfg, &set, &sources, ckpt.state, &ckpt.weights, &moments)
+        Trainer::resume(&cfg, &set, &sources, ckpt.state, &ckpt.weights, &moments, &device)
             .with_context(|| format!("cannot resume the run in {}", args.out.display()))?
     } else {
         let init = match &args.init {
@@ -126,14 +131,15 @@ pub fn run(args: TrainArgs) -> Result<()> {
             }
             None => None,
         };
-        Trainer::new(&cfg, &set, &sources, init.as_ref().map(|(w, o)| (w, o.clone())))?
+        Trainer::new(&cfg, &set, &sources, init.as_ref().map(|(w, o)| (w, o.clone())), &device)?
     };
     let (train, val) = trainer.samples();
     eprintln!(
-        "training {:?} ({} px, {} parameters) on {} trajectories: {} training and {} validation samples ({} left out: label out of view); run folder {}",
+        "training {:?} ({} px, {} parameters) on {}, {} trajectories: {} training and {} validation samples ({} left out: label out of view); run folder {}",
         net.variant,
         net.img_px,
         foldsformer_policy::init::param_count(&net),
+        foldsformer_policy::device_name(&device),
         set.trajectories.len(),
         train.len(),
         val.len(),

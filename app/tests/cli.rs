@@ -244,10 +244,13 @@ fn bench_model_prints_one_json_line_per_figure() {
     assert_eq!(benches, ["forward", "forward_attention", "encode_demo", "forward_step", "train_step"]);
     for l in &lines {
         assert_eq!(l["preset"], "cpu");
+        assert_eq!(l["device"], "cpu");
         assert!(l["median_ms"].as_f64().unwrap() > 0.0);
         assert!(l["params"].as_u64().unwrap() > 100_000);
     }
     assert!(lines[4]["samples_per_s"].as_f64().unwrap() > 0.0);
     let bad = foldsformer(&["bench", "model", "--preset", "huge"]);
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("use paper, cpu"));
+    let bad = foldsformer(&["bench", "model", "--device", "gpu"]);
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("use cpu, cuda or cuda:N"));
 }

@@ -114,6 +114,12 @@ fn train_resume_interrupt_and_evaluate() {
     let o = train(&bad, &data, &dir.join("bad"), &[]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("bad.toml") && err.contains("learning_rate"), "{err}");
+    if !cfg!(feature = "cuda") {
+        // A GPU asked of a build without CUDA: told how to get one, before any data is read.
+        let o = train(&two, &data, &dir.join("gpu"), &["--device", "cuda"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains("--features cuda") && !dir.join("gpu").exists(), "{err}");
+    }
 
     // Ctrl-C: a checkpoint that --resume finishes.
     let long = config(&dir, "long.toml", 400);

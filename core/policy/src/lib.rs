@@ -3,6 +3,7 @@
 //! images and pixels, never the simulator.
 
 pub mod config;
+pub mod device;
 pub mod error;
 pub mod inference;
 pub mod init;
@@ -12,6 +13,7 @@ pub mod train;
 pub mod upsample;
 
 pub use config::{FoldsformerConfig, Variant};
+pub use device::{device_name, parse_device};
 pub use error::PolicyError;
 pub use inference::{GoalCache, Inference, Preprocess, infer, infer_cached};
 pub use model::{BlockAttention, Foldsformer, GoalEncoding, Output};

@@ -142,7 +142,7 @@ fn the_split_is_by_trajectory() {
     let set = TrainingSet { img_px: N, trajectories: (0..10).map(random_trajectory).collect() };
     let mut cfg = tiny_config(Variant::Full);
     cfg.data.val_fraction = 0.2;
-    let trainer = Trainer::new(&cfg, &set, &[], None).unwrap();
+    let trainer = Trainer::new(&cfg, &set, &[], None, &Device::Cpu).unwrap();
     let (tr, va) = trainer.samples();
     assert_eq!((tr.len(), va.len()), (160, 40));
     assert!(tr.iter().all(|a| va.iter().all(|b| a.traj != b.traj)), "no trajectory on both sides");
@@ -173,7 +173,7 @@ fn a_tiny_model_overfits_rectangles() {
     cfg.data.val_fraction = 0.0;
     cfg.data.rotate_deg = 0;
     cfg.data.shift_px_at_224 = 0;
-    let mut trainer = Trainer::new(&cfg, &set, &[], None).unwrap();
+    let mut trainer = Trainer::new(&cfg, &set, &[], None, &Device::Cpu).unwrap();
     let mut hooks = Memory::default();
     assert_eq!(trainer.run(&mut hooks).unwrap(), Outcome::Complete);
     let h = &trainer.state().history;
@@ -203,7 +203,7 @@ fn save_then_load_gives_bit_identical_outputs() {
     let set = TrainingSet { img_px: N, trajectories: (0..4).map(random_trajectory).collect() };
     for variant in [Variant::Full, Variant::NoTimeAttn, Variant::GoalConditioned] {
         let cfg = tiny_config(variant);
-        let mut trainer = Trainer::new(&cfg, &set, &[], None).unwrap();
+        let mut trainer = Trainer::new(&cfg, &set, &[], None, &Device::Cpu).unwrap();
         trainer.run(&mut Memory { stop_at: Some(3), ..Memory::default() }).unwrap();
         let bytes = trainer.weights_bytes().unwrap();
         let net = cfg.network().unwrap();
@@ -224,14 +224,14 @@ fn a_resumed_run_reproduces_the_uninterrupted_run() {
     cfg.epochs = 2;
     cfg.data.val_fraction = 0.2;
     cfg.checkpoint_every = 7;
-    let mut whole = Trainer::new(&cfg, &set, &[], None).unwrap();
+    let mut whole = Trainer::new(&cfg, &set, &[], None, &Device::Cpu).unwrap();
     let mut hw = Memory::default();
     whole.run(&mut hw).unwrap();
     let want: Vec<f32> = whole.state().history.iter().map(|r| r.loss).collect();
     assert_eq!(want.len(), 2 * 25, "2 epochs of 5 trajectories x 20 samples in batches of 4");
 
     // Stop mid-epoch at step 13, then continue from the saved checkpoint.
-    let mut first = Trainer::new(&cfg, &set, &[], None).unwrap();
+    let mut first = Trainer::new(&cfg, &set, &[], None, &Device::Cpu).unwrap();
     let mut h1 = Memory { stop_at: Some(13), ..Memory::default() };
     assert_eq!(first.run(&mut h1).unwrap(), Outcome::Stopped);
     let (state, weights, moments) = h1.saved.take().unwrap();
@@ -239,7 +239,7 @@ fn a_resumed_run_reproduces_the_uninterrupted_run() {
     drop(first);
     let (w, m): (HashMap<_, _>, HashMap<_, _>) =
         (from_safetensors(&weights, "w").unwrap(), from_safetensors(&moments, "m").unwrap());
-    let mut second = Trainer::resume(&cfg, &set, &[], state, &w, &m).unwrap();
+    let mut second = Trainer::resume(&cfg, &set, &[], state, &w, &m, &Device::Cpu).unwrap();
     let mut h2 = Memory::default();
     assert_eq!(second.run(&mut h2).unwrap(), Outcome::Complete);
     let got: Vec<f32> = second.state().history.iter().map(|r| r.loss).collect();
@@ -256,7 +256,7 @@ fn resuming_with_no_more_epochs_than_done_completes_the_run() {
     let mut cfg = tiny_config(Variant::Full);
     cfg.epochs = 3;
     cfg.data.val_fraction = 0.2;
-    let mut first = Trainer::new(&cfg, &set, &[], None).unwrap();
+    let mut first = Trainer::new(&cfg, &set, &[], None, &Device::Cpu).unwrap();
     let mut h1 = Memory { stop_at: Some(30), ..Memory::default() };
     assert_eq!(first.run(&mut h1).unwrap(), Outcome::Stopped);
     let (state, weights, moments) = h1.saved.take().unwrap();
@@ -264,7 +264,7 @@ fn resuming_with_no_more_epochs_than_done_completes_the_run() {
     let (w, m): (HashMap<_, _>, HashMap<_, _>) =
         (from_safetensors(&weights, "w").unwrap(), from_safetensors(&moments, "m").unwrap());
     cfg.epochs = 1;
-    let mut second = Trainer::resume(&cfg, &set, &[], state, &w, &m).unwrap();
+    let mut second = Trainer::resume(&cfg, &set, &[], state, &w, &m, &Device::Cpu).unwrap();
     let mut h2 = Memory::default();
     assert_eq!(second.run(&mut h2).unwrap(), Outcome::Complete);
     let (saved, _, _) = h2.saved.take().expect("the completed state is saved");
@@ -275,26 +275,27 @@ fn resuming_with_no_more_epochs_than_done_completes_the_run() {
 fn resume_refuses_other_data_or_settings() {
     let set = TrainingSet { img_px: N, trajectories: (0..4).map(random_trajectory).collect() };
     let cfg = tiny_config(Variant::Full);
-    let mut t = Trainer::new(&cfg, &set, &[], None).unwrap();
+    let mut t = Trainer::new(&cfg, &set, &[], None, &Device::Cpu).unwrap();
     let mut h = Memory { stop_at: Some(2), ..Memory::default() };
     t.run(&mut h).unwrap();
     let (state, weights, moments) = h.saved.unwrap();
     let (w, m) = (from_safetensors(&weights, "w").unwrap(), from_safetensors(&moments, "m").unwrap());
     let other = TrainingSet { img_px: N, trajectories: (1..5).map(random_trajectory).collect() };
-    let e = Trainer::resume(&cfg, &other, &[], state.clone(), &w, &m).unwrap_err().to_string();
+    let e = Trainer::resume(&cfg, &other, &[], state.clone(), &w, &m, &Device::Cpu).unwrap_err().to_string();
     assert!(e.contains("the data differs"), "{e}");
     let mut changed = cfg.clone();
     changed.optimizer.lr = 1e-3;
-    let e = Trainer::resume(&changed, &set, &[], state.clone(), &w, &m).unwrap_err().to_string();
+    let e = Trainer::resume(&changed, &set, &[], state.clone(), &w, &m, &Device::Cpu).unwrap_err().to_string();
     assert!(e.contains("configuration differs"), "{e}");
     // More epochs is allowed.
     let mut longer = cfg.clone();
     longer.epochs = 3;
-    assert!(Trainer::resume(&longer, &set, &[], state, &w, &m).is_ok());
+    assert!(Trainer::resume(&longer, &set, &[], state, &w, &m, &Device::Cpu).is_ok());
     // Weights of another shape: a clear error naming the tensor.
     let mut bigger = cfg.clone();
     bigger.model.dim = Some(64);
-    let e = Trainer::new(&bigger, &set, &[], Some((&w, "small.safetensors".into()))).unwrap_err().to_string();
+    let e =
+        Trainer::new(&bigger, &set, &[], Some((&w, "small.safetensors".into())), &Device::Cpu).unwrap_err().to_string();
     assert!(e.contains("small.safetensors") && e.contains("another preset"), "{e}");
 }
 

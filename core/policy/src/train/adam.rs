@@ -70,7 +70,8 @@ impl Adam {
         out
     }
 
-    /// Restores moments saved by `moments` after `step` steps.
+    /// Restores moments saved by `moments` after `step` steps (onto the
+    /// parameters' device).
     pub fn restore(&mut self, moments: &HashMap<String, Tensor>, step: u64) -> Result<(), PolicyError> {
         for (k, (name, var)) in self.vars.iter().enumerate() {
             for (prefix, slot) in [("m", &mut self.m[k]), ("v", &mut self.v[k])] {
@@ -84,7 +85,7 @@ impl Adam {
                         var.as_tensor().dims()
                     )));
                 }
-                *slot = t.clone();
+                *slot = t.to_device(var.device()).ctx("adam moments")?;
             }
         }
         self.step = step;

@@ -194,7 +194,8 @@ pub fn varmap_from(
     Ok(varmap)
 }
 
-/// Overwrites the values of `varmap` with `weights` (checked against `cfg`).
+/// Overwrites the values of `varmap` with `weights` (checked against `cfg`;
+/// copied onto the device of `varmap`).
 pub fn load_into(
     varmap: &VarMap,
     cfg: &FoldsformerConfig,
@@ -205,7 +206,7 @@ pub fn load_into(
     let data = varmap.data().lock().map_err(|_| PolicyError::Input("the parameter map is poisoned".into()))?;
     for (name, var) in data.iter() {
         let t = weights.get(name).ok_or_else(|| PolicyError::Input(format!("{origin} has no tensor {name}")))?;
-        var.set(t).ctx(name)?;
+        var.set(&t.to_device(var.device()).ctx(name)?).ctx(name)?;
     }
     Ok(())
 }

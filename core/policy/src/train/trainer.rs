@@ -77,6 +77,7 @@ pub struct Trainer<'a> {
     train: Vec<Sample>,
     val: Vec<Sample>,
     state: TrainState,
+    device: Device,
 }
 
 impl std::fmt::Debug for Trainer<'_> {
@@ -110,13 +111,15 @@ fn fingerprint(set: &TrainingSet, train: &[Sample], val: &[Sample], sources: &[S
 }
 
 impl<'a> Trainer<'a> {
-    /// A new run on `set`: weights from the seed, or from `init`
-    /// (named tensors, with the name of where they came from).
+    /// A new run on `set`, computing on `device`: weights from the seed,
+    /// or from `init` (named tensors, with the name of where they came from).
+    /// The seed gives the same initial weights on every device.
     pub fn new(
         cfg: &TrainConfig,
         set: &'a TrainingSet,
         sources: &[String],
         init: Option<(&HashMap<String, Tensor>, String)>,
+        device: &Device,
     ) -> Result<Self, PolicyError> {
         cfg.validate()?;
         let net = cfg.network()?;
@@ -139,7 +142,7 @@ impl<'a> Trainer<'a> {
         if train.is_empty() {
             return Err(PolicyError::Input("the training trajectories give no samples".into()));
         }
-        let varmap = init_varmap(&net, cfg.seed, &Device::Cpu)?;
+        let varmap = init_varmap(&net, cfg.seed, device)?;
         let init_name = match init {
             Some((weights, origin)) => {
                 load_into(&varmap, &net, weights, &origin)?;
@@ -147,7 +150,7 @@ impl<'a> Trainer<'a> {
             }
             None => None,
         };
-        let model = Foldsformer::new(&net, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu))?;
+        let model = Foldsformer::new(&net, VarBuilder::from_varmap(&varmap, DType::F32, device))?;
         let vars = {
             let data = varmap.data().lock().map_err(|_| PolicyError::Input("the parameter map is poisoned".into()))?;
             data.iter().map(|(k, v)| (k.clone(), v.clone())).collect()
@@ -170,11 +173,12 @@ impl<'a> Trainer<'a> {
             seconds: 0.0,
             weights_digest: String::new(),
         };
-        Ok(Self { set, net, varmap, model, adam, train, val, state })
+        Ok(Self { set, net, varmap, model, adam, train, val, state, device: device.clone() })
     }
 
     /// Continues the run saved as `state`, `weights` and `moments` on the
-    /// same data. `cfg` may only raise `epochs` or change `threads`.
+    /// same data, computing on `device` (which may differ from the one the
+    /// run began on). `cfg` may only raise `epochs` or change `threads`.
     pub fn resume(
         cfg: &TrainConfig,
         set: &'a TrainingSet,
@@ -182,6 +186,7 @@ impl<'a> Trainer<'a> {
         state: TrainState,
         weights: &HashMap<String, Tensor>,
         moments: &HashMap<String, Tensor>,
+        device: &Device,
     ) -> Result<Self, PolicyError> {
         if state.format != FORMAT || state.version != VERSION {
             return Err(PolicyError::Input(format!(
@@ -199,7 +204,7 @@ impl<'a> Trainer<'a> {
                     .into(),
             ));
         }
-        let mut t = Self::new(cfg, set, sources, None)?;
+        let mut t = Self::new(cfg, set, sources, None, device)?;
         if t.state.data.digest != state.data.digest || t.state.data.trajectories != state.data.trajectories {
             return Err(PolicyError::Input(format!(
                 "the data differs from the data the run was trained on ({} trajectories, digest {}; now {}, {}): \
@@ -284,11 +289,11 @@ impl<'a> Trainer<'a> {
             place.extend(gaussian(label.place_px, sigma, n));
         }
         let b = samples.len();
-        let dev = Device::Cpu;
+        let dev = &self.device;
         Ok((
-            Tensor::from_vec(input, (b, f, n, n), &dev).ctx("batch input")?,
-            Tensor::from_vec(pick, (b, 1, n, n), &dev).ctx("batch targets")?,
-            Tensor::from_vec(place, (b, 1, n, n), &dev).ctx("batch targets")?,
+            Tensor::from_vec(input, (b, f, n, n), dev).ctx("batch input")?,
+            Tensor::from_vec(pick, (b, 1, n, n), dev).ctx("batch targets")?,
+            Tensor::from_vec(place, (b, 1, n, n), dev).ctx("batch targets")?,
         ))
     }
 
