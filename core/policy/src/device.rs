@@ -9,9 +9,6 @@ use candle_core::Device;
 
 use crate::error::{Context, PolicyError};
 
-/// Whether this build can run on a GPU (the `cuda` feature).
-pub const CUDA_BUILT: bool = cfg!(feature = "cuda");
-
 /// The device named by `spec`: `cpu`, `cuda` (GPU 0) or `cuda:N`.
 pub fn parse_device(spec: &str) -> Result<Device, PolicyError> {
     let spec = spec.trim();
