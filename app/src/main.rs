@@ -9,6 +9,7 @@ macro_rules! say {
 }
 
 mod bench_cmd;
+mod compare_cmd;
 mod datagen_cmd;
 mod demo_cmd;
 mod eval_cmd;
@@ -47,6 +48,8 @@ enum Command {
     },
     /// The evaluation protocol of the paper, on our simulator.
     Eval(eval_cmd::EvalArgs),
+    /// Evaluation reports side by side: by rotation, and paired over the same configurations.
+    Compare(compare_cmd::CompareArgs),
     /// Speed of the network on this machine.
     Bench {
         #[command(subcommand)]
@@ -97,6 +100,7 @@ fn main() {
         Command::Sim { command } => sim_cmd::run(command),
         Command::Demo { command } => demo_cmd::run(command),
         Command::Eval(args) => eval_cmd::run(args),
+        Command::Compare(args) => compare_cmd::run(args),
         Command::Datagen { command } => datagen_cmd::run(command),
         Command::Bench { command } => bench_cmd::run(command),
         Command::Train(args) => train_cmd::run(args),

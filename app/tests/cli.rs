@@ -148,6 +148,32 @@ fn demo_make_then_eval_writes_a_report_and_a_table_row() {
         assert!(r.get(key).is_some(), "report lacks {key}");
     }
     assert_eq!(r["configs"].as_array().unwrap().len(), 2);
+
+    // `compare` reads it back: by rotation, and paired with itself (no difference).
+    let r_str = report.to_str().unwrap();
+    let o = foldsformer(&["compare", "--report", r_str, "--report", r_str]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("| report | double-triangle | 0.00 +- 0.00 |"), "{out}");
+    assert!(out.contains("report: 0 deg: 0.0 (0.0), 30 deg: 0.0 (0.0)"), "{out}");
+    assert!(out.contains("Paired, report minus report: +0.00 mm (standard error 0.00) over 2 configurations"), "{out}");
+    // Another configuration list, or a file that is no report: one clear error.
+    let mut other = r.clone();
+    other["configs"][1]["case"]["rotate_deg"] = serde_json::json!(45.0);
+    let other_path = dir.join("other.json");
+    std::fs::write(&other_path, serde_json::to_vec(&other).unwrap()).unwrap();
+    let o_str = other_path.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["compare", "--report", r_str, "--report", o_str], "configuration 1: the reports differ here"),
+        (vec!["compare", "--report", r_str, "--report", configs.to_str().unwrap()], "not a report"),
+        (vec!["compare", "--report", "/nonexistent.json"], "cannot read"),
+    ] {
+        let o = foldsformer(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(needle) && !err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(err.lines().filter(|l| l.starts_with("error")).count(), 1, "{args:?}: {err}");
+        assert!(o.stdout.is_empty(), "{args:?}: nothing printed before the error");
+    }
 }
 
 #[test]

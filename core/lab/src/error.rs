@@ -31,6 +31,9 @@ pub enum LabError {
         /// Steps completed.
         steps: usize,
     },
+    /// Two evaluation reports cannot be compared.
+    #[error("{0}")]
+    Compare(String),
     /// An evaluation configuration is unusable.
     #[error("configuration {index}: {why}")]
     Config {

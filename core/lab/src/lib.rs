@@ -17,6 +17,7 @@
 
 pub mod attention;
 pub mod colour;
+pub mod compare;
 pub mod datagen;
 pub mod demonstration;
 pub mod episode;
@@ -27,6 +28,7 @@ pub mod policy;
 pub mod symmetry;
 
 pub use attention::{AttentionWeights, BlockWeights, Head};
+pub use compare::{Paired, RotationRow, by_rotation, paired};
 pub use demonstration::{DemoAction, Demonstration};
 pub use episode::{
     Episode, EpisodeConfig, EpisodeObserver, NoObserver, Observers, Setup, StepMetrics, StepRecord, expert_final,

@@ -1,0 +1,175 @@
+//! Reading evaluation reports side by side: the mean by rotation, and the
+//! paired difference of two policies over the same configurations (the
+//! figures of docs/RESULTS.md's ablation sections).
+
+use crate::{LabError, Report};
+
+/// The configurations of one rotation in a report.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RotationRow {
+    /// The rotation (deg).
+    pub rotate_deg: f32,
+    /// How many configurations have it.
+    pub count: usize,
+    /// Their mean particle distance to the demonstrator's final state (mm).
+    pub mean_mm: f64,
+    /// Their mean symmetric variant of it (mm).
+    pub symmetric_mm: f64,
+}
+
+/// Mean distance per rotation, in the order the rotations first appear.
+pub fn by_rotation(report: &Report) -> Vec<RotationRow> {
+    let mut rows: Vec<RotationRow> = Vec::new();
+    for c in &report.configs {
+        let row = match rows.iter_mut().find(|r| r.rotate_deg == c.case.rotate_deg) {
+            Some(row) => row,
+            None => {
+                rows.push(RotationRow { rotate_deg: c.case.rotate_deg, count: 0, mean_mm: 0.0, symmetric_mm: 0.0 });
+                rows.last_mut().expect("just pushed")
+            }
+        };
+        row.count += 1;
+        row.mean_mm += c.mean_mm;
+        row.symmetric_mm += c.symmetric_mm;
+    }
+    for row in &mut rows {
+        row.mean_mm /= row.count as f64;
+        row.symmetric_mm /= row.count as f64;
+    }
+    rows
+}
+
+/// The difference `a - b` of two reports' distances, configuration by
+/// configuration (mm; negative: `a` is closer to the demonstrator).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Paired {
+    /// Configurations compared.
+    pub count: usize,
+    /// Mean of the differences (mm).
+    pub mean_mm: f64,
+    /// Its standard error: the sample standard deviation of the
+    /// differences over the square root of their count (mm); `None` for a
+    /// single configuration.
+    pub std_error_mm: Option<f64>,
+    /// Configurations where `a` is strictly closer.
+    pub a_better: usize,
+    /// Configurations where `b` is strictly closer.
+    pub b_better: usize,
+}
+
+/// Pairs two reports of the same task over the same configurations, in
+/// the same order (as two `eval` runs with the same `--configs` give).
+pub fn paired(a: &Report, b: &Report) -> Result<Paired, LabError> {
+    if a.task != b.task {
+        return Err(LabError::Compare(format!(
+            "the reports are of different tasks ({} and {}): compare evaluations of one task",
+            a.task, b.task
+        )));
+    }
+    if a.configs.len() != b.configs.len() {
+        return Err(LabError::Compare(format!(
+            "the reports have {} and {} configurations: compare evaluations made with the same --configs",
+            a.configs.len(),
+            b.configs.len()
+        )));
+    }
+    if a.configs.is_empty() {
+        return Err(LabError::Compare("the reports have no configurations".into()));
+    }
+    for (index, (x, y)) in a.configs.iter().zip(&b.configs).enumerate() {
+        if x.case.cloth != y.case.cloth || x.case.rotate_deg != y.case.rotate_deg {
+            return Err(LabError::Config {
+                index,
+                why: format!(
+                    "the reports differ here ({} at {} deg against {} at {} deg): compare evaluations made with the same --configs",
+                    x.case.cloth, x.case.rotate_deg, y.case.cloth, y.case.rotate_deg
+                ),
+            });
+        }
+    }
+    let diffs: Vec<f64> = a.configs.iter().zip(&b.configs).map(|(x, y)| x.mean_mm - y.mean_mm).collect();
+    let n = diffs.len() as f64;
+    let mean_mm = diffs.iter().sum::<f64>() / n;
+    let std_error_mm = (diffs.len() > 1).then(|| {
+        let var = diffs.iter().map(|d| (d - mean_mm).powi(2)).sum::<f64>() / (n - 1.0);
+        (var / n).sqrt()
+    });
+    Ok(Paired {
+        count: diffs.len(),
+        mean_mm,
+        std_error_mm,
+        a_better: diffs.iter().filter(|&&d| d < 0.0).count(),
+        b_better: diffs.iter().filter(|&&d| d > 0.0).count(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{CaseResult, EvalCase};
+    use foldsformer_sim::{ClothShape, Task};
+
+    fn report(task: Task, cases: &[(usize, f32, f64)]) -> Report {
+        let configs: Vec<CaseResult> = cases
+            .iter()
+            .enumerate()
+            .map(|(k, &(n, rotate_deg, mean_mm))| CaseResult {
+                case: EvalCase { cloth: ClothShape::Square { n }, rotate_deg, seed: k as u64 },
+                mean_mm,
+                symmetric_mm: mean_mm / 2.0,
+                iou: 1.0,
+                wrinkle_ratio: 0.1,
+                policy_ms_per_step: 1.0,
+                missed_grasps: 0,
+            })
+            .collect();
+        Report {
+            task,
+            policy: "test".into(),
+            mean_mm: 0.0,
+            std_mm: 0.0,
+            symmetric_mean_mm: 0.0,
+            miou: 1.0,
+            wrinkle_ratio: 0.1,
+            policy_ms_per_step: 1.0,
+            configs,
+        }
+    }
+
+    #[test]
+    fn rotations_are_averaged_in_the_order_they_appear() {
+        let r = report(Task::DoubleTriangle, &[(50, 0.0, 10.0), (50, 30.0, 40.0), (51, 0.0, 20.0), (51, 30.0, 60.0)]);
+        let rows = by_rotation(&r);
+        assert_eq!(rows.len(), 2);
+        assert_eq!((rows[0].rotate_deg, rows[0].count, rows[0].mean_mm, rows[0].symmetric_mm), (0.0, 2, 15.0, 7.5));
+        assert_eq!((rows[1].rotate_deg, rows[1].count, rows[1].mean_mm), (30.0, 2, 50.0));
+    }
+
+    #[test]
+    fn the_paired_difference_and_its_standard_error_are_the_textbook_ones() {
+        let cases = |m: [f64; 4]| [(50, 0.0, m[0]), (50, 30.0, m[1]), (51, 0.0, m[2]), (51, 30.0, m[3])];
+        let a = report(Task::DoubleTriangle, &cases([10.0, 20.0, 30.0, 40.0]));
+        let b = report(Task::DoubleTriangle, &cases([12.0, 26.0, 30.0, 38.0]));
+        let p = paired(&a, &b).unwrap();
+        // Differences -2, -6, 0, +2: mean -1.5, sample variance 35/3.
+        assert_eq!((p.count, p.a_better, p.b_better), (4, 2, 1));
+        assert!((p.mean_mm + 1.5).abs() < 1e-12);
+        assert!((p.std_error_mm.unwrap() - (35.0f64 / 3.0 / 4.0).sqrt()).abs() < 1e-12);
+        let same = paired(&a, &a).unwrap();
+        assert_eq!((same.mean_mm, same.std_error_mm, same.a_better, same.b_better), (0.0, Some(0.0), 0, 0));
+        let one = report(Task::DoubleTriangle, &[(50, 0.0, 1.0)]);
+        assert_eq!(paired(&one, &one).unwrap().std_error_mm, None);
+    }
+
+    #[test]
+    fn reports_of_other_tasks_or_configurations_are_refused() {
+        let a = report(Task::DoubleTriangle, &[(50, 0.0, 1.0), (51, 30.0, 2.0)]);
+        let other_task = report(Task::AllCornersInward, &[(50, 0.0, 1.0), (51, 30.0, 2.0)]);
+        let fewer = report(Task::DoubleTriangle, &[(50, 0.0, 1.0)]);
+        let other_cloth = report(Task::DoubleTriangle, &[(50, 0.0, 1.0), (52, 30.0, 2.0)]);
+        assert!(paired(&a, &other_task).unwrap_err().to_string().contains("different tasks"));
+        assert!(paired(&a, &fewer).unwrap_err().to_string().contains("2 and 1 configurations"));
+        let e = paired(&a, &other_cloth).unwrap_err().to_string();
+        assert!(e.starts_with("configuration 1:") && e.contains("same --configs"), "{e}");
+    }
+}
