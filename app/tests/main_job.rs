@@ -65,12 +65,13 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
     assert!(!o.status.success() && err.contains("/nonexistent/demo") && !err.contains("panicked"), "{err}");
 }
 
-/// docs/RESULTS.md: the shipped model on the first 4 paper configurations
-/// of All Corners Inward (50 x 50 particles at 0, 30, 45, 60 deg).
-const SUBSET_MEAN_MM: f64 = 8.28;
+/// docs/RESULTS.md: the shipped models on the first 4 paper configurations
+/// of All Corners Inward (50 x 50 particles at 0, 30, 45, 60 deg): the full
+/// model, and the goal-conditioned ablation (3.89, 23.72, 5.06, 8.14 mm).
+const SUBSET_MEAN_MM: [(&str, f64); 2] = [("demos/model", 8.28), ("demos/ablations/goal-conditioned", 10.20)];
 
 #[test]
-fn the_shipped_model_scores_within_ten_percent_of_its_recorded_figure() {
+fn the_shipped_models_score_within_ten_percent_of_their_recorded_figures() {
     let dir = tmp("guard");
     let configs = dir.join("subset.json");
     std::fs::write(
@@ -81,13 +82,20 @@ fn the_shipped_model_scores_within_ten_percent_of_its_recorded_figure() {
             {"cloth": {"kind": "square", "n": 50}, "rotate_deg": 60, "seed": 3}]"#,
     )
     .unwrap();
-    let report = dir.join("report.json");
+    for (policy, recorded) in SUBSET_MEAN_MM {
+        let mean = subset_mean(&dir, &configs, policy);
+        assert!((mean - recorded).abs() <= 0.1 * recorded, "{policy}: {mean} mm against {recorded} mm");
+    }
+}
+
+fn subset_mean(dir: &Path, configs: &Path, policy: &str) -> f64 {
+    let report = dir.join(format!("{}.json", policy.replace('/', "-")));
     let o = foldsformer(&[
         "eval",
         "--task",
         "all-corners-inward",
         "--policy",
-        "demos/model",
+        policy,
         "--configs",
         configs.to_str().unwrap(),
         "--archive",
@@ -97,6 +105,5 @@ fn the_shipped_model_scores_within_ten_percent_of_its_recorded_figure() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
-    let mean = r["mean_mm"].as_f64().unwrap();
-    assert!((mean - SUBSET_MEAN_MM).abs() <= 0.1 * SUBSET_MEAN_MM, "{mean} mm against {SUBSET_MEAN_MM} mm");
+    r["mean_mm"].as_f64().unwrap()
 }
