@@ -1,7 +1,7 @@
 //! `foldsformer compare`: evaluation reports side by side, by rotation, and
 //! paired against the first.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -16,13 +16,13 @@ pub struct CompareArgs {
     report: Vec<PathBuf>,
 }
 
-fn read(path: &PathBuf) -> Result<Report> {
+fn read(path: &Path) -> Result<Report> {
     let text = std::fs::read_to_string(path).with_context(|| format!("--report {}: cannot read it", path.display()))?;
     serde_json::from_str(&text)
         .with_context(|| format!("--report {}: not a report of `foldsformer eval`", path.display()))
 }
 
-fn label(path: &std::path::Path) -> String {
+fn label(path: &Path) -> String {
     path.file_stem().map_or_else(|| path.display().to_string(), |s| s.to_string_lossy().into_owned())
 }
 
@@ -39,19 +39,9 @@ pub fn run(args: CompareArgs) -> Result<()> {
                 .map(|p| (l, p))
         })
         .collect::<Result<Vec<_>>>()?;
-    say!("| report | task | mean +- std (mm) | symmetric (mm) | MIoU | wrinkle ratio | policy ms/step |");
-    say!("|---|---|---|---|---|---|---|");
+    say!("{}", Report::TABLE_HEADER);
     for (l, r) in &reports {
-        say!(
-            "| {l} | {} | {:.2} +- {:.2} | {:.2} | {:.3} | {:.3} | {:.1} |",
-            r.task,
-            r.mean_mm,
-            r.std_mm,
-            r.symmetric_mean_mm,
-            r.miou,
-            r.wrinkle_ratio,
-            r.policy_ms_per_step
-        );
+        say!("{}", r.table_row_as(l));
     }
     say!("");
     say!("By rotation (mean mm; symmetric variant in brackets):");

@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use foldsformer_lab::policies::{Learned, Oracle, RandomCorner, Replay};
-use foldsformer_lab::{EpisodeObserver, EvalCase, LabError, Observers, Policy, Setup, evaluate_observed, paper_cases};
+use foldsformer_lab::{
+    EpisodeObserver, EvalCase, LabError, Observers, Policy, Report, Setup, evaluate_observed, paper_cases,
+};
 use foldsformer_record::archive::{ArchiveObserver, RunInfo};
 use foldsformer_sim::Task;
 use foldsformer_stream::RerunObserver;
@@ -166,8 +168,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     std::fs::write(&tmp, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, &args.out).with_context(|| format!("writing {}", args.out.display()))?;
-    say!("| policy | task | mean +- std (mm) | symmetric (mm) | MIoU | wrinkle ratio | time per step |");
-    say!("|---|---|---|---|---|---|---|");
+    say!("{}", Report::TABLE_HEADER);
     say!("{}", report.table_row());
     say!(
         "{} configurations in {:.1} s on {threads} threads; report in {}{}",

@@ -142,11 +142,19 @@ pub struct Report {
 }
 
 impl Report {
+    /// The header of `table_row`'s Markdown table, with its separator line.
+    pub const TABLE_HEADER: &'static str = "| policy | task | mean +- std (mm) | symmetric (mm) | MIoU | wrinkle ratio | time per step |\n|---|---|---|---|---|---|---|";
+
     /// The paper's Table I cell, mean +- std in mm.
     pub fn table_row(&self) -> String {
+        self.table_row_as(&self.policy)
+    }
+
+    /// `table_row` with `name` in the policy's column.
+    pub fn table_row_as(&self, name: &str) -> String {
         format!(
             "| {} | {} | {:.2} +- {:.2} | {:.2} | {:.3} | {:.3} | {:.1} ms |",
-            self.policy,
+            name,
             self.task,
             self.mean_mm,
             self.std_mm,
