@@ -58,10 +58,31 @@ pub struct Common {
     /// Largest cloth side (particles).
     #[arg(long, default_value_t = 59)]
     max_side: usize,
+    /// Initial rotations are drawn from U(MIN, MAX) deg about the vertical axis [default: -45,45, the
+    /// paper's]. A square looks the same turned by 90 deg, so a window 90 deg wide is the most that
+    /// keeps "which corner is corner 0" visible in the image.
+    #[arg(long, value_name = "MIN,MAX", default_value = "-45,45", allow_hyphen_values = true)]
+    rotate_deg: String,
     /// Where a Rerun recording of the episodes made goes: off, save[:PATH.rrd], spawn, connect[:URL] or
     /// serve [default: off: a thousand episodes make gigabytes; the FOLDSFORMER_RERUN variable sets another].
     #[arg(long, default_value = "off", env = "FOLDSFORMER_RERUN")]
     rerun: foldsformer_stream::Target,
+}
+
+/// `--rotate-deg MIN,MAX`: two finite angles (deg), MIN <= MAX, at most a turn apart.
+fn parse_rotate_deg(text: &str) -> Result<[f32; 2]> {
+    let bad = || {
+        anyhow::anyhow!(
+            "--rotate-deg {text}: give MIN,MAX in degrees with MIN <= MAX and at most 360 apart, for example -15,75"
+        )
+    };
+    let (lo, hi) = text.split_once(',').ok_or_else(bad)?;
+    let lo: f32 = lo.trim().parse().map_err(|_| bad())?;
+    let hi: f32 = hi.trim().parse().map_err(|_| bad())?;
+    if !lo.is_finite() || !hi.is_finite() || lo > hi || hi - lo > 360.0 {
+        return Err(bad());
+    }
+    Ok([lo, hi])
 }
 
 pub fn run(command: DatagenCommand) -> Result<()> {
@@ -74,11 +95,19 @@ pub fn run(command: DatagenCommand) -> Result<()> {
             if horizon == 0 {
                 bail!("--horizon must be at least 1");
             }
-            let plan = RandomPlan { horizon, corner_bias, min_side: common.min_side, max_side: common.max_side };
+            let rotate_deg = parse_rotate_deg(&common.rotate_deg)?;
+            let plan =
+                RandomPlan { horizon, corner_bias, min_side: common.min_side, max_side: common.max_side, rotate_deg };
             ("random", None, configs, plan, common)
         }
         DatagenCommand::Expert { task, episodes, common } => {
-            let plan = RandomPlan { min_side: common.min_side, max_side: common.max_side, ..RandomPlan::default() };
+            let rotate_deg = parse_rotate_deg(&common.rotate_deg)?;
+            let plan = RandomPlan {
+                min_side: common.min_side,
+                max_side: common.max_side,
+                rotate_deg,
+                ..RandomPlan::default()
+            };
             ("expert", Some(task), episodes, plan, common)
         }
     };

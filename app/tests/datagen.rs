@@ -136,6 +136,10 @@ fn bad_datagen_input_is_refused() {
         (vec!["datagen", "random", "--corner-bias", "1.5", "--out", out_s], "--corner-bias"),
         (vec!["datagen", "random", "--min-side", "40", "--max-side", "30", "--out", out_s], "--min-side"),
         (vec!["datagen", "expert", "--task", "nope", "--out", out_s], "unknown task"),
+        (vec!["datagen", "random", "--rotate-deg", "75,-15", "--out", out_s], "--rotate-deg"),
+        (vec!["datagen", "random", "--rotate-deg", "0", "--out", out_s], "--rotate-deg"),
+        (vec!["datagen", "random", "--rotate-deg", "-200,200", "--out", out_s], "--rotate-deg"),
+        (vec!["datagen", "random", "--rotate-deg", "nan,3", "--out", out_s], "--rotate-deg"),
         (vec!["datagen", "random", "--configs", "1", "--out", "/proc/dataset"], "/proc/dataset"),
     ] {
         let r = o(&args);
@@ -144,6 +148,43 @@ fn bad_datagen_input_is_refused() {
         assert!(err.contains(needle), "{args:?}: {err}");
         assert!(!err.contains("panicked"));
     }
+}
+
+#[test]
+fn the_rotation_window_is_the_one_asked_for_and_the_default_manifest_is_unchanged() {
+    let (paper, window) = (tmp("paper-window"), tmp("window"));
+    let expert = |out: &Path, extra: &[&str]| {
+        let mut a: Vec<String> = ["datagen", "expert", "--task", "double-triangle", "--episodes", "6", "--seed", "5"]
+            .iter()
+            .chain(["--min-side", "14", "--max-side", "18", "--out"].iter())
+            .map(|s| s.to_string())
+            .collect();
+        a.push(out.to_string_lossy().to_string());
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    assert!(bin().args(expert(&paper, &[])).status().unwrap().success());
+    assert!(bin().args(expert(&window, &["--rotate-deg", "50,80"])).status().unwrap().success());
+    let rotations = |dir: &Path| -> Vec<f32> {
+        foldsformer_record::dataset::dataset_episodes(dir)
+            .unwrap()
+            .iter()
+            .map(|p| foldsformer_record::dataset::read_episode(p).unwrap().header.cloth.rotate_deg)
+            .collect()
+    };
+    let (a, b) = (rotations(&paper), rotations(&window));
+    assert_eq!(b.len(), 6);
+    assert!(a.iter().all(|r| (-45.0..45.0).contains(r)), "{a:?}");
+    assert!(b.iter().all(|r| (50.0..80.0).contains(r)), "{b:?}");
+    // The paper's window writes the manifest as before the option existed
+    // (old datasets still resume); another window is recorded in it.
+    let manifest = |dir: &Path| std::fs::read_to_string(dir.join("manifest-shard-0-of-1.json")).unwrap();
+    assert!(!manifest(&paper).contains("rotate_deg"));
+    assert!(manifest(&window).contains("rotate_deg"));
+    // A rerun into the folder with another window is another run.
+    let o = bin().args(expert(&window, &["--rotate-deg", "-45,45"])).output().unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("another run"));
 }
 
 #[test]

@@ -8,7 +8,8 @@
 //! Random trajectories (`random_trajectory`):
 //! * cloth: a side of `min_side..=max_side` particles (default 50..=59),
 //!   square or rectangle with equal odds; a rectangle's other side is
-//!   `int(side x U(0.7, 0.9))`; flat, centred, rotated by U(-45, 45) deg;
+//!   `int(side x U(0.7, 0.9))`; flat, centred, rotated by U(-45, 45) deg
+//!   (the paper's; `RandomPlan::rotate_deg` sets another window);
 //! * each action: with probability `corner_bias` the pick is one of the
 //!   cloth's four corner particles, otherwise a particle drawn uniformly;
 //!   the place is the pick moved, along each table axis, U(5, 30) cm toward
@@ -42,11 +43,28 @@ pub struct RandomPlan {
     pub min_side: usize,
     /// Largest side (particles). Default 59.
     pub max_side: usize,
+    /// The initial rotation is drawn from U(min, max) (deg, about the
+    /// vertical axis). Default [-45, 45], the paper's. Left out of the
+    /// manifest when it is the default, so that datasets made before it
+    /// existed still resume.
+    #[serde(default = "paper_rotate_deg", skip_serializing_if = "is_paper_rotate_deg")]
+    pub rotate_deg: [f32; 2],
+}
+
+/// The paper's window of initial rotations (deg), SPEC section 6.
+pub const PAPER_ROTATE_DEG: [f32; 2] = [-45.0, 45.0];
+
+fn paper_rotate_deg() -> [f32; 2] {
+    PAPER_ROTATE_DEG
+}
+
+fn is_paper_rotate_deg(r: &[f32; 2]) -> bool {
+    *r == PAPER_ROTATE_DEG
 }
 
 impl Default for RandomPlan {
     fn default() -> Self {
-        Self { horizon: 8, corner_bias: 0.8, min_side: 50, max_side: 59 }
+        Self { horizon: 8, corner_bias: 0.8, min_side: 50, max_side: 59, rotate_deg: PAPER_ROTATE_DEG }
     }
 }
 
@@ -93,7 +111,7 @@ pub fn trajectory_rng(seed: u64, index: u64) -> StdRng {
     StdRng::seed_from_u64(z ^ (z >> 31))
 }
 
-/// A random cloth of `kind`, flat, centred, rotated by U(-45, 45) deg: grids
+/// A random cloth of `kind`, flat, centred, rotated by U(plan.rotate_deg) deg: grids
 /// get a side of `min_side..=max_side` particles (a rectangle's other side
 /// `int(side x U(0.7, 0.9))`), garments their one size.
 fn random_cloth(rng: &mut StdRng, kind: ClothKind, plan: &RandomPlan) -> ClothSpec {
@@ -106,7 +124,10 @@ fn random_cloth(rng: &mut StdRng, kind: ClothKind, plan: &RandomPlan) -> ClothSp
         }
         ClothKind::Garment(garment) => ClothShape::Garment { garment },
     };
-    ClothSpec::new(shape).rotated(rng.random_range(-45.0..45.0))
+    let [lo, hi] = plan.rotate_deg;
+    // An empty window is one fixed rotation (random_range wants lo < hi).
+    let rotate = if lo < hi { rng.random_range(lo..hi) } else { lo };
+    ClothSpec::new(shape).rotated(rotate)
 }
 
 struct Recorder {

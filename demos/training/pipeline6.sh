@@ -1,0 +1,43 @@
+#!/bin/bash
+# The rotation window (docs/RESULTS.md, "The rotation window"): 20 more
+# epochs of fine-tuning for the shipped full model and the shipped
+# goal-conditioned ablation on expert data turned by U(-15, 75) deg, and
+# the control (20 more epochs for the full model on the paper's U(-45, 45)
+# data); then the paper's evaluation of all three and `compare` against
+# the shipped model. About 20 min a run on the 2-core machine, 1 h in all.
+# Resumable: rerun it. From the repository root:
+#   mkdir -p runs && demos/training/pipeline6.sh > runs/pipeline6.log 2>&1
+set -e
+cd "$(dirname "$0")/../.."
+F=${FOLDSFORMER:-target/release/foldsformer}
+export MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=68719476736 FOLDSFORMER_RERUN=${FOLDSFORMER_RERUN:-off}
+T=demos/training
+TASKS="double-triangle double-straight all-corners-inward corners-edges-inward"
+# Data: a rerun into a folder skips the episodes already there. The same
+# seed as the paper-window data (pipeline.sh), so the same cloths turned by 30 deg more.
+for t in $TASKS; do
+  $F datagen expert --task $t --episodes 100 --seed 2 --out data/expert-$t --threads 2
+  $F datagen expert --task $t --episodes 100 --seed 2 --rotate-deg -15,75 --out data/expert-rot-15-75-$t --threads 2
+done
+data() { for t in $TASKS; do echo --data data/expert-$1$t; done; }
+# name, config, data prefix ("-": the paper-window data), initial weights
+while read -r NAME CONFIG PREFIX INIT; do
+  [ "$PREFIX" = - ] && PREFIX=
+  Q=runs/finetune-$NAME
+  if [ -f $Q/checkpoint.json ]; then R=--resume; else R="--init $INIT"; fi
+  grep -q '"complete": true' $Q/checkpoint.json 2>/dev/null || $F train --config $T/$CONFIG $(data $PREFIX) --out $Q $R
+  mkdir -p runs/eval
+  for t in $TASKS; do
+    [ -f runs/eval/$NAME-$t.json ] || $F eval --task $t --policy $Q --out runs/eval/$NAME-$t.json --archive off
+  done
+done <<RUNS
+rot-15-75 finetune-rot-15-75.toml rot-15-75- demos/model
+rot-15-75-goal-conditioned finetune-rot-15-75-goal-conditioned.toml rot-15-75- demos/ablations/goal-conditioned
+more finetune-more.toml - demos/model
+RUNS
+for t in $TASKS; do
+  [ -f runs/eval/long20-$t.json ] || $F eval --task $t --policy demos/model --out runs/eval/long20-$t.json --archive off
+  $F compare --report runs/eval/long20-$t.json --report runs/eval/more-$t.json --report runs/eval/rot-15-75-$t.json
+  $F compare --report runs/eval/rot-15-75-$t.json --report runs/eval/rot-15-75-goal-conditioned-$t.json
+done
+echo ROTATION WINDOW DONE
