@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
-use foldsformer_record::checkpoint::read_checkpoint;
+use foldsformer_record::checkpoint::read_training_record;
 use foldsformer_record::plot::{PALETTE, Plot, Series};
 
 #[derive(Debug, Subcommand)]
@@ -13,7 +13,8 @@ pub enum PlotCommand {
     /// previous run's), smoothed over 50 steps, log scale; validation loss
     /// per epoch as dots.
     Loss {
-        /// Run folders of `foldsformer train`, in order.
+        /// Run folders of `foldsformer train`, or training records (a run's
+        /// checkpoint.json kept without its weights), in order.
         #[arg(long, required = true)]
         run: Vec<PathBuf>,
         /// The PNG file.
@@ -39,7 +40,7 @@ pub fn run(command: PlotCommand) -> Result<()> {
             let mut plot = Plot { log_y: true, ..Plot::default() };
             let mut offset = 0.0;
             for (k, dir) in run.iter().enumerate() {
-                let state = read_checkpoint(dir).with_context(|| format!("--run {}", dir.display()))?.state;
+                let state = read_training_record(dir).with_context(|| format!("--run {}", dir.display()))?;
                 let losses: Vec<f64> = state.history.iter().map(|r| f64::from(r.loss)).collect();
                 let smooth: Vec<(f64, f64)> = (0..losses.len())
                     .map(|i| {

@@ -280,3 +280,37 @@ fn bench_model_prints_one_json_line_per_figure() {
     let bad = foldsformer(&["bench", "model", "--device", "gpu"]);
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("use cpu, cuda or cuda:N"));
 }
+
+#[test]
+fn plot_loss_draws_the_shipped_training_records_and_refuses_what_is_not_one() {
+    let dir = tmp("plot-loss");
+    std::fs::create_dir_all(&dir).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let out = dir.join("loss.png");
+    // The shipped model's chain: its pre-training record, then its run folder.
+    let pretrain = root.join("demos/model/pretrain-record.json");
+    let finetune = root.join("demos/model");
+    let o = foldsformer(&[
+        "plot",
+        "loss",
+        "--run",
+        pretrain.to_str().unwrap(),
+        "--run",
+        finetune.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout);
+    // Pre-training's 4,430 steps, then fine-tuning's from step 4,431.
+    assert!(said.contains("steps 1 to 4430") && said.contains("steps 4431 to"), "{said}");
+    let png = image::open(&out).unwrap();
+    assert!(png.width() > 100 && png.height() > 100);
+    // An evaluation summary is not a training record: one clear error, no PNG.
+    let bad = dir.join("bad.png");
+    let summary = root.join("demos/model/evaluation.jsonl");
+    let o = foldsformer(&["plot", "loss", "--run", summary.to_str().unwrap(), "--out", bad.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("not a training record") && !err.contains("panicked"), "{err}");
+    assert!(!bad.exists());
+}

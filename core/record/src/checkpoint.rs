@@ -83,6 +83,41 @@ fn run_dir(path: &Path) -> PathBuf {
     }
 }
 
+/// A run's losses, as `plot loss` draws them.
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct TrainingRecord {
+    /// Always `foldsformer-checkpoint`.
+    pub format: String,
+    /// Every step's loss.
+    pub history: Vec<foldsformer_policy::train::StepRecord>,
+    /// Every finished epoch.
+    pub epochs: Vec<foldsformer_policy::train::EpochRecord>,
+}
+
+/// Reads the losses of a run: a run folder (its `checkpoint.json`), or a
+/// state file kept without its weights or sample order (a training record,
+/// such as `demos/model/pretrain-record.json`). The weights are not read.
+pub fn read_training_record(path: &Path) -> Result<TrainingRecord, RecordError> {
+    let file = if crate::files::is_dir(path) { path.join(STATE_FILE) } else { path.to_path_buf() };
+    if !crate::files::exists(&file) {
+        return Err(RecordError::invalid(
+            path,
+            format!("no {STATE_FILE} here: give a run folder of `foldsformer train` or a training record (.json)"),
+        ));
+    }
+    let text = crate::files::read(&file).map_err(RecordError::io(&file))?;
+    let record: TrainingRecord = serde_json::from_slice(&text).map_err(|e| {
+        RecordError::invalid(&file, format!("not a training record ({e}); was it written by `foldsformer train`?"))
+    })?;
+    if record.format != "foldsformer-checkpoint" {
+        return Err(RecordError::invalid(
+            &file,
+            format!("format \"{}\", not foldsformer-checkpoint: not a training record", record.format),
+        ));
+    }
+    Ok(record)
+}
+
 /// Reads the state and weights of the checkpoint at `path` (a run folder
 /// or its `checkpoint.json`), checking the weights against the state's
 /// digest and network.
