@@ -224,3 +224,58 @@ pub fn expert_trajectory(
     }
     Ok(rec.traj)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Setup;
+
+    fn first_frame(spec: &ClothSpec) -> (Vec<f32>, Vec<bool>, Vec<Vector3<f32>>) {
+        let setup = Setup::default();
+        let sim = Sim::new(setup.sim.clone(), spec).unwrap();
+        let frame = Renderer::new(setup.camera).render(sim.cloth());
+        (frame.depth_m, frame.mask, sim.cloth().positions.clone())
+    }
+
+    /// Why a window of rotations 90 deg wide (`RandomPlan::rotate_deg`):
+    /// a square turned by 60 deg and one turned by -30 deg give the camera
+    /// the same picture, while their corner 2 (SPEC section 5) lies 90 deg
+    /// apart. A rectangle's pictures differ.
+    #[test]
+    fn a_square_at_60_deg_looks_like_one_at_minus_30_deg_and_a_rectangle_does_not() {
+        let (depth_a, mask_a, pos_a) = first_frame(&ClothSpec::square(50).rotated(60.0));
+        let (depth_b, mask_b, pos_b) = first_frame(&ClothSpec::square(50).rotated(-30.0));
+        let differ = mask_a.iter().zip(&mask_b).filter(|(a, b)| a != b).count();
+        let inside = mask_a.iter().filter(|m| **m).count();
+        assert!(inside > 1000 && differ * 100 < inside, "{differ} of {inside} mask pixels differ");
+        let worst = depth_a
+            .iter()
+            .zip(&depth_b)
+            .zip(mask_a.iter().zip(&mask_b))
+            .filter(|(_, (a, b))| **a && **b)
+            .map(|((x, y), _)| (x - y).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1e-3, "depth differs by {worst} m on the cloth");
+        let corner2 = 49; // (nx - 1, 0)
+        let apart = (pos_a[corner2].xy() - pos_b[corner2].xy()).norm();
+        assert!(apart > 0.2, "corner 2 is {apart} m from itself: the two poses are different cloths to the expert");
+
+        let (_, rect_a, _) = first_frame(&ClothSpec::rect(50, 40).rotated(60.0));
+        let (_, rect_b, _) = first_frame(&ClothSpec::rect(50, 40).rotated(-30.0));
+        let differ = rect_a.iter().zip(&rect_b).filter(|(a, b)| a != b).count();
+        let inside = rect_a.iter().filter(|m| **m).count();
+        assert!(differ * 10 > inside, "a rectangle's pictures differ: {differ} of {inside} pixels");
+    }
+
+    #[test]
+    fn cloths_are_drawn_inside_the_window() {
+        let plan = RandomPlan { min_side: 8, max_side: 10, rotate_deg: [50.0, 80.0], ..RandomPlan::default() };
+        for index in 0..20 {
+            let mut rng = trajectory_rng(4, index);
+            let spec = random_cloth(&mut rng, ClothKind::Square, &plan);
+            assert!((50.0..80.0).contains(&spec.rotate_deg), "{}", spec.rotate_deg);
+        }
+        let fixed = RandomPlan { rotate_deg: [30.0, 30.0], ..plan };
+        assert_eq!(random_cloth(&mut trajectory_rng(4, 0), ClothKind::Rect, &fixed).rotate_deg, 30.0);
+    }
+}
