@@ -1,10 +1,10 @@
 #!/bin/bash
-# The rotation window (docs/RESULTS.md, "The rotation window"): 20 more
+# The rotation window (docs/RESULTS.md, "The rotation window"): 10 more
 # epochs of fine-tuning for the shipped full model and the shipped
 # goal-conditioned ablation on expert data turned by U(-15, 75) deg, and
-# the control (20 more epochs for the full model on the paper's U(-45, 45)
+# the control (10 more epochs for the full model on the paper's U(-45, 45)
 # data); then the paper's evaluation of all three and `compare` against
-# the shipped model. About 20 min a run on the 2-core machine, 1 h in all.
+# the shipped model. About 30 min a run on the 2-core machine, 1.5 h in all.
 # Resumable: rerun it. From the repository root:
 #   mkdir -p runs && demos/training/pipeline6.sh > runs/pipeline6.log 2>&1
 set -e
