@@ -70,15 +70,15 @@ pub struct Common {
 }
 
 /// `--rotate-deg MIN,MAX`: two finite angles (deg), MIN <= MAX, at most a turn apart.
-fn parse_rotate_deg(text: &str) -> Result<[f32; 2]> {
+fn parse_rotate_deg(text: &str) -> Result<[f64; 2]> {
     let bad = || {
         anyhow::anyhow!(
             "--rotate-deg {text}: give MIN,MAX in degrees with MIN <= MAX and at most 360 apart, for example -15,75"
         )
     };
     let (lo, hi) = text.split_once(',').ok_or_else(bad)?;
-    let lo: f32 = lo.trim().parse().map_err(|_| bad())?;
-    let hi: f32 = hi.trim().parse().map_err(|_| bad())?;
+    let lo: f64 = lo.trim().parse().map_err(|_| bad())?;
+    let hi: f64 = hi.trim().parse().map_err(|_| bad())?;
     if !lo.is_finite() || !hi.is_finite() || lo > hi || hi - lo > 360.0 {
         return Err(bad());
     }

@@ -164,7 +164,7 @@ fn the_rotation_window_is_the_one_asked_for_and_the_default_manifest_is_unchange
         a
     };
     assert!(bin().args(expert(&paper, &[])).status().unwrap().success());
-    assert!(bin().args(expert(&window, &["--rotate-deg", "50,80"])).status().unwrap().success());
+    assert!(bin().args(expert(&window, &["--rotate-deg", "50.3,80.7"])).status().unwrap().success());
     let rotations = |dir: &Path| -> Vec<f32> {
         foldsformer_record::dataset::dataset_episodes(dir)
             .unwrap()
@@ -175,13 +175,16 @@ fn the_rotation_window_is_the_one_asked_for_and_the_default_manifest_is_unchange
     let (a, b) = (rotations(&paper), rotations(&window));
     assert_eq!(b.len(), 6);
     assert!(a.iter().all(|r| (-45.0..45.0).contains(r)), "{a:?}");
-    assert!(b.iter().all(|r| (50.0..80.0).contains(r)), "{b:?}");
+    assert!(b.iter().all(|r| (50.3..80.7).contains(r)), "{b:?}");
     // The paper's window writes the manifest as before the option existed
     // (old datasets still resume); another window is recorded in it.
     let manifest = |dir: &Path| std::fs::read_to_string(dir.join("manifest-shard-0-of-1.json")).unwrap();
     assert!(!manifest(&paper).contains("rotate_deg"));
     assert!(manifest(&window).contains("rotate_deg"));
-    // A rerun into the folder with another window is another run.
+    // A rerun with the same window resumes (nothing left to make); one
+    // with another window is another run.
+    let o = bin().args(expert(&window, &["--rotate-deg", "50.3,80.7"])).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = bin().args(expert(&window, &["--rotate-deg", "-45,45"])).output().unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("another run"));

@@ -32,7 +32,8 @@ for V in ${VARIANTS:-no-time-attn goal-conditioned}; do
   done
 done
 for t in $TASKS; do
-  [ -f runs/eval/long20-$t.json ] || $F eval --task $t --policy demos/model --out runs/eval/long20-$t.json --archive off
+  # The 2 + 20 full model (pipeline4.sh); demos/model holds its rotation-window continuation now.
+  [ -f runs/eval/long20-$t.json ] || $F eval --task $t --policy runs/finetune-long20 --out runs/eval/long20-$t.json --archive off
   $F compare --report runs/eval/long20-$t.json $(for V in ${VARIANTS:-no-time-attn goal-conditioned}; do echo --report runs/eval/long20-$V-$t.json; done)
 done
 echo ABLATIONS DONE

@@ -47,18 +47,20 @@ pub struct RandomPlan {
     /// vertical axis). Default [-45, 45], the paper's. Left out of the
     /// manifest when it is the default, so that datasets made before it
     /// existed still resume.
+    /// (f64, so that a window such as 50.3 reads back from the manifest
+    /// as written; the draw itself is in f32, as it always was.)
     #[serde(default = "paper_rotate_deg", skip_serializing_if = "is_paper_rotate_deg")]
-    pub rotate_deg: [f32; 2],
+    pub rotate_deg: [f64; 2],
 }
 
 /// The paper's window of initial rotations (deg), SPEC section 6.
-pub const PAPER_ROTATE_DEG: [f32; 2] = [-45.0, 45.0];
+pub const PAPER_ROTATE_DEG: [f64; 2] = [-45.0, 45.0];
 
-fn paper_rotate_deg() -> [f32; 2] {
+fn paper_rotate_deg() -> [f64; 2] {
     PAPER_ROTATE_DEG
 }
 
-fn is_paper_rotate_deg(r: &[f32; 2]) -> bool {
+fn is_paper_rotate_deg(r: &[f64; 2]) -> bool {
     *r == PAPER_ROTATE_DEG
 }
 
@@ -124,7 +126,7 @@ fn random_cloth(rng: &mut StdRng, kind: ClothKind, plan: &RandomPlan) -> ClothSp
         }
         ClothKind::Garment(garment) => ClothShape::Garment { garment },
     };
-    let [lo, hi] = plan.rotate_deg;
+    let [lo, hi] = plan.rotate_deg.map(|d| d as f32);
     // An empty window is one fixed rotation (random_range wants lo < hi).
     let rotate = if lo < hi { rng.random_range(lo..hi) } else { lo };
     ClothSpec::new(shape).rotated(rotate)
@@ -269,13 +271,36 @@ mod tests {
 
     #[test]
     fn cloths_are_drawn_inside_the_window() {
-        let plan = RandomPlan { min_side: 8, max_side: 10, rotate_deg: [50.0, 80.0], ..RandomPlan::default() };
+        let plan = RandomPlan { min_side: 8, max_side: 10, rotate_deg: [50.3, 80.7], ..RandomPlan::default() };
         for index in 0..20 {
             let mut rng = trajectory_rng(4, index);
             let spec = random_cloth(&mut rng, ClothKind::Square, &plan);
-            assert!((50.0..80.0).contains(&spec.rotate_deg), "{}", spec.rotate_deg);
+            assert!((50.3..80.7).contains(&spec.rotate_deg), "{}", spec.rotate_deg);
         }
         let fixed = RandomPlan { rotate_deg: [30.0, 30.0], ..plan };
         assert_eq!(random_cloth(&mut trajectory_rng(4, 0), ClothKind::Rect, &fixed).rotate_deg, 30.0);
+    }
+
+    /// The paper's window draws what the code drew before the window was a
+    /// setting (the side, then `random_range(-45.0f32..45.0)`), and writes
+    /// the plan as it did then: the datasets made before still resume.
+    #[test]
+    fn the_default_window_draws_and_writes_as_before() {
+        let plan = RandomPlan::default();
+        for index in 0..50 {
+            let mut old = trajectory_rng(9, index);
+            let _side: usize = old.random_range(plan.min_side..=plan.max_side);
+            let before: f32 = old.random_range(-45.0..45.0);
+            let now = random_cloth(&mut trajectory_rng(9, index), ClothKind::Square, &plan).rotate_deg;
+            assert_eq!(before.to_bits(), now.to_bits(), "episode {index}");
+        }
+        assert_eq!(
+            serde_json::to_string(&plan).unwrap(),
+            r#"{"horizon":8,"corner_bias":0.8,"min_side":50,"max_side":59}"#
+        );
+        // A window of tenths reads back from the manifest as written.
+        let window = RandomPlan { rotate_deg: [-15.9, 74.6], ..plan };
+        let back: RandomPlan = serde_json::from_value(serde_json::to_value(window).unwrap()).unwrap();
+        assert_eq!(back, window);
     }
 }
