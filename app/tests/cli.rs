@@ -318,4 +318,9 @@ fn plot_loss_draws_the_shipped_training_records_and_refuses_what_is_not_one() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("not a training record") && !err.contains("panicked"), "{err}");
     assert!(!bad.exists());
+    let missing = dir.join("missing.json");
+    let o = foldsformer(&["plot", "loss", "--run", missing.to_str().unwrap(), "--out", bad.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("missing.json: no such file"), "{err}");
+    assert!(!bad.exists());
 }

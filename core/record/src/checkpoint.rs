@@ -100,9 +100,10 @@ pub struct TrainingRecord {
 pub fn read_training_record(path: &Path) -> Result<TrainingRecord, RecordError> {
     let file = if crate::files::is_dir(path) { path.join(STATE_FILE) } else { path.to_path_buf() };
     if !crate::files::exists(&file) {
+        let what = if file == path { "no such file".to_string() } else { format!("no {STATE_FILE} here") };
         return Err(RecordError::invalid(
             path,
-            format!("no {STATE_FILE} here: give a run folder of `foldsformer train` or a training record (.json)"),
+            format!("{what}: give a run folder of `foldsformer train` or a training record (.json)"),
         ));
     }
     let text = crate::files::read(&file).map_err(RecordError::io(&file))?;
