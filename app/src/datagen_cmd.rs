@@ -87,6 +87,8 @@ fn parse_rotate_deg(text: &str) -> Result<[f64; 2]> {
 
 pub fn run(command: DatagenCommand) -> Result<()> {
     let setup = Setup::default();
+    let (DatagenCommand::Random { common, .. } | DatagenCommand::Expert { common, .. }) = &command;
+    let rotate_deg = parse_rotate_deg(&common.rotate_deg)?;
     let (kind, task, total, plan, common) = match command {
         DatagenCommand::Random { configs, horizon, corner_bias, common } => {
             if !(0.0..=1.0).contains(&corner_bias) {
@@ -95,13 +97,11 @@ pub fn run(command: DatagenCommand) -> Result<()> {
             if horizon == 0 {
                 bail!("--horizon must be at least 1");
             }
-            let rotate_deg = parse_rotate_deg(&common.rotate_deg)?;
             let plan =
                 RandomPlan { horizon, corner_bias, min_side: common.min_side, max_side: common.max_side, rotate_deg };
             ("random", None, configs, plan, common)
         }
         DatagenCommand::Expert { task, episodes, common } => {
-            let rotate_deg = parse_rotate_deg(&common.rotate_deg)?;
             let plan = RandomPlan {
                 min_side: common.min_side,
                 max_side: common.max_side,

@@ -46,9 +46,9 @@ pub struct RandomPlan {
     /// The initial rotation is drawn from U(min, max) (deg, about the
     /// vertical axis). Default [-45, 45], the paper's. Left out of the
     /// manifest when it is the default, so that datasets made before it
-    /// existed still resume.
-    /// (f64, so that a window such as 50.3 reads back from the manifest
-    /// as written; the draw itself is in f32, as it always was.)
+    /// existed still resume. Kept in f64 so that a window such as 50.3
+    /// reads back from the manifest as written; the draw is in f32, as it
+    /// always was.
     #[serde(default = "paper_rotate_deg", skip_serializing_if = "is_paper_rotate_deg")]
     pub rotate_deg: [f64; 2],
 }

@@ -86,7 +86,7 @@ fn run_dir(path: &Path) -> PathBuf {
 /// A run's losses, as `plot loss` draws them.
 #[derive(Debug, Clone, serde::Deserialize)]
 pub struct TrainingRecord {
-    /// Always `foldsformer-checkpoint`.
+    /// Always `foldsformer-checkpoint` (`checkpoint::FORMAT`).
     pub format: String,
     /// Every step's loss.
     pub history: Vec<foldsformer_policy::train::StepRecord>,
@@ -110,10 +110,14 @@ pub fn read_training_record(path: &Path) -> Result<TrainingRecord, RecordError> 
     let record: TrainingRecord = serde_json::from_slice(&text).map_err(|e| {
         RecordError::invalid(&file, format!("not a training record ({e}); was it written by `foldsformer train`?"))
     })?;
-    if record.format != "foldsformer-checkpoint" {
+    if record.format != foldsformer_policy::train::checkpoint::FORMAT {
         return Err(RecordError::invalid(
             &file,
-            format!("format \"{}\", not foldsformer-checkpoint: not a training record", record.format),
+            format!(
+                "format \"{}\", not {}: not a training record",
+                record.format,
+                foldsformer_policy::train::checkpoint::FORMAT
+            ),
         ));
     }
     Ok(record)
