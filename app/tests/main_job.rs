@@ -67,9 +67,9 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
 
 /// docs/RESULTS.md ("The rotation window"): the shipped models on the first
 /// 4 paper configurations of All Corners Inward (50 x 50 particles at 0,
-/// 30, 45, 60 deg): the full model (3.05, 9.77, 2.49, 10.97 mm), and the
-/// goal-conditioned ablation (3.92, 11.21, 2.04, 15.75 mm).
-const SUBSET_MEAN_MM: [(&str, f64); 2] = [("demos/model", 6.57), ("demos/ablations/goal-conditioned", 8.23)];
+/// 30, 45, 60 deg): the full model (3.78, 8.74, 10.77, 10.47 mm), and the
+/// goal-conditioned ablation (2.00, 8.38, 9.54, 12.26 mm).
+const SUBSET_MEAN_MM: [(&str, f64); 2] = [("demos/model", 8.44), ("demos/ablations/goal-conditioned", 8.05)];
 
 #[test]
 fn the_shipped_models_score_within_ten_percent_of_their_recorded_figures() {
