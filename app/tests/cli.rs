@@ -306,9 +306,9 @@ fn plot_loss_draws_the_shipped_training_records_and_refuses_what_is_not_one() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let said = String::from_utf8_lossy(&o.stdout);
-    // Pre-training's 4,430 steps, then the two fine-tunings' 2,940 and 1,470.
+    // Pre-training's 4,430 steps, then the two fine-tunings' 2,940 each.
     assert!(said.contains("steps 1 to 4430") && said.contains("steps 4431 to 7370"), "{said}");
-    assert!(said.contains("steps 7371 to 8840"), "{said}");
+    assert!(said.contains("steps 7371 to 10310"), "{said}");
     let png = image::open(&out).unwrap();
     assert!(png.width() > 100 && png.height() > 100);
     // An evaluation summary is not a training record: one clear error, no PNG.
