@@ -287,10 +287,11 @@ fn plot_loss_draws_the_shipped_training_records_and_refuses_what_is_not_one() {
     std::fs::create_dir_all(&dir).unwrap();
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let out = dir.join("loss.png");
-    // The shipped model's chain: its pre-training and fine-tuning records,
-    // then its run folder.
+    // The shipped model's chain: its pre-training and two fine-tuning
+    // records, then its run folder.
     let pretrain = root.join("demos/model/pretrain-record.json");
     let stage2 = root.join("demos/model/finetune-record.json");
+    let stage3 = root.join("demos/model/window-record.json");
     let finetune = root.join("demos/model");
     let o = foldsformer(&[
         "plot",
@@ -300,15 +301,18 @@ fn plot_loss_draws_the_shipped_training_records_and_refuses_what_is_not_one() {
         "--run",
         stage2.to_str().unwrap(),
         "--run",
+        stage3.to_str().unwrap(),
+        "--run",
         finetune.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let said = String::from_utf8_lossy(&o.stdout);
-    // Pre-training's 4,430 steps, then the two fine-tunings' 2,940 each.
+    // Pre-training's 4,430 steps, then the two fine-tunings' 2,940 each,
+    // then the 1,465 on twice the data.
     assert!(said.contains("steps 1 to 4430") && said.contains("steps 4431 to 7370"), "{said}");
-    assert!(said.contains("steps 7371 to 10310"), "{said}");
+    assert!(said.contains("steps 7371 to 10310") && said.contains("steps 10311 to 11775"), "{said}");
     let png = image::open(&out).unwrap();
     assert!(png.width() > 100 && png.height() > 100);
     // An evaluation summary is not a training record: one clear error, no PNG.

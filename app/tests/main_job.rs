@@ -65,11 +65,11 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
     assert!(!o.status.success() && err.contains("/nonexistent/demo") && !err.contains("panicked"), "{err}");
 }
 
-/// docs/RESULTS.md ("The rotation window"): the shipped models on the first
+/// docs/RESULTS.md ("More expert data"): the shipped models on the first
 /// 4 paper configurations of All Corners Inward (50 x 50 particles at 0,
-/// 30, 45, 60 deg): the full model (3.78, 8.74, 10.77, 10.47 mm), and the
-/// goal-conditioned ablation (2.00, 8.38, 9.54, 12.26 mm).
-const SUBSET_MEAN_MM: [(&str, f64); 2] = [("demos/model", 8.44), ("demos/ablations/goal-conditioned", 8.05)];
+/// 30, 45, 60 deg): the full model (2.17, 9.22, 7.68, 11.78 mm), and the
+/// goal-conditioned ablation (1.49, 7.49, 2.31, 6.80 mm).
+const SUBSET_MEAN_MM: [(&str, f64); 2] = [("demos/model", 7.71), ("demos/ablations/goal-conditioned", 4.52)];
 
 #[test]
 fn the_shipped_models_score_within_ten_percent_of_their_recorded_figures() {

@@ -1,10 +1,12 @@
 #!/bin/bash
-# Twice the expert data (docs/RESULTS.md, "Twice the expert data"): 100 more
-# expert trajectories a task in the rotation window (seed 3), then 5 epochs
-# on all 200 a task for the 20-window-epoch full model and goal-conditioned
-# ablation (runs/finetune-rot-15-75-20 and runs/finetune-rot-15-75-20-goal-conditioned,
-# "Longer in the window"); the paper's evaluation of both and `compare`.
-# About 3 min of data, 35 and 12 min of training on the 2-core machine.
+# More expert data (docs/RESULTS.md, "More expert data"): 100 more expert
+# trajectories a task in the rotation window (seed 3), then 5 epochs on all
+# 200 a task for the 20-window-epoch full model and goal-conditioned ablation
+# (runs/finetune-rot-15-75-20 and runs/finetune-rot-15-75-20-goal-conditioned,
+# "Longer in the window"); then 100 more (seed 4) and 4 epochs on all 300
+# from those. The paper's evaluation of each and `compare`. About 3 min of
+# data a round; 35 and 12 min of training for the first round, 45 and 15
+# for the second, on the 2-core machine.
 # Resumable: rerun it. From the repository root:
 #   mkdir -p runs && demos/training/pipeline7.sh > runs/pipeline7.log 2>&1
 set -e
@@ -13,28 +15,37 @@ F=${FOLDSFORMER:-target/release/foldsformer}
 export MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=68719476736 FOLDSFORMER_RERUN=${FOLDSFORMER_RERUN:-off}
 T=demos/training
 TASKS="double-triangle double-straight all-corners-inward corners-edges-inward"
-# A rerun into a folder skips the episodes already there.
+# A rerun into a folder skips the episodes already there. Seed 2's folders
+# have no suffix (pipeline6.sh).
+folder() { if [ $2 = 2 ]; then echo data/expert-rot-15-75-$1; else echo data/expert-rot-15-75-s$2-$1; fi; }
 for t in $TASKS; do
-  $F datagen expert --task $t --episodes 100 --seed 2 --rotate-deg -15,75 --out data/expert-rot-15-75-$t --threads 2
-  $F datagen expert --task $t --episodes 100 --seed 3 --rotate-deg -15,75 --out data/expert-rot-15-75-s3-$t --threads 2
+  for s in 2 3 4; do
+    $F datagen expert --task $t --episodes 100 --seed $s --rotate-deg -15,75 --out $(folder $t $s) --threads 2
+  done
 done
-data() { for t in $TASKS; do echo --data data/expert-rot-15-75-$t --data data/expert-rot-15-75-s3-$t; done; }
-# name, config, initial weights
-while read -r NAME CONFIG INIT; do
+# The data of seeds 2 to $1.
+data() { for t in $TASKS; do for s in $(seq 2 $1); do echo --data $(folder $t $s); done; done; }
+# name, config, last seed, initial weights
+while read -r NAME CONFIG SEEDS INIT; do
   Q=runs/finetune-$NAME
   if [ -f $Q/checkpoint.json ]; then R=--resume; else R="--init $INIT"; fi
-  grep -q '"complete": true' $Q/checkpoint.json 2>/dev/null || $F train --config $T/$CONFIG $(data) --out $Q $R
+  grep -q '"complete": true' $Q/checkpoint.json 2>/dev/null || $F train --config $T/$CONFIG $(data $SEEDS) --out $Q $R
   mkdir -p runs/eval
   for t in $TASKS; do
     [ -f runs/eval/$NAME-$t.json ] || $F eval --task $t --policy $Q --out runs/eval/$NAME-$t.json --archive off
   done
 done <<RUNS
-rot-15-75-200 finetune-rot-15-75-200.toml runs/finetune-rot-15-75-20
-rot-15-75-200-goal-conditioned finetune-rot-15-75-200-goal-conditioned.toml runs/finetune-rot-15-75-20-goal-conditioned
+rot-15-75-200 finetune-rot-15-75-200.toml 3 runs/finetune-rot-15-75-20
+rot-15-75-200-goal-conditioned finetune-rot-15-75-200-goal-conditioned.toml 3 runs/finetune-rot-15-75-20-goal-conditioned
+rot-15-75-300 finetune-rot-15-75-300.toml 4 runs/finetune-rot-15-75-200
+rot-15-75-300-goal-conditioned finetune-rot-15-75-300-goal-conditioned.toml 4 runs/finetune-rot-15-75-200-goal-conditioned
 RUNS
 for t in $TASKS; do
-  $F compare --report runs/eval/rot-15-75-20-$t.json --report runs/eval/rot-15-75-200-$t.json
-  $F compare --report runs/eval/rot-15-75-20-goal-conditioned-$t.json --report runs/eval/rot-15-75-200-goal-conditioned-$t.json
-  $F compare --report runs/eval/rot-15-75-200-$t.json --report runs/eval/rot-15-75-200-goal-conditioned-$t.json
+  for G in "" -goal-conditioned; do
+    $F compare --report runs/eval/rot-15-75-20$G-$t.json --report runs/eval/rot-15-75-200$G-$t.json --report runs/eval/rot-15-75-300$G-$t.json
+  done
+  for N in 200 300; do
+    $F compare --report runs/eval/rot-15-75-$N-$t.json --report runs/eval/rot-15-75-$N-goal-conditioned-$t.json
+  done
 done
-echo TWICE THE DATA DONE
+echo MORE DATA DONE

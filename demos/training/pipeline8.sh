@@ -1,10 +1,12 @@
 #!/bin/bash
 # NoTimeAttn trained as the shipped models were (docs/RESULTS.md,
-# "NoTimeAttn in the window"): its 2 + 20 epochs (pipeline5.sh with
+# "More expert data"): its 2 + 20 epochs (pipeline5.sh with
 # VARIANTS=no-time-attn), then 20 epochs in the rotation window
-# (finetune-rot-15-75-20-no-time-attn.toml); the paper's evaluation and
-# `compare` against the shipped full model's reports (runs/eval/rot-15-75-20-TASK.json,
-# "Longer in the window"). About 1 h 50 min on the 2-core machine.
+# (finetune-rot-15-75-20-no-time-attn.toml), then 5 on twice the window data
+# (finetune-rot-15-75-200-no-time-attn.toml); the paper's evaluation after
+# each window stage and `compare` against the full model's reports of the
+# same stage (runs/eval/rot-15-75-20-TASK.json, rot-15-75-200-TASK.json).
+# About 2 h on the 2-core machine.
 # Resumable: rerun it. From the repository root:
 #   mkdir -p runs && demos/training/pipeline8.sh > runs/pipeline8.log 2>&1
 set -e
@@ -21,8 +23,20 @@ Q=runs/finetune-rot-15-75-20-no-time-attn
 if [ -f $Q/checkpoint.json ]; then R=--resume; else R="--init runs/finetune-long20-no-time-attn"; fi
 grep -q '"complete": true' $Q/checkpoint.json 2>/dev/null || $F train --config demos/training/finetune-rot-15-75-20-no-time-attn.toml \
   $(for t in $TASKS; do echo --data data/expert-rot-15-75-$t; done) --out $Q $R
+# Stage 4: twice the window data (pipeline7.sh makes it).
+folder() { if [ $2 = 2 ]; then echo data/expert-rot-15-75-$1; else echo data/expert-rot-15-75-s$2-$1; fi; }
 for t in $TASKS; do
-  [ -f runs/eval/rot-15-75-20-no-time-attn-$t.json ] || $F eval --task $t --policy $Q --out runs/eval/rot-15-75-20-no-time-attn-$t.json --archive off
-  $F compare --report runs/eval/rot-15-75-20-$t.json --report runs/eval/rot-15-75-20-no-time-attn-$t.json
+  $F datagen expert --task $t --episodes 100 --seed 3 --rotate-deg -15,75 --out $(folder $t 3) --threads 2
+done
+P=runs/finetune-rot-15-75-200-no-time-attn
+if [ -f $P/checkpoint.json ]; then R=--resume; else R="--init $Q"; fi
+grep -q '"complete": true' $P/checkpoint.json 2>/dev/null || $F train --config demos/training/finetune-rot-15-75-200-no-time-attn.toml \
+  $(for t in $TASKS; do echo --data $(folder $t 2) --data $(folder $t 3); done) --out $P $R
+for N in 20 200; do
+  for t in $TASKS; do
+    [ -f runs/eval/rot-15-75-$N-no-time-attn-$t.json ] ||
+      $F eval --task $t --policy runs/finetune-rot-15-75-$N-no-time-attn --out runs/eval/rot-15-75-$N-no-time-attn-$t.json --archive off
+    $F compare --report runs/eval/rot-15-75-$N-$t.json --report runs/eval/rot-15-75-$N-no-time-attn-$t.json
+  done
 done
 echo NOTIMEATTN IN THE WINDOW DONE
