@@ -4,8 +4,9 @@
 # pipeline4.sh) and goal-conditioned ablation (runs/finetune-long20-goal-conditioned,
 # pipeline5.sh) on expert data turned by U(-15, 75) deg, and the control (10
 # more epochs for the full model on the paper's U(-45, 45) data); then the
-# paper's evaluation of all three and `compare`. Its results are the shipped
-# models (demos/model, demos/ablations/goal-conditioned). About 32, 10 and
+# paper's evaluation of all three and `compare`. Its window runs were the
+# shipped models (demos/model, demos/ablations/goal-conditioned) until their
+# continuations replaced them (docs/RESULTS.md). About 32, 10 and
 # 36 min for the three runs on the 2-core machine, 1.3 h with the evaluations.
 # Resumable: rerun it. From the repository root:
 #   mkdir -p runs && demos/training/pipeline6.sh > runs/pipeline6.log 2>&1

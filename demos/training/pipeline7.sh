@@ -25,27 +25,27 @@ for t in $TASKS; do
 done
 # The data of seeds 2 to $1.
 data() { for t in $TASKS; do for s in $(seq 2 $1); do echo --data $(folder $t $s); done; done; }
-# name, config, last seed, initial weights
-while read -r NAME CONFIG SEEDS INIT; do
+# One round: name, config, last seed, initial weights, and the run whose
+# reports it is paired with (the same variant, one round earlier).
+while read -r NAME CONFIG SEEDS INIT BEFORE; do
   Q=runs/finetune-$NAME
   if [ -f $Q/checkpoint.json ]; then R=--resume; else R="--init $INIT"; fi
   grep -q '"complete": true' $Q/checkpoint.json 2>/dev/null || $F train --config $T/$CONFIG $(data $SEEDS) --out $Q $R
   mkdir -p runs/eval
   for t in $TASKS; do
     [ -f runs/eval/$NAME-$t.json ] || $F eval --task $t --policy $Q --out runs/eval/$NAME-$t.json --archive off
+    $F compare --report runs/eval/$BEFORE-$t.json --report runs/eval/$NAME-$t.json
   done
+  # After a round's goal-conditioned run: goal-conditioned against full.
+  case $NAME in *-goal-conditioned)
+    for t in $TASKS; do
+      $F compare --report runs/eval/${NAME%-goal-conditioned}-$t.json --report runs/eval/$NAME-$t.json
+    done;;
+  esac
 done <<RUNS
-rot-15-75-200 finetune-rot-15-75-200.toml 3 runs/finetune-rot-15-75-20
-rot-15-75-200-goal-conditioned finetune-rot-15-75-200-goal-conditioned.toml 3 runs/finetune-rot-15-75-20-goal-conditioned
-rot-15-75-300 finetune-rot-15-75-300.toml 4 runs/finetune-rot-15-75-200
-rot-15-75-300-goal-conditioned finetune-rot-15-75-300-goal-conditioned.toml 4 runs/finetune-rot-15-75-200-goal-conditioned
+rot-15-75-200 finetune-rot-15-75-200.toml 3 runs/finetune-rot-15-75-20 rot-15-75-20
+rot-15-75-200-goal-conditioned finetune-rot-15-75-200-goal-conditioned.toml 3 runs/finetune-rot-15-75-20-goal-conditioned rot-15-75-20-goal-conditioned
+rot-15-75-300 finetune-rot-15-75-300.toml 4 runs/finetune-rot-15-75-200 rot-15-75-200
+rot-15-75-300-goal-conditioned finetune-rot-15-75-300-goal-conditioned.toml 4 runs/finetune-rot-15-75-200-goal-conditioned rot-15-75-200-goal-conditioned
 RUNS
-for t in $TASKS; do
-  for G in "" -goal-conditioned; do
-    $F compare --report runs/eval/rot-15-75-20$G-$t.json --report runs/eval/rot-15-75-200$G-$t.json --report runs/eval/rot-15-75-300$G-$t.json
-  done
-  for N in 200 300; do
-    $F compare --report runs/eval/rot-15-75-$N-$t.json --report runs/eval/rot-15-75-$N-goal-conditioned-$t.json
-  done
-done
 echo MORE DATA DONE
