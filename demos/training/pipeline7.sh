@@ -5,7 +5,7 @@
 # (runs/finetune-rot-15-75-20 and runs/finetune-rot-15-75-20-goal-conditioned,
 # "Longer in the window"); then 100 more (seed 4) and 4 epochs on all 300
 # from those. The paper's evaluation of each and `compare`. About 3 min of
-# data a round; 35 and 12 min of training for the first round, 45 and 15
+# data a round; 34 and 10 min of training for the first round, 36 and 12
 # for the second, on the 2-core machine.
 # Resumable: rerun it. From the repository root:
 #   mkdir -p runs && demos/training/pipeline7.sh > runs/pipeline7.log 2>&1
