@@ -12,16 +12,13 @@
 #   mkdir -p runs && demos/training/pipeline6.sh > runs/pipeline6.log 2>&1
 set -e
 cd "$(dirname "$0")/../.."
-F=${FOLDSFORMER:-target/release/foldsformer}
-export MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=68719476736 FOLDSFORMER_RERUN=${FOLDSFORMER_RERUN:-off}
-T=demos/training
-TASKS="double-triangle double-straight all-corners-inward corners-edges-inward"
+. demos/training/window.sh
 # Data: a rerun into a folder skips the episodes already there. The same
 # seed as the paper-window data (pipeline.sh), so the same cloths turned by 30 deg more.
 for t in $TASKS; do
   $F datagen expert --task $t --episodes 100 --seed 2 --out data/expert-$t --threads 2
-  $F datagen expert --task $t --episodes 100 --seed 2 --rotate-deg -15,75 --out data/expert-rot-15-75-$t --threads 2
 done
+make_window_data 2
 data() { for t in $TASKS; do echo --data data/expert-$1$t; done; }
 # name, config, data prefix ("-": the paper-window data), initial weights
 while read -r NAME CONFIG PREFIX INIT; do

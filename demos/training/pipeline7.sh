@@ -11,26 +11,14 @@
 #   mkdir -p runs && demos/training/pipeline7.sh > runs/pipeline7.log 2>&1
 set -e
 cd "$(dirname "$0")/../.."
-F=${FOLDSFORMER:-target/release/foldsformer}
-export MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=68719476736 FOLDSFORMER_RERUN=${FOLDSFORMER_RERUN:-off}
-T=demos/training
-TASKS="double-triangle double-straight all-corners-inward corners-edges-inward"
-# A rerun into a folder skips the episodes already there. Seed 2's folders
-# have no suffix (pipeline6.sh).
-folder() { if [ $2 = 2 ]; then echo data/expert-rot-15-75-$1; else echo data/expert-rot-15-75-s$2-$1; fi; }
-for t in $TASKS; do
-  for s in 2 3 4; do
-    $F datagen expert --task $t --episodes 100 --seed $s --rotate-deg -15,75 --out $(folder $t $s) --threads 2
-  done
-done
-# The data of seeds 2 to $1.
-data() { for t in $TASKS; do for s in $(seq 2 $1); do echo --data $(folder $t $s); done; done; }
+. demos/training/window.sh
+make_window_data 4
 # One round: name, config, last seed, initial weights, and the run whose
 # reports it is paired with (the same variant, one round earlier).
 while read -r NAME CONFIG SEEDS INIT BEFORE; do
   Q=runs/finetune-$NAME
   if [ -f $Q/checkpoint.json ]; then R=--resume; else R="--init $INIT"; fi
-  grep -q '"complete": true' $Q/checkpoint.json 2>/dev/null || $F train --config $T/$CONFIG $(data $SEEDS) --out $Q $R
+  grep -q '"complete": true' $Q/checkpoint.json 2>/dev/null || $F train --config $T/$CONFIG $(window_data $SEEDS) --out $Q $R
   mkdir -p runs/eval
   for t in $TASKS; do
     [ -f runs/eval/$NAME-$t.json ] || $F eval --task $t --policy $Q --out runs/eval/$NAME-$t.json --archive off

@@ -11,27 +11,19 @@
 #   mkdir -p runs && demos/training/pipeline8.sh > runs/pipeline8.log 2>&1
 set -e
 cd "$(dirname "$0")/../.."
-F=${FOLDSFORMER:-target/release/foldsformer}
-export FOLDSFORMER=$F
-VARIANTS=no-time-attn demos/training/pipeline5.sh
-export MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=68719476736 FOLDSFORMER_RERUN=${FOLDSFORMER_RERUN:-off}
-TASKS="double-triangle double-straight all-corners-inward corners-edges-inward"
-for t in $TASKS; do
-  $F datagen expert --task $t --episodes 100 --seed 2 --rotate-deg -15,75 --out data/expert-rot-15-75-$t --threads 2
-done
+. demos/training/window.sh
+FOLDSFORMER=$F VARIANTS=no-time-attn demos/training/pipeline5.sh
+make_window_data 2
 Q=runs/finetune-rot-15-75-20-no-time-attn
 if [ -f $Q/checkpoint.json ]; then R=--resume; else R="--init runs/finetune-long20-no-time-attn"; fi
 grep -q '"complete": true' $Q/checkpoint.json 2>/dev/null || $F train --config demos/training/finetune-rot-15-75-20-no-time-attn.toml \
-  $(for t in $TASKS; do echo --data data/expert-rot-15-75-$t; done) --out $Q $R
-# Stage 4: twice the window data (pipeline7.sh makes it).
-folder() { if [ $2 = 2 ]; then echo data/expert-rot-15-75-$1; else echo data/expert-rot-15-75-s$2-$1; fi; }
-for t in $TASKS; do
-  $F datagen expert --task $t --episodes 100 --seed 3 --rotate-deg -15,75 --out $(folder $t 3) --threads 2
-done
+  $(window_data 2) --out $Q $R
+# Stage 4: twice the window data (pipeline7.sh makes it too).
+make_window_data 3
 P=runs/finetune-rot-15-75-200-no-time-attn
 if [ -f $P/checkpoint.json ]; then R=--resume; else R="--init $Q"; fi
 grep -q '"complete": true' $P/checkpoint.json 2>/dev/null || $F train --config demos/training/finetune-rot-15-75-200-no-time-attn.toml \
-  $(for t in $TASKS; do echo --data $(folder $t 2) --data $(folder $t 3); done) --out $P $R
+  $(window_data 3) --out $P $R
 for N in 20 200; do
   for t in $TASKS; do
     [ -f runs/eval/rot-15-75-$N-no-time-attn-$t.json ] ||

@@ -1,0 +1,22 @@
+# Sourced, from the repository root, by pipeline6.sh to pipeline8.sh: the
+# program, the environment of a long run, the four tasks, and the rotation
+# window's expert data (docs/RESULTS.md, "The rotation window" and "More
+# expert data").
+F=${FOLDSFORMER:-target/release/foldsformer}
+export MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=68719476736 FOLDSFORMER_RERUN=${FOLDSFORMER_RERUN:-off}
+T=demos/training
+TASKS="double-triangle double-straight all-corners-inward corners-edges-inward"
+# The window data of task $1 made with seed $2; seed 2's folders
+# (pipeline6.sh, the paper-window data's seed) have no suffix.
+window_folder() { if [ $2 = 2 ]; then echo data/expert-rot-15-75-$1; else echo data/expert-rot-15-75-s$2-$1; fi; }
+# Makes the window data of seeds 2 to $1, 100 trajectories a task and seed;
+# a rerun into a folder skips the episodes already there.
+make_window_data() {
+  for t in $TASKS; do
+    for s in $(seq 2 $1); do
+      $F datagen expert --task $t --episodes 100 --seed $s --rotate-deg -15,75 --out $(window_folder $t $s) --threads 2
+    done
+  done
+}
+# The --data arguments of the window data of seeds 2 to $1.
+window_data() { for t in $TASKS; do for s in $(seq 2 $1); do echo --data $(window_folder $t $s); done; done; }
