@@ -23,13 +23,7 @@ data() { for t in $TASKS; do echo --data data/expert-$1$t; done; }
 # name, config, data prefix ("-": the paper-window data), initial weights
 while read -r NAME CONFIG PREFIX INIT; do
   [ "$PREFIX" = - ] && PREFIX=
-  Q=runs/finetune-$NAME
-  if [ -f $Q/checkpoint.json ]; then R=--resume; else R="--init $INIT"; fi
-  grep -q '"complete": true' $Q/checkpoint.json 2>/dev/null || $F train --config $T/$CONFIG $(data $PREFIX) --out $Q $R
-  mkdir -p runs/eval
-  for t in $TASKS; do
-    [ -f runs/eval/$NAME-$t.json ] || $F eval --task $t --policy $Q --out runs/eval/$NAME-$t.json --archive off
-  done
+  train_and_eval $NAME $CONFIG $INIT $(data $PREFIX)
 done <<RUNS
 rot-15-75 finetune-rot-15-75.toml rot-15-75- runs/finetune-long20
 rot-15-75-goal-conditioned finetune-rot-15-75-goal-conditioned.toml rot-15-75- runs/finetune-long20-goal-conditioned

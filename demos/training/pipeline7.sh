@@ -16,12 +16,8 @@ make_window_data 4
 # One round: name, config, last seed, initial weights, and the run whose
 # reports it is paired with (the same variant, one round earlier).
 while read -r NAME CONFIG SEEDS INIT BEFORE; do
-  Q=runs/finetune-$NAME
-  if [ -f $Q/checkpoint.json ]; then R=--resume; else R="--init $INIT"; fi
-  grep -q '"complete": true' $Q/checkpoint.json 2>/dev/null || $F train --config $T/$CONFIG $(window_data $SEEDS) --out $Q $R
-  mkdir -p runs/eval
+  train_and_eval $NAME $CONFIG $INIT $(window_data $SEEDS)
   for t in $TASKS; do
-    [ -f runs/eval/$NAME-$t.json ] || $F eval --task $t --policy $Q --out runs/eval/$NAME-$t.json --archive off
     $F compare --report runs/eval/$BEFORE-$t.json --report runs/eval/$NAME-$t.json
   done
   # After a round's goal-conditioned run: goal-conditioned against full.

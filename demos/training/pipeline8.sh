@@ -14,20 +14,12 @@ cd "$(dirname "$0")/../.."
 . demos/training/window.sh
 FOLDSFORMER=$F VARIANTS=no-time-attn demos/training/pipeline5.sh
 make_window_data 2
-Q=runs/finetune-rot-15-75-20-no-time-attn
-if [ -f $Q/checkpoint.json ]; then R=--resume; else R="--init runs/finetune-long20-no-time-attn"; fi
-grep -q '"complete": true' $Q/checkpoint.json 2>/dev/null || $F train --config demos/training/finetune-rot-15-75-20-no-time-attn.toml \
-  $(window_data 2) --out $Q $R
+train_and_eval rot-15-75-20-no-time-attn finetune-rot-15-75-20-no-time-attn.toml runs/finetune-long20-no-time-attn $(window_data 2)
 # Stage 4: twice the window data (pipeline7.sh makes it too).
 make_window_data 3
-P=runs/finetune-rot-15-75-200-no-time-attn
-if [ -f $P/checkpoint.json ]; then R=--resume; else R="--init $Q"; fi
-grep -q '"complete": true' $P/checkpoint.json 2>/dev/null || $F train --config demos/training/finetune-rot-15-75-200-no-time-attn.toml \
-  $(window_data 3) --out $P $R
+train_and_eval rot-15-75-200-no-time-attn finetune-rot-15-75-200-no-time-attn.toml runs/finetune-rot-15-75-20-no-time-attn $(window_data 3)
 for N in 20 200; do
   for t in $TASKS; do
-    [ -f runs/eval/rot-15-75-$N-no-time-attn-$t.json ] ||
-      $F eval --task $t --policy runs/finetune-rot-15-75-$N-no-time-attn --out runs/eval/rot-15-75-$N-no-time-attn-$t.json --archive off
     $F compare --report runs/eval/rot-15-75-$N-$t.json --report runs/eval/rot-15-75-$N-no-time-attn-$t.json
   done
 done

@@ -20,3 +20,18 @@ make_window_data() {
 }
 # The --data arguments of the window data of seeds 2 to $1.
 window_data() { for t in $TASKS; do for s in $(seq 2 $1); do echo --data $(window_folder $t $s); done; done; }
+# Trains runs/finetune-$1 with the configuration $T/$2 from the weights of
+# $3 on the data arguments that follow (or resumes it; a complete run is
+# left as it is), then evaluates it on the four tasks to
+# runs/eval/$1-TASK.json (reports already there are kept).
+train_and_eval() {
+  local name=$1 config=$2 init=$3 r
+  shift 3
+  local q=runs/finetune-$name
+  if [ -f $q/checkpoint.json ]; then r=--resume; else r="--init $init"; fi
+  grep -q '"complete": true' $q/checkpoint.json 2>/dev/null || $F train --config $T/$config "$@" --out $q $r
+  mkdir -p runs/eval
+  for t in $TASKS; do
+    [ -f runs/eval/$name-$t.json ] || $F eval --task $t --policy $q --out runs/eval/$name-$t.json --archive off
+  done
+}
