@@ -1,19 +1,33 @@
 //! `foldsformer compare`: evaluation reports side by side, by rotation, and
-//! paired against the first.
+//! paired against the first; evaluation archives step by step against the
+//! expert's.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
-use foldsformer_lab::{Report, by_rotation, paired};
+use clap::{ArgGroup, Args};
+use foldsformer_lab::{OUT_OF_ORDER_MARGIN_MM, Report, by_rotation, by_step, paired};
+use foldsformer_record::archive::{ArchivedEpisode, read_archive};
+use foldsformer_sim::PickPlace;
 
 /// Prints each report's Table I row and its mean distance by rotation, then
 /// each later report paired with the first over the same configurations.
+/// With `--archive` and `--expert`: each step's pick and place against the
+/// expert's on the same configuration, and the steps taken out of order.
 #[derive(Debug, Args)]
+#[command(group(ArgGroup::new("inputs").required(true).multiple(true).args(["report", "archive"])))]
 pub struct CompareArgs {
     /// Reports of `foldsformer eval` (JSON), the reference first.
-    #[arg(long, required = true)]
+    #[arg(long)]
     report: Vec<PathBuf>,
+    /// Archive folders of `foldsformer eval` runs (its `--archive DIR`), each
+    /// set step by step against `--expert`'s.
+    #[arg(long, requires = "expert")]
+    archive: Vec<PathBuf>,
+    /// The archive folder of `foldsformer eval --policy oracle` on the same
+    /// task and `--configs`.
+    #[arg(long, requires = "archive")]
+    expert: Option<PathBuf>,
 }
 
 fn read(path: &Path) -> Result<Report> {
@@ -27,15 +41,25 @@ fn label(path: &Path) -> String {
 }
 
 pub fn run(args: CompareArgs) -> Result<()> {
-    let reports: Vec<(String, Report)> = args.report.iter().map(|p| Ok((label(p), read(p)?))).collect::<Result<_>>()?;
+    if !args.report.is_empty() {
+        reports(&args.report)?;
+    }
+    if let Some(expert) = &args.expert {
+        steps(expert, &args.archive)?;
+    }
+    Ok(())
+}
+
+fn reports(paths: &[PathBuf]) -> Result<()> {
+    let reports: Vec<(String, Report)> = paths.iter().map(|p| Ok((label(p), read(p)?))).collect::<Result<_>>()?;
     let Some((first_label, first)) = reports.first() else { bail!("--report: give at least one report") };
     // Check every pairing before printing anything.
     let pairs = reports[1..]
         .iter()
-        .zip(&args.report[1..])
+        .zip(&paths[1..])
         .map(|((l, r), path)| {
             paired(r, first)
-                .with_context(|| format!("--report {} against {}", path.display(), args.report[0].display()))
+                .with_context(|| format!("--report {} against {}", path.display(), paths[0].display()))
                 .map(|p| (l, p))
         })
         .collect::<Result<Vec<_>>>()?;
@@ -61,6 +85,119 @@ pub fn run(args: CompareArgs) -> Result<()> {
             p.a_better,
             p.b_better
         );
+    }
+    Ok(())
+}
+
+/// The episode archives (`*.mcap`) of a folder, by file name.
+fn archives(flag: &str, dir: &Path) -> Result<Vec<(String, ArchivedEpisode)>> {
+    let entries = std::fs::read_dir(dir).with_context(|| {
+        format!("{flag} {}: cannot read the folder; give the --archive folder of an eval run", dir.display())
+    })?;
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| n.ends_with(".mcap"))
+        .collect();
+    names.sort();
+    if names.is_empty() {
+        bail!("{flag} {}: no .mcap files in it; give the --archive folder of an eval run", dir.display());
+    }
+    names
+        .into_iter()
+        .map(|n| {
+            let path = dir.join(&n);
+            let ep = read_archive(&path).with_context(|| format!("{flag} {}", path.display()))?;
+            if let Some(why) = &ep.truncated {
+                bail!("{flag} {}: {why}; rerun the evaluation that wrote it", path.display());
+            }
+            Ok((n, ep))
+        })
+        .collect()
+}
+
+fn actions(ep: &ArchivedEpisode) -> Vec<PickPlace> {
+    ep.actions.iter().map(|a| a.action).collect()
+}
+
+fn steps(expert_dir: &Path, dirs: &[PathBuf]) -> Result<()> {
+    let expert = archives("--expert", expert_dir)?;
+    let task = &expert[0].1.run.task;
+    if let Some((name, x)) = expert.iter().find(|(_, x)| &x.run.task != task) {
+        bail!(
+            "--expert {}: holds episodes of more than one task ({name} is {}, {} is {}); give the --archive folder of one eval run",
+            expert_dir.display(),
+            x.run.task.as_deref().unwrap_or("no task"),
+            expert[0].0,
+            task.as_deref().unwrap_or("no task")
+        );
+    }
+    // Read and match every folder before printing anything.
+    let mut tables = Vec::with_capacity(dirs.len());
+    for dir in dirs {
+        let mut by_name: std::collections::BTreeMap<String, ArchivedEpisode> =
+            archives("--archive", dir)?.into_iter().collect();
+        let mut policy = Vec::with_capacity(expert.len());
+        for (name, x) in &expert {
+            let Some(ep) = by_name.remove(name) else {
+                bail!(
+                    "--archive {}: has no {name}, which --expert {} has; give archives of eval runs on the same task and --configs",
+                    dir.display(),
+                    expert_dir.display()
+                )
+            };
+            if ep.run.task != x.run.task || ep.run.cloth != x.run.cloth {
+                bail!(
+                    "--archive {}: {name} is {} on {}, the expert's is {} on {}; give archives of eval runs on the same task and --configs",
+                    dir.display(),
+                    ep.run.task.as_deref().unwrap_or("no task"),
+                    ep.run.cloth,
+                    x.run.task.as_deref().unwrap_or("no task"),
+                    x.run.cloth
+                );
+            }
+            policy.push(actions(&ep));
+        }
+        let expert_actions: Vec<_> = expert.iter().map(|(_, x)| actions(x)).collect();
+        let c = by_step(&policy, &expert_actions).with_context(|| format!("--archive {}", dir.display()))?;
+        tables.push((label(dir), c));
+    }
+    let who = &expert[0].1.run.policy;
+    say!(
+        "Step by step against {who} ({}): distance of each step's pick and place to the expert's on the same configuration (mm, median / mean); out of order: the pick at most half as far, and {OUT_OF_ORDER_MARGIN_MM} mm or more nearer, to the expert's pick of another step",
+        expert_dir.display()
+    );
+    say!("| archive | step | episodes | pick (mm) | place (mm) | out of order |");
+    say!("|---|---|---|---|---|---|");
+    for (l, c) in &tables {
+        for r in &c.rows {
+            say!(
+                "| {l} | {} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {} |",
+                r.step + 1,
+                r.episodes,
+                r.pick_mm.0,
+                r.pick_mm.1,
+                r.place_mm.0,
+                r.place_mm.1,
+                r.out_of_order
+            );
+        }
+    }
+    for (l, c) in &tables {
+        let cells: Vec<String> = c
+            .out_of_order
+            .iter()
+            .map(|o| {
+                format!(
+                    "{} step {} (the expert's step {}: {:.0} mm from it, {:.0} from its own)",
+                    expert[o.episode].0.trim_end_matches(".mcap"),
+                    o.step + 1,
+                    o.expert_step + 1,
+                    o.other_mm,
+                    o.own_mm
+                )
+            })
+            .collect();
+        say!("Out of order in {l}: {}", if cells.is_empty() { "none".to_string() } else { cells.join("; ") });
     }
     Ok(())
 }

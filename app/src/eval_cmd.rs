@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use foldsformer_lab::policies::{Learned, Oracle, RandomCorner, Replay};
+use foldsformer_lab::policies::{Learned, Oracle, PlaceRule, RandomCorner, Replay};
 use foldsformer_lab::{
     EpisodeObserver, EvalCase, LabError, Observers, Policy, Report, Setup, evaluate_observed, paper_cases,
 };
@@ -35,13 +35,46 @@ pub struct EvalArgs {
     /// Where the JSON report goes.
     #[arg(long)]
     out: PathBuf,
+    /// Where a network's place may go: `anywhere` (the paper's: the place
+    /// heatmap's maximum) or `on-cloth` (ours: its maximum over the cloth).
+    #[arg(long, value_enum, default_value_t = Place::Anywhere)]
+    place: Place,
     #[command(flatten)]
     archive: crate::recording::ArchiveArgs,
     #[command(flatten)]
     rerun: crate::recording::RerunArgs,
 }
 
-fn make_policy(name: &str) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
+/// `--place`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Place {
+    Anywhere,
+    OnCloth,
+}
+
+impl Place {
+    pub fn rule(self) -> PlaceRule {
+        match self {
+            Place::Anywhere => PlaceRule::Anywhere,
+            Place::OnCloth => PlaceRule::OnCloth,
+        }
+    }
+
+    /// What a policy's name gets: nothing for the paper's rule.
+    pub fn suffix(self) -> &'static str {
+        match self {
+            Place::Anywhere => "",
+            Place::OnCloth => "+place-on-cloth",
+        }
+    }
+}
+
+fn make_policy(name: &str, place: Place) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
+    if place != Place::Anywhere && matches!(name, "oracle" | "random-corner" | "replay") {
+        bail!(
+            "--place on-cloth: only a network's place is decoded from a heatmap; give a checkpoint as --policy, or leave --place out"
+        );
+    }
     Ok(match name {
         "oracle" => Box::new(|| Box::new(Oracle::default()) as Box<dyn Policy>),
         "random-corner" => Box::new(|| Box::new(RandomCorner::default()) as Box<dyn Policy>),
@@ -55,8 +88,12 @@ fn make_policy(name: &str) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
             let (model, ckpt) = foldsformer_record::checkpoint::load_model(Path::new(path))
                 .with_context(|| format!("--policy {path}"))?;
             let model = std::sync::Arc::new(model);
-            let name = format!("foldsformer:{path}@{}", &ckpt.state.weights_digest);
-            Box::new(move || Box::new(Learned::new(model.clone(), name.clone())) as Box<dyn Policy>)
+            let name = format!("foldsformer:{path}@{}{}", &ckpt.state.weights_digest, place.suffix());
+            Box::new(move || {
+                let mut p = Learned::new(model.clone(), name.clone());
+                p.place = place.rule();
+                Box::new(p) as Box<dyn Policy>
+            })
         }
     })
 }
@@ -73,7 +110,7 @@ fn read_cases(task: Task, configs: &str) -> Result<Vec<EvalCase>> {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
-    let factory = make_policy(&args.policy)?;
+    let factory = make_policy(&args.policy, args.place)?;
     let demo_dir = args.demo.clone().unwrap_or_else(|| PathBuf::from("demos").join(args.task.name()));
     let demo = foldsformer_record::read_demo(&demo_dir).with_context(|| format!("--demo {}", demo_dir.display()))?;
     if demo.task != args.task {

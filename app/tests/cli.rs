@@ -157,6 +157,28 @@ fn demo_make_then_eval_writes_a_report_and_a_table_row() {
     assert!(out.contains("| report | double-triangle | 0.00 +- 0.00 |"), "{out}");
     assert!(out.contains("report: 0 deg: 0.0 (0.0), 30 deg: 0.0 (0.0)"), "{out}");
     assert!(out.contains("Paired, report minus report: +0.00 mm (standard error 0.00) over 2 configurations"), "{out}");
+    // `compare --archive` sets the episodes step by step against the
+    // expert's: the oracle against itself agrees everywhere.
+    let archive = dir.join("archive");
+    let a_str = archive.to_str().unwrap();
+    let o = foldsformer(&["compare", "--archive", a_str, "--expert", a_str]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for step in 1..=2 {
+        assert!(out.contains(&format!("| archive | {step} | 2 | 0.0 / 0.0 | 0.0 / 0.0 | 0 |")), "{out}");
+    }
+    assert!(out.contains("Out of order in archive: none"), "{out}");
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    for (args, needle) in [
+        (vec!["compare", "--archive", a_str, "--expert", empty.to_str().unwrap()], "no .mcap files"),
+        (vec!["compare", "--archive", "/nonexistent", "--expert", a_str], "cannot read the folder"),
+        (vec!["compare", "--archive", a_str], "--expert"),
+    ] {
+        let o = foldsformer(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(needle) && !err.contains("panicked"), "{args:?}: {err}");
+    }
     // Another configuration list, or a file that is no report: one clear error.
     let mut other = r.clone();
     other["configs"][1]["case"]["rotate_deg"] = serde_json::json!(45.0);
@@ -231,6 +253,7 @@ fn eval_and_demo_refuse_bad_input_with_one_clear_line() {
         ),
         (with(with(acw(&[]), "--demo", &demo), "--out", Path::new("/proc/report.json")), "--out"),
         (with(with(acw(&["--threads", "0"]), "--demo", &demo), "--out", &report), "--threads"),
+        (with(with(acw(&["--place", "on-cloth"]), "--demo", &demo), "--out", &report), "only a network's place"),
         (owned(&["demo", "make", "--task", "double-triangle", "--out", "/proc/demo"]), "demo"),
     ];
     for (args, needle) in cases {

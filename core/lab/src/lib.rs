@@ -25,6 +25,7 @@ pub mod error;
 pub mod eval;
 pub mod policies;
 pub mod policy;
+pub mod steps;
 pub mod symmetry;
 
 pub use attention::{AttentionWeights, BlockWeights, Head};
@@ -37,3 +38,4 @@ pub use episode::{
 pub use error::LabError;
 pub use eval::{CaseResult, EvalCase, Report, check_cases, evaluate, evaluate_observed, paper_cases};
 pub use policy::{Decision, Diagnostics, NamedMap, Observation, Policy, StepContext};
+pub use steps::{OUT_OF_ORDER_MARGIN_MM, OutOfOrder, StepComparison, StepRow, by_step};

@@ -203,6 +203,26 @@ pub fn infer_cached(
     })
 }
 
+/// The place heatmap's maximum (`heatmap`, `n` square) over the network
+/// pixels that cover cloth (any of the source pixels they stand for is in
+/// `mask`, `src_px` square), at `src_px` like `Inference::place_px`; `None`
+/// when none does. A decoding of ours, not the paper's (SPEC section 9 takes
+/// the maximum anywhere): every task's expert places on the cloth.
+pub fn place_on_cloth(heatmap: &[f32], n: usize, mask: &[bool], src_px: usize) -> Option<[f32; 2]> {
+    if n == 0 || heatmap.len() != n * n || mask.len() != src_px * src_px {
+        return None;
+    }
+    let covers_cloth = |k: usize| {
+        let (u, v) = (k % n, k / n);
+        let cols = u * src_px / n..((u + 1) * src_px).div_ceil(n).max(u * src_px / n + 1);
+        let rows = v * src_px / n..((v + 1) * src_px).div_ceil(n).max(v * src_px / n + 1);
+        rows.into_iter().any(|y| cols.clone().any(|x| x < src_px && y < src_px && mask[y * src_px + x]))
+    };
+    let best = heatmap.iter().enumerate().filter(|&(k, _)| covers_cloth(k)).max_by(|a, b| a.1.total_cmp(b.1))?.0;
+    let scale = src_px as f32 / n as f32;
+    Some([((best % n) as f32 + 0.5) * scale - 0.5, ((best / n) as f32 + 0.5) * scale - 0.5])
+}
+
 /// The mask pixel nearest to `p` (lowest index on ties), if any.
 pub fn nearest_cloth_pixel(mask: &[bool], width_px: usize, p: [f32; 2]) -> Option<[f32; 2]> {
     mask.iter().enumerate().filter(|(_, m)| **m).map(|(k, _)| [(k % width_px) as f32, (k / width_px) as f32]).min_by(
@@ -212,4 +232,27 @@ pub fn nearest_cloth_pixel(mask: &[bool], width_px: usize, p: [f32; 2]) -> Optio
             da.total_cmp(&db)
         },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::place_on_cloth;
+
+    #[test]
+    fn the_place_on_cloth_is_the_best_network_pixel_over_cloth() {
+        // A 4 x 4 heatmap over an 8 x 8 image whose cloth is its left half.
+        let mut heat = vec![0.0f32; 16];
+        heat[3] = 0.9; // network pixel (3, 0): over the bare table
+        heat[4 + 1] = 0.5; // (1, 1): over cloth
+        heat[8] = 0.4; // (0, 2): over cloth, lower
+        let mask: Vec<bool> = (0..64).map(|k| k % 8 < 4).collect();
+        // Network pixel (1, 1) stands for source pixels 2..4: centre 2.5.
+        assert_eq!(place_on_cloth(&heat, 4, &mask, 8), Some([2.5, 2.5]));
+        // A network pixel with one cloth pixel of its four counts.
+        let mut one = vec![false; 64];
+        one[7 * 8 + 7] = true;
+        assert_eq!(place_on_cloth(&heat, 4, &one, 8), Some([6.5, 6.5]));
+        assert_eq!(place_on_cloth(&heat, 4, &[false; 64], 8), None, "no cloth, no place");
+        assert_eq!(place_on_cloth(&heat, 4, &mask[..10], 8), None, "a mask of the wrong size");
+    }
 }

@@ -5,12 +5,24 @@
 use std::sync::Arc;
 use web_time::Instant;
 
-use foldsformer_policy::{BlockAttention, Foldsformer, GoalCache, Variant, infer_cached};
+use foldsformer_policy::{BlockAttention, Foldsformer, GoalCache, Variant, infer_cached, place_on_cloth};
 use foldsformer_sim::Task;
 
 use crate::attention::{AttentionWeights, BlockWeights, Head};
 use crate::error::LabError;
 use crate::policy::{Decision, Diagnostics, NamedMap, Policy, StepContext};
+
+/// Where a learned policy's place may go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PlaceRule {
+    /// The place heatmap's maximum anywhere in the image (SPEC section 9,
+    /// the paper's).
+    #[default]
+    Anywhere,
+    /// Its maximum over the pixels that cover cloth (ours; every task's
+    /// expert places on the cloth).
+    OnCloth,
+}
 
 /// A trained network as a policy.
 #[derive(Debug, Clone)]
@@ -19,6 +31,8 @@ pub struct Learned {
     name: String,
     /// Also report the attention maps (slower).
     pub capture_attention: bool,
+    /// Where the place may go.
+    pub place: PlaceRule,
     /// The demonstration's encoding, kept between steps and episodes (it
     /// does not change; the output is the same as without it).
     cache: GoalCache,
@@ -27,7 +41,7 @@ pub struct Learned {
 impl Learned {
     /// The policy of `model`, reported as `name` (for example the checkpoint's folder).
     pub fn new(model: Arc<Foldsformer>, name: impl Into<String>) -> Self {
-        Self { model, name: name.into(), capture_attention: false, cache: GoalCache::new() }
+        Self { model, name: name.into(), capture_attention: false, place: PlaceRule::Anywhere, cache: GoalCache::new() }
     }
 }
 
@@ -97,9 +111,13 @@ impl Policy for Learned {
                 }
             }
         }
+        let place_px = match self.place {
+            PlaceRule::Anywhere => out.place_px,
+            PlaceRule::OnCloth => place_on_cloth(&out.place_heatmap, n, obs.mask, src).unwrap_or(out.place_px),
+        };
         Ok(Decision {
             pick_px: out.pick_px,
-            place_px: out.place_px,
+            place_px,
             world: None,
             diagnostics: Diagnostics {
                 pick_heatmap: Some(to_image(&out.pick_heatmap, n, src)),

@@ -6,7 +6,7 @@ mod oracle;
 mod random_corner;
 mod replay;
 
-pub use foldsformer::Learned;
+pub use foldsformer::{Learned, PlaceRule};
 pub use oracle::Oracle;
 pub use random_corner::RandomCorner;
 pub use replay::Replay;
