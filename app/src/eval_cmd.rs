@@ -36,7 +36,8 @@ pub struct EvalArgs {
     #[arg(long)]
     out: PathBuf,
     /// Where a network's place may go: `anywhere` (the paper's: the place
-    /// heatmap's maximum) or `on-cloth` (ours: its maximum over the cloth).
+    /// heatmap's maximum) or `on-cloth` (ours: its maximum over the cloth;
+    /// see docs/RESULTS.md, "Placing on the cloth").
     #[arg(long, value_enum, default_value_t = Place::Anywhere)]
     place: Place,
     #[command(flatten)]
@@ -45,7 +46,7 @@ pub struct EvalArgs {
     rerun: crate::recording::RerunArgs,
 }
 
-/// `--place`.
+/// `--place` of `eval` and `run`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Place {
     Anywhere,

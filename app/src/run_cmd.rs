@@ -40,6 +40,11 @@ pub struct RunArgs {
     /// Seed of anything random in the episode.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Where the place may go: `anywhere` (the paper's: the place heatmap's
+    /// maximum) or `on-cloth` (ours: its maximum over the cloth; see
+    /// docs/RESULTS.md, "Placing on the cloth").
+    #[arg(long, value_enum, default_value_t = crate::eval_cmd::Place::Anywhere)]
+    place: crate::eval_cmd::Place,
     #[command(flatten)]
     archive: crate::recording::ArchiveArgs,
     #[command(flatten)]
@@ -74,8 +79,9 @@ pub fn run(args: RunArgs) -> Result<()> {
     let cloth = ClothSpec::new(shape).rotated(args.rotate_deg);
     let setup = Setup::default();
     let run_id = crate::recording::run_id("run", args.task.name());
-    let name = format!("foldsformer:{}@{}", ckpt.display(), files.state.weights_digest);
+    let name = format!("foldsformer:{}@{}{}", ckpt.display(), files.state.weights_digest, args.place.suffix());
     let mut policy = Learned::new(Arc::new(model), name.clone());
+    policy.place = args.place.rule();
     let streamer = args.rerun.open(&run_id)?;
     // What the policy attends to is worth its cost when someone is looking.
     policy.capture_attention = streamer.is_on();

@@ -65,11 +65,18 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
     assert!(!o.status.success() && err.contains("/nonexistent/demo") && !err.contains("panicked"), "{err}");
 }
 
-/// docs/RESULTS.md ("More expert data"): the shipped models on the first
-/// 4 paper configurations of All Corners Inward (50 x 50 particles at 0,
-/// 30, 45, 60 deg): the full model (2.17, 9.22, 7.68, 11.78 mm), and the
-/// goal-conditioned ablation (1.49, 7.49, 2.31, 6.80 mm).
-const SUBSET_MEAN_MM: [(&str, f64); 2] = [("demos/model", 7.71), ("demos/ablations/goal-conditioned", 4.52)];
+/// docs/RESULTS.md ("More expert data" and "Placing on the cloth"): the
+/// shipped models on the first 4 paper configurations of a task (50 x 50
+/// particles at 0, 30, 45, 60 deg). All Corners Inward: the full model
+/// (2.17, 9.22, 7.68, 11.78 mm) and the goal-conditioned ablation (1.49,
+/// 7.49, 2.31, 6.80 mm). Double Triangle, the full model: placing anywhere
+/// (15.22, 14.00, 48.97, 15.56) and on the cloth (5.26, 14.00, 19.10, 13.72).
+const SUBSET_MEAN_MM: [(&str, &str, &str, f64); 4] = [
+    ("all-corners-inward", "demos/model", "anywhere", 7.71),
+    ("all-corners-inward", "demos/ablations/goal-conditioned", "anywhere", 4.52),
+    ("double-triangle", "demos/model", "anywhere", 23.44),
+    ("double-triangle", "demos/model", "on-cloth", 13.02),
+];
 
 #[test]
 fn the_shipped_models_score_within_ten_percent_of_their_recorded_figures() {
@@ -83,20 +90,25 @@ fn the_shipped_models_score_within_ten_percent_of_their_recorded_figures() {
             {"cloth": {"kind": "square", "n": 50}, "rotate_deg": 60, "seed": 3}]"#,
     )
     .unwrap();
-    for (policy, recorded) in SUBSET_MEAN_MM {
-        let mean = subset_mean(&dir, &configs, policy);
-        assert!((mean - recorded).abs() <= 0.1 * recorded, "{policy}: {mean} mm against {recorded} mm");
+    for (task, policy, place, recorded) in SUBSET_MEAN_MM {
+        let mean = subset_mean(&dir, &configs, task, policy, place);
+        assert!(
+            (mean - recorded).abs() <= 0.1 * recorded,
+            "{task}, {policy}, --place {place}: {mean} mm against {recorded} mm"
+        );
     }
 }
 
-fn subset_mean(dir: &Path, configs: &Path, policy: &str) -> f64 {
-    let report = dir.join(format!("{}.json", policy.replace('/', "-")));
+fn subset_mean(dir: &Path, configs: &Path, task: &str, policy: &str, place: &str) -> f64 {
+    let report = dir.join(format!("{task}-{}-{place}.json", policy.replace('/', "-")));
     let o = foldsformer(&[
         "eval",
         "--task",
-        "all-corners-inward",
+        task,
         "--policy",
         policy,
+        "--place",
+        place,
         "--configs",
         configs.to_str().unwrap(),
         "--archive",
