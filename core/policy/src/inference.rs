@@ -188,9 +188,7 @@ pub fn infer_cached(
     };
     let (pick_heatmap, place_heatmap) = (probs(&out.pick_logits)?, probs(&out.place_logits)?);
     let argmax = |h: &[f32]| h.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(k, _)| k);
-    // Network pixel (u, v) covers source pixels around ((u + 0.5) s - 0.5).
-    let scale = src_px as f32 / n as f32;
-    let to_src = |k: usize| [((k % n) as f32 + 0.5) * scale - 0.5, ((k / n) as f32 + 0.5) * scale - 0.5];
+    let to_src = |k: usize| network_to_src(k, n, src_px);
     let pick_raw = to_src(argmax(&pick_heatmap));
     let pick_px = nearest_cloth_pixel(mask, src_px, pick_raw).unwrap_or(pick_raw);
     Ok(Inference {
@@ -212,15 +210,20 @@ pub fn place_on_cloth(heatmap: &[f32], n: usize, mask: &[bool], src_px: usize) -
     if n == 0 || heatmap.len() != n * n || mask.len() != src_px * src_px {
         return None;
     }
-    let covers_cloth = |k: usize| {
-        let (u, v) = (k % n, k / n);
-        let cols = u * src_px / n..((u + 1) * src_px).div_ceil(n).max(u * src_px / n + 1);
-        let rows = v * src_px / n..((v + 1) * src_px).div_ceil(n).max(v * src_px / n + 1);
-        rows.into_iter().any(|y| cols.clone().any(|x| x < src_px && y < src_px && mask[y * src_px + x]))
-    };
-    let best = heatmap.iter().enumerate().filter(|&(k, _)| covers_cloth(k)).max_by(|a, b| a.1.total_cmp(b.1))?.0;
+    // Source pixel (x, y) belongs to network pixel (x n / src, y n / src).
+    let mut covers = vec![false; n * n];
+    for k in (0..mask.len()).filter(|&k| mask[k]) {
+        covers[(k / src_px * n / src_px) * n + (k % src_px) * n / src_px] = true;
+    }
+    let best = heatmap.iter().enumerate().filter(|&(k, _)| covers[k]).max_by(|a, b| a.1.total_cmp(b.1))?.0;
+    Some(network_to_src(best, n, src_px))
+}
+
+/// Network pixel `k` (of `n` x `n`, row-major) as a `src_px` image's pixel:
+/// network pixel (u, v) covers source pixels around ((u + 0.5) s - 0.5).
+fn network_to_src(k: usize, n: usize, src_px: usize) -> [f32; 2] {
     let scale = src_px as f32 / n as f32;
-    Some([((best % n) as f32 + 0.5) * scale - 0.5, ((best / n) as f32 + 0.5) * scale - 0.5])
+    [((k % n) as f32 + 0.5) * scale - 0.5, ((k / n) as f32 + 0.5) * scale - 0.5]
 }
 
 /// The mask pixel nearest to `p` (lowest index on ties), if any.
