@@ -100,14 +100,15 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     let config = EpisodeConfig { cloth: cloth.clone(), seed: args.seed };
     say!(
-        "{}: {} on {} rotated {} deg, {:?} network ({} px) from {}",
+        "{}: {} on {} rotated {} deg, {:?} network ({} px) from {}{}",
         run_id,
         args.task,
         cloth.shape,
         args.rotate_deg,
         files.state.network.variant,
         files.state.network.img_px,
-        ckpt.display()
+        ckpt.display(),
+        if args.place == crate::eval_cmd::Place::OnCloth { ", place on the cloth (--place on-cloth)" } else { "" }
     );
     let (mut expert, expert_frame) = expert_states(args.task, &cloth, &setup)?;
     let mut observers = Observers::default();

@@ -59,6 +59,26 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success() && out.contains("episode: 4 completed steps, 5 observations"), "{out}");
     assert!(out.contains("command = run") && !out.contains("incomplete"), "{out}");
+    // The place rule of ours: said in the header, and the fold ends near
+    // the expert's (docs/RESULTS.md, "Placing on the cloth").
+    let o = foldsformer(&[
+        "run",
+        "--task",
+        "double-triangle",
+        "--cloth",
+        "square:52",
+        "--rotate-deg",
+        "30",
+        "--place",
+        "on-cloth",
+        "--archive",
+        "off",
+        "--rerun",
+        "off",
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("place on the cloth (--place on-cloth)") && out.contains("step 2: pick"), "{out}");
     // A missing demonstration: one clear error.
     let o = foldsformer(&["run", "--task", "all-corners-inward", "--demo", "/nonexistent/demo", "--archive", "off"]);
     let err = String::from_utf8_lossy(&o.stderr);
