@@ -131,6 +131,7 @@ fn steps(expert_dir: &Path, dirs: &[PathBuf]) -> Result<()> {
             task.as_deref().unwrap_or("no task")
         );
     }
+    let expert_actions: Vec<_> = expert.iter().map(|(_, x)| actions(x)).collect();
     // Read and match every folder before printing anything.
     let mut tables = Vec::with_capacity(dirs.len());
     for dir in dirs {
@@ -157,7 +158,6 @@ fn steps(expert_dir: &Path, dirs: &[PathBuf]) -> Result<()> {
             }
             policy.push(actions(&ep));
         }
-        let expert_actions: Vec<_> = expert.iter().map(|(_, x)| actions(x)).collect();
         let c = by_step(&policy, &expert_actions).with_context(|| format!("--archive {}", dir.display()))?;
         tables.push((label(dir), c));
     }

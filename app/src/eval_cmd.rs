@@ -61,6 +61,14 @@ impl Place {
         }
     }
 
+    /// What a run's header line gets: nothing for the paper's rule.
+    pub fn described(self) -> &'static str {
+        match self {
+            Place::Anywhere => "",
+            Place::OnCloth => ", place on the cloth (--place on-cloth)",
+        }
+    }
+
     /// What a policy's name gets: nothing for the paper's rule.
     pub fn suffix(self) -> &'static str {
         match self {

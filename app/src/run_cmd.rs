@@ -108,7 +108,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         files.state.network.variant,
         files.state.network.img_px,
         ckpt.display(),
-        if args.place == crate::eval_cmd::Place::OnCloth { ", place on the cloth (--place on-cloth)" } else { "" }
+        args.place.described()
     );
     let (mut expert, expert_frame) = expert_states(args.task, &cloth, &setup)?;
     let mut observers = Observers::default();
