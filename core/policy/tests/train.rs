@@ -13,6 +13,8 @@ use foldsformer_policy::train::{
     Trainer, TrainingSet,
 };
 use foldsformer_policy::{PolicyError, Variant};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 const N: usize = 32;
 
@@ -347,8 +349,14 @@ fn the_whole_networks_gradient_matches_finite_differences() {
         let model =
             foldsformer_policy::Foldsformer::new(&cfg, VarBuilder::from_varmap(&varmap, DType::F64, &Device::Cpu))
                 .unwrap();
-        let x = Tensor::rand(0f64, 1f64, (2, cfg.frames, 32, 32), &Device::Cpu).unwrap();
-        let target = Tensor::rand(0f64, 1f64, (2, 1, 32, 32), &Device::Cpu).unwrap();
+        // Seeded inputs: the same check on every run.
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        let mut uniform = |shape: (usize, usize, usize, usize)| {
+            let n = shape.0 * shape.1 * shape.2 * shape.3;
+            Tensor::from_vec((0..n).map(|_| rng.random::<f64>()).collect::<Vec<_>>(), shape, &Device::Cpu).unwrap()
+        };
+        let x = uniform((2, cfg.frames, 32, 32));
+        let target = uniform((2, 1, 32, 32));
         let loss = || {
             let out = model.forward(&x, false).unwrap();
             (bce_with_logits(&out.pick_logits, &target).unwrap() + bce_with_logits(&out.place_logits, &target).unwrap())
@@ -358,9 +366,18 @@ fn the_whole_networks_gradient_matches_finite_differences() {
         let data = varmap.data().lock().unwrap();
         let mut names: Vec<&String> = data.keys().collect();
         names.sort();
+        let grad_of = |name: &String| -> Vec<f64> {
+            grads.get(data[name].as_tensor()).unwrap().flatten_all().unwrap().to_vec1().unwrap()
+        };
+        // candle's GELU derivative rounds 1/sqrt(2 pi) to 0.398942 (backprop.rs), a relative
+        // error of 7e-7 in one term. Where an entry's gradient is a small difference of large
+        // terms, that shows as an absolute error of a few 1e-8 of the parameter's largest
+        // gradient entry, so the floor scales with it; a wrong backward is off by far more.
+        let mut worst = 0f64;
         for name in names {
             let var = &data[name];
-            let g: Vec<f64> = grads.get(var.as_tensor()).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+            let g = grad_of(name);
+            let floor = 1e-6 + 5e-7 * g.iter().fold(0f64, |m, g| m.max(g.abs()));
             let base: Vec<f64> = var.as_tensor().flatten_all().unwrap().to_vec1().unwrap();
             for k in [0, base.len() / 2, base.len() - 1] {
                 let h = 1e-5;
@@ -373,13 +390,15 @@ fn the_whole_networks_gradient_matches_finite_differences() {
                 };
                 let fd = (at(h) - at(-h)) / (2.0 * h);
                 at(0.0);
-                let tol = 1e-6 + 1e-4 * fd.abs().max(g[k].abs());
+                let tol = floor + 1e-4 * fd.abs().max(g[k].abs());
+                worst = worst.max((fd - g[k]).abs() / tol);
                 assert!(
                     (fd - g[k]).abs() <= tol,
-                    "{variant:?} {name}[{k}]: backward {} vs finite difference {fd}",
+                    "{variant:?} {name}[{k}]: backward {} vs finite difference {fd} (tolerance {tol:.2e})",
                     g[k]
                 );
             }
         }
+        eprintln!("{variant:?}: worst |fd - backward| / tolerance = {worst:.3}");
     }
 }
