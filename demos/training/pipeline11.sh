@@ -2,8 +2,9 @@
 # NoTimeAttn in the rotation window, read both ways (docs/RESULTS.md,
 # "NoTimeAttn in the rotation window"): no training. Needs pipeline8.sh's
 # stages 3 and 4 (runs/finetune-rot-15-75-20-no-time-attn and
-# runs/finetune-rot-15-75-200-no-time-attn and their reports with the
-# paper's rule). Evaluates both with `--place on-cloth` to
+# runs/finetune-rot-15-75-200-no-time-attn), pipeline9.sh's slower stage
+# (runs/finetune-rot-15-75-200-lr2e-5-no-time-attn) and their reports with
+# the paper's rule, and pipeline10.sh's. Evaluates the three with `--place on-cloth` to
 # runs/eval/NAME-on-cloth-TASK.json and prints `compare` of each against
 # the full model of the same stage read the same way (full's 200 stage is
 # demos/model; its 20 stage, and goal-conditioned's, are evaluated on the
@@ -16,13 +17,14 @@ cd "$(dirname "$0")/../.."
 # name, the policy evaluated
 RUNS="rot-15-75-20:runs/finetune-rot-15-75-20 rot-15-75-20-no-time-attn:runs/finetune-rot-15-75-20-no-time-attn
 rot-15-75-20-goal-conditioned:runs/finetune-rot-15-75-20-goal-conditioned
-rot-15-75-200:demos/model rot-15-75-200-no-time-attn:runs/finetune-rot-15-75-200-no-time-attn"
+rot-15-75-200:demos/model rot-15-75-200-no-time-attn:runs/finetune-rot-15-75-200-no-time-attn
+rot-15-75-200-lr2e-5-no-time-attn:runs/finetune-rot-15-75-200-lr2e-5-no-time-attn"
 for r in $RUNS; do
   for t in $TASKS; do
     [ -f runs/eval/${r%%:*}-on-cloth-$t.json ] || $F eval --task $t --policy ${r#*:} --place on-cloth --archive off --out runs/eval/${r%%:*}-on-cloth-$t.json
   done
 done
-for n in 20 200; do
+for n in 20 200 200-lr2e-5; do
   for t in $TASKS; do
     $F compare --report runs/eval/rot-15-75-$n-$t.json --report runs/eval/rot-15-75-$n-no-time-attn-$t.json
     $F compare --report runs/eval/rot-15-75-$n-on-cloth-$t.json --report runs/eval/rot-15-75-$n-no-time-attn-on-cloth-$t.json
