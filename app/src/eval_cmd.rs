@@ -79,32 +79,35 @@ impl Place {
 }
 
 fn make_policy(name: &str, place: Place) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
-    if place != Place::Anywhere && matches!(name, "oracle" | "random-corner" | "replay") {
+    let scripted: Option<Box<dyn Fn() -> Box<dyn Policy> + Sync>> = match name {
+        "oracle" => Some(Box::new(|| Box::new(Oracle::default()) as Box<dyn Policy>)),
+        "random-corner" => Some(Box::new(|| Box::new(RandomCorner::default()) as Box<dyn Policy>)),
+        "replay" => Some(Box::new(|| Box::new(Replay) as Box<dyn Policy>)),
+        _ => None,
+    };
+    if let Some(factory) = scripted {
+        if place != Place::Anywhere {
+            bail!(
+                "--place on-cloth: only a network's place is decoded from a heatmap; give a checkpoint as --policy, or leave --place out"
+            );
+        }
+        return Ok(factory);
+    }
+    let path = name;
+    if !Path::new(path).exists() {
         bail!(
-            "--place on-cloth: only a network's place is decoded from a heatmap; give a checkpoint as --policy, or leave --place out"
+            "--policy {path:?}: not a policy name (oracle, random-corner, replay) and no such checkpoint (a run folder of `foldsformer train`)"
         );
     }
-    Ok(match name {
-        "oracle" => Box::new(|| Box::new(Oracle::default()) as Box<dyn Policy>),
-        "random-corner" => Box::new(|| Box::new(RandomCorner::default()) as Box<dyn Policy>),
-        "replay" => Box::new(|| Box::new(Replay) as Box<dyn Policy>),
-        path => {
-            if !Path::new(path).exists() {
-                bail!(
-                    "--policy {path:?}: not a policy name (oracle, random-corner, replay) and no such checkpoint (a run folder of `foldsformer train`)"
-                );
-            }
-            let (model, ckpt) = foldsformer_record::checkpoint::load_model(Path::new(path))
-                .with_context(|| format!("--policy {path}"))?;
-            let model = std::sync::Arc::new(model);
-            let name = format!("foldsformer:{path}@{}{}", &ckpt.state.weights_digest, place.suffix());
-            Box::new(move || {
-                let mut p = Learned::new(model.clone(), name.clone());
-                p.place = place.rule();
-                Box::new(p) as Box<dyn Policy>
-            })
-        }
-    })
+    let (model, ckpt) =
+        foldsformer_record::checkpoint::load_model(Path::new(path)).with_context(|| format!("--policy {path}"))?;
+    let model = std::sync::Arc::new(model);
+    let name = format!("foldsformer:{path}@{}{}", &ckpt.state.weights_digest, place.suffix());
+    Ok(Box::new(move || {
+        let mut p = Learned::new(model.clone(), name.clone());
+        p.place = place.rule();
+        Box::new(p) as Box<dyn Policy>
+    }))
 }
 
 fn read_cases(task: Task, configs: &str) -> Result<Vec<EvalCase>> {

@@ -15,11 +15,7 @@ cd "$(dirname "$0")/../.."
 RUNS="rot-15-75-200:demos/model rot-15-75-200-goal-conditioned:demos/ablations/goal-conditioned
 rot-15-75-200-lr2e-5:runs/finetune-rot-15-75-200-lr2e-5 rot-15-75-200-lr2e-5-goal-conditioned:runs/finetune-rot-15-75-200-lr2e-5-goal-conditioned
 rot-15-75-300:runs/finetune-rot-15-75-300 rot-15-75-300-goal-conditioned:runs/finetune-rot-15-75-300-goal-conditioned"
-for r in $RUNS; do
-  for t in $TASKS; do
-    [ -f runs/eval/${r%%:*}-on-cloth-$t.json ] || $F eval --task $t --policy ${r#*:} --place on-cloth --archive off --out runs/eval/${r%%:*}-on-cloth-$t.json
-  done
-done
+for r in $RUNS; do eval_tasks ${r%%:*}-on-cloth ${r#*:} --place on-cloth; done
 for t in tshirt-fold shorts-fold; do
   [ -f runs/eval/rot-15-75-200-on-cloth-$t.json ] || $F eval --task $t --policy demos/model --place on-cloth --archive off --out runs/eval/rot-15-75-200-on-cloth-$t.json
 done

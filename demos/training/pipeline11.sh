@@ -19,11 +19,7 @@ RUNS="rot-15-75-20:runs/finetune-rot-15-75-20 rot-15-75-20-no-time-attn:runs/fin
 rot-15-75-20-goal-conditioned:runs/finetune-rot-15-75-20-goal-conditioned
 rot-15-75-200:demos/model rot-15-75-200-no-time-attn:runs/finetune-rot-15-75-200-no-time-attn
 rot-15-75-200-lr2e-5-no-time-attn:runs/finetune-rot-15-75-200-lr2e-5-no-time-attn"
-for r in $RUNS; do
-  for t in $TASKS; do
-    [ -f runs/eval/${r%%:*}-on-cloth-$t.json ] || $F eval --task $t --policy ${r#*:} --place on-cloth --archive off --out runs/eval/${r%%:*}-on-cloth-$t.json
-  done
-done
+for r in $RUNS; do eval_tasks ${r%%:*}-on-cloth ${r#*:} --place on-cloth; done
 for n in 20 200 200-lr2e-5; do
   for t in $TASKS; do
     $F compare --report runs/eval/rot-15-75-$n-$t.json --report runs/eval/rot-15-75-$n-no-time-attn-$t.json

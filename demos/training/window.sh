@@ -30,8 +30,15 @@ train_and_eval() {
   local q=runs/finetune-$name
   if [ -f $q/checkpoint.json ]; then r=--resume; else r="--init $init"; fi
   grep -q '"complete": true' $q/checkpoint.json 2>/dev/null || $F train --config $T/$config "$@" --out $q $r
+  eval_tasks $name $q
+}
+# Evaluates the policy $2 on the four tasks to runs/eval/$1-TASK.json, with
+# the eval arguments that follow (reports already there are kept).
+eval_tasks() {
+  local name=$1 policy=$2 t
+  shift 2
   mkdir -p runs/eval
   for t in $TASKS; do
-    [ -f runs/eval/$name-$t.json ] || $F eval --task $t --policy $q --out runs/eval/$name-$t.json --archive off
+    [ -f runs/eval/$name-$t.json ] || $F eval --task $t --policy $policy --out runs/eval/$name-$t.json --archive off "$@"
   done
 }
