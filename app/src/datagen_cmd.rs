@@ -6,8 +6,11 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use foldsformer_lab::Setup;
 use foldsformer_lab::datagen::{RandomPlan, expert_trajectory, random_trajectory};
+use foldsformer_lab::on_policy::on_policy_trajectory;
 use foldsformer_record::dataset::{Manifest, ShardRun, parse_shard, run_shard};
 use foldsformer_sim::Task;
+
+use crate::eval_cmd::Place;
 
 #[derive(Debug, Subcommand)]
 pub enum DatagenCommand {
@@ -30,6 +33,29 @@ pub enum DatagenCommand {
         /// The task.
         #[arg(long)]
         task: Task,
+        /// Trajectories.
+        #[arg(long, default_value_t = 100)]
+        episodes: u64,
+        #[command(flatten)]
+        common: Common,
+    },
+    /// A policy folds random cloths of the task, prompted by the general demonstration as in `eval`;
+    /// every observation it meets is labelled with the demonstrator's action from it (DAgger's
+    /// relabelling: fine-tuning data from the states the policy's own mistakes lead to). Episode k
+    /// has the cloth of `datagen expert` episode k with the same seed and window.
+    OnPolicy {
+        /// The task.
+        #[arg(long)]
+        task: Task,
+        /// The acting policy: a run folder of `foldsformer train` (or oracle, random-corner, replay).
+        #[arg(long)]
+        policy: String,
+        /// How the policy's place is decoded (as `eval --place`).
+        #[arg(long, value_enum, default_value_t = Place::Anywhere)]
+        place: Place,
+        /// The general demonstration that prompts it [default: demos/TASK].
+        #[arg(long)]
+        demo: Option<PathBuf>,
         /// Trajectories.
         #[arg(long, default_value_t = 100)]
         episodes: u64,
@@ -87,8 +113,18 @@ fn parse_rotate_deg(text: &str) -> Result<[f64; 2]> {
 
 pub fn run(command: DatagenCommand) -> Result<()> {
     let setup = Setup::default();
-    let (DatagenCommand::Random { common, .. } | DatagenCommand::Expert { common, .. }) = &command;
+    let (DatagenCommand::Random { common, .. }
+    | DatagenCommand::Expert { common, .. }
+    | DatagenCommand::OnPolicy { common, .. }) = &command;
     let rotate_deg = parse_rotate_deg(&common.rotate_deg)?;
+    let cloths = |common: &Common| RandomPlan {
+        min_side: common.min_side,
+        max_side: common.max_side,
+        rotate_deg,
+        ..RandomPlan::default()
+    };
+    // The acting policy of an on-policy run, its demonstration, and its name.
+    let mut actor = None;
     let (kind, task, total, plan, common) = match command {
         DatagenCommand::Random { configs, horizon, corner_bias, common } => {
             if !(0.0..=1.0).contains(&corner_bias) {
@@ -101,14 +137,13 @@ pub fn run(command: DatagenCommand) -> Result<()> {
                 RandomPlan { horizon, corner_bias, min_side: common.min_side, max_side: common.max_side, rotate_deg };
             ("random", None, configs, plan, common)
         }
-        DatagenCommand::Expert { task, episodes, common } => {
-            let plan = RandomPlan {
-                min_side: common.min_side,
-                max_side: common.max_side,
-                rotate_deg,
-                ..RandomPlan::default()
-            };
-            ("expert", Some(task), episodes, plan, common)
+        DatagenCommand::Expert { task, episodes, common } => ("expert", Some(task), episodes, cloths(&common), common),
+        DatagenCommand::OnPolicy { task, policy, place, demo, episodes, common } => {
+            let factory = crate::eval_cmd::make_policy(&policy, place)?;
+            let (demo, _) = crate::eval_cmd::read_task_demo(task, demo.as_deref())?;
+            let name = factory().name();
+            actor = Some((factory, demo, name));
+            ("on-policy", Some(task), episodes, cloths(&common), common)
         }
     };
     if common.min_side < 2
@@ -127,6 +162,11 @@ pub fn run(command: DatagenCommand) -> Result<()> {
     if threads == 0 {
         bail!("--threads must be at least 1");
     }
+    // An on-policy run's plan names its policy too: resuming with another is refused.
+    let plan_json = match &actor {
+        None => serde_json::to_value(plan)?,
+        Some((_, _, name)) => serde_json::json!({ "cloths": plan, "policy": name }),
+    };
     let manifest = Manifest {
         format: "foldsformer-dataset".into(),
         version: foldsformer_record::dataset::DATASET_VERSION,
@@ -135,7 +175,7 @@ pub fn run(command: DatagenCommand) -> Result<()> {
         seed: common.seed,
         episodes_total: total,
         shard: [shard.0, shard.1],
-        plan: serde_json::to_value(plan)?,
+        plan: plan_json.clone(),
         episodes: Vec::new(),
         program_version: env!("CARGO_PKG_VERSION").into(),
     };
@@ -143,9 +183,12 @@ pub fn run(command: DatagenCommand) -> Result<()> {
     let run_id = crate::recording::run_id("datagen", task.map_or(kind, |t| t.name()));
     let streamer = crate::recording::open_stream(&common.rerun, &run_id)?;
     let make = |index: u64| {
-        let traj = match task {
-            None => random_trajectory(seed, index, &plan, &setup.sim, &setup.pick, setup.camera),
-            Some(task) => expert_trajectory(task, seed, index, &plan, &setup.sim, &setup.pick, setup.camera),
+        let traj = match (task, &actor) {
+            (None, _) => random_trajectory(seed, index, &plan, &setup.sim, &setup.pick, setup.camera),
+            (Some(task), None) => expert_trajectory(task, seed, index, &plan, &setup.sim, &setup.pick, setup.camera),
+            (Some(task), Some((factory, demo, _))) => {
+                on_policy_trajectory(task, seed, index, &plan, &setup, factory().as_mut(), demo)
+            }
         };
         let traj = traj.map_err(|e| e.to_string())?;
         let name = format!("{kind} episode {index}: {} rotated {} deg", traj.cloth.shape, traj.cloth.rotate_deg);

@@ -78,7 +78,21 @@ impl Place {
     }
 }
 
-fn make_policy(name: &str, place: Place) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
+/// The general demonstration of `task` in `demo` (`--demo`), or the shipped
+/// one, `demos/TASK`, with the folder read; one that shows another task is
+/// an error.
+pub(crate) fn read_task_demo(task: Task, demo: Option<&Path>) -> Result<(foldsformer_lab::Demonstration, PathBuf)> {
+    let demo_dir = demo.map_or_else(|| PathBuf::from("demos").join(task.name()), Path::to_path_buf);
+    let demo = foldsformer_record::read_demo(&demo_dir).with_context(|| format!("--demo {}", demo_dir.display()))?;
+    if demo.task != task {
+        bail!("--demo {}: it demonstrates {}, not {task}", demo_dir.display(), demo.task);
+    }
+    Ok((demo, demo_dir))
+}
+
+/// The policy `name` (oracle, random-corner, replay, or a checkpoint's run
+/// folder) as a factory of fresh instances, one per episode.
+pub(crate) fn make_policy(name: &str, place: Place) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
     let scripted: Option<Box<dyn Fn() -> Box<dyn Policy> + Sync>> = match name {
         "oracle" => Some(Box::new(|| Box::new(Oracle::default()) as Box<dyn Policy>)),
         "random-corner" => Some(Box::new(|| Box::new(RandomCorner::default()) as Box<dyn Policy>)),
@@ -123,11 +137,7 @@ fn read_cases(task: Task, configs: &str) -> Result<Vec<EvalCase>> {
 
 pub fn run(args: EvalArgs) -> Result<()> {
     let factory = make_policy(&args.policy, args.place)?;
-    let demo_dir = args.demo.clone().unwrap_or_else(|| PathBuf::from("demos").join(args.task.name()));
-    let demo = foldsformer_record::read_demo(&demo_dir).with_context(|| format!("--demo {}", demo_dir.display()))?;
-    if demo.task != args.task {
-        bail!("--demo {}: it demonstrates {}, not {}", demo_dir.display(), demo.task, args.task);
-    }
+    let (demo, _) = read_task_demo(args.task, args.demo.as_deref())?;
     let cases = read_cases(args.task, &args.configs)?;
     foldsformer_lab::check_cases(args.task, &cases).with_context(|| format!("--configs {}", args.configs))?;
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));

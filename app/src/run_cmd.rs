@@ -3,7 +3,7 @@
 //! step's action and the final distance to the scripted expert are
 //! printed, and the episode is archived.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
@@ -64,11 +64,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             }
         )
     })?;
-    let demo_dir = args.demo.clone().unwrap_or_else(|| Path::new("demos").join(args.task.name()));
-    let demo = foldsformer_record::read_demo(&demo_dir).with_context(|| format!("--demo {}", demo_dir.display()))?;
-    if demo.task != args.task {
-        bail!("--demo {}: it demonstrates {}, not {}", demo_dir.display(), demo.task, args.task);
-    }
+    let (demo, demo_dir) = crate::eval_cmd::read_task_demo(args.task, args.demo.as_deref())?;
     if !args.rotate_deg.is_finite() {
         bail!("--rotate-deg {}: the rotation must be a finite number of degrees", args.rotate_deg);
     }

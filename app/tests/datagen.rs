@@ -202,3 +202,76 @@ fn a_rerun_with_other_settings_into_the_same_folder_is_refused() {
     assert!(!o.status.success(), "mixing two runs must fail");
     assert!(err.contains("another run"), "{err}");
 }
+
+/// `datagen on-policy`: the shipped model folds the cloths of `datagen
+/// expert`'s episodes (same seed, window and sizes); every observation is
+/// labelled with the demonstrator's action from it, and training reads the
+/// episodes as borrowing an expert episode's sub-goal frames.
+#[test]
+fn on_policy_data_is_the_policys_states_with_the_experts_labels() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let (on, expert) = (tmp("on-policy"), tmp("on-policy-expert"));
+    let args = |kind: &str, out: &Path, extra: &[&str]| {
+        let mut a: Vec<String> = ["datagen", kind, "--task", "double-triangle", "--episodes", "3", "--seed", "5"]
+            .iter()
+            .chain(["--min-side", "14", "--max-side", "18", "--rotate-deg", "-15,75", "--out"].iter())
+            .map(|s| s.to_string())
+            .collect();
+        a.push(out.to_string_lossy().to_string());
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let run = |a: Vec<String>| bin().current_dir(&root).args(a).output().unwrap();
+    let o = run(args("on-policy", &on, &["--policy", "demos/model"]));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(run(args("expert", &expert, &[])).status.success());
+
+    let manifest = std::fs::read_to_string(on.join("manifest-shard-0-of-1.json")).unwrap();
+    assert!(
+        manifest.contains("\"kind\": \"on-policy\"") && manifest.contains("foldsformer:demos/model@"),
+        "{manifest}"
+    );
+    let read = |dir: &Path, k: u64| {
+        foldsformer_record::dataset::read_episode(&dir.join(foldsformer_record::dataset::episode_name(k))).unwrap()
+    };
+    let mut moved_apart = 0;
+    for k in 0..3 {
+        let (a, b) = (read(&on, k), read(&expert, k));
+        assert_eq!(a.header.kind, "on-policy");
+        assert_eq!(a.header.cloth, b.header.cloth, "episode {k}: the expert episode's cloth");
+        assert_eq!(a.positions[0], b.positions[0]);
+        assert_eq!(a.header.actions.len(), 2);
+        // From the same flat start the label is the expert's first action.
+        assert_eq!(a.header.actions[0].action, b.header.actions[0].action, "episode {k}");
+        if a.positions[1] != b.positions[1] {
+            moved_apart += 1;
+        }
+    }
+    assert!(moved_apart > 0, "the model folded every small cloth exactly as the expert: these are not its own states");
+
+    let set = foldsformer_record::training_data::load_training_set(&[&on, &expert], 28, &|_, _| {}).unwrap();
+    let borrowed = set
+        .trajectories
+        .iter()
+        .filter(|t| matches!(t.subgoals, foldsformer_policy::train::Subgoals::Borrowed { .. }))
+        .count();
+    assert_eq!(borrowed, 3);
+
+    // Resuming with another policy is another run; bad policies and
+    // demonstrations are refused by name.
+    let o = run(args("on-policy", &on, &["--policy", "oracle"]));
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("another run"));
+    let bad = tmp("on-policy-bad");
+    for (extra, needle) in [
+        (vec!["--policy", "no-such-run"], "--policy"),
+        (vec!["--policy", "oracle", "--demo", "demos/all-corners-inward"], "demonstrates"),
+        (vec!["--policy", "oracle", "--place", "on-cloth"], "--place"),
+    ] {
+        let o = run(args("on-policy", &bad, &extra));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{extra:?}");
+        assert!(err.contains(needle) && !err.contains("panicked"), "{extra:?}: {err}");
+    }
+    assert!(!bad.join("manifest-shard-0-of-1.json").exists());
+}

@@ -100,8 +100,21 @@ pub struct Trajectory {
     pub rgb: Vec<Vec<u8>>,
     /// Particle positions (m) with each observation.
     pub positions: Vec<Vec<Vector3<f32>>>,
-    /// The actions.
+    /// The actions: those executed, or for an on-policy trajectory the
+    /// demonstrator's labels of its observations (see `on_policy`).
     pub actions: Vec<TrajectoryAction>,
+    /// For an on-policy trajectory (`crate::on_policy`): the policy that
+    /// acted and what it did. `None`: `actions` are what was executed.
+    pub on_policy: Option<OnPolicyRun>,
+}
+
+/// Who acted in an on-policy trajectory, and how.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OnPolicyRun {
+    /// The policy's name (a checkpoint's, with its weights digest).
+    pub policy: String,
+    /// The actions it executed, one per step.
+    pub executed: Vec<TrajectoryAction>,
 }
 
 /// The RNG of trajectory `index` of a run seeded `seed`.
@@ -116,7 +129,7 @@ pub fn trajectory_rng(seed: u64, index: u64) -> StdRng {
 /// A random cloth of `kind`, flat, centred, rotated by U(plan.rotate_deg) deg: grids
 /// get a side of `min_side..=max_side` particles (a rectangle's other side
 /// `int(side x U(0.7, 0.9))`), garments their one size.
-fn random_cloth(rng: &mut StdRng, kind: ClothKind, plan: &RandomPlan) -> ClothSpec {
+pub(crate) fn random_cloth(rng: &mut StdRng, kind: ClothKind, plan: &RandomPlan) -> ClothSpec {
     let side = |rng: &mut StdRng| rng.random_range(plan.min_side..=plan.max_side.max(plan.min_side));
     let shape = match kind {
         ClothKind::Square => ClothShape::Square { n: side(rng) },
@@ -153,6 +166,7 @@ impl Recorder {
             rgb: vec![frame.rgb],
             positions: vec![sim.cloth().positions.clone()],
             actions: Vec::new(),
+            on_policy: None,
         };
         Ok(Self { sim, renderer, camera, traj })
     }

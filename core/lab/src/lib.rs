@@ -23,6 +23,7 @@ pub mod demonstration;
 pub mod episode;
 pub mod error;
 pub mod eval;
+pub mod on_policy;
 pub mod policies;
 pub mod policy;
 pub mod steps;

@@ -135,6 +135,56 @@ fn samples_are_cut_as_the_paper_says() {
     assert_eq!((s[1].obs, s[1].next_goal), (1, 2));
 }
 
+/// On-policy trajectories (DAgger) borrow an expert trajectory's sub-goal
+/// frames for every sample, in both `expert_demo` modes; they never lend
+/// their own, and without an expert trajectory of their task beside them
+/// they give no samples.
+#[test]
+fn on_policy_samples_borrow_an_experts_frames() {
+    let pattern = |k: usize, group: &str, borrowed: bool| {
+        let mut t = random_trajectory(k);
+        t.frames.truncate(3);
+        t.labels.truncate(2);
+        let (frames, group) = ([0, 1, 1, 2, 2], group.to_string());
+        t.subgoals = if borrowed { Subgoals::Borrowed { frames, group } } else { Subgoals::Pattern { frames, group } };
+        t
+    };
+    let trajectories = vec![
+        pattern(0, "double-triangle", false),
+        pattern(1, "double-triangle", false),
+        pattern(2, "double-triangle", true),
+        pattern(3, "double-triangle", true),
+        pattern(4, "other-task", true),
+    ];
+    let set = TrainingSet { img_px: N, trajectories };
+    set.validate().unwrap();
+    for demo in [ExpertDemo::Same, ExpertDemo::Other] {
+        let s = cut_samples(&set, &[0, 1, 2, 3, 4], demo, 5);
+        // 2 samples for each of the four double-triangle trajectories; the
+        // other task's has no expert to borrow from.
+        assert_eq!(s.len(), 8, "{demo:?}");
+        for x in &s {
+            if x.traj >= 2 {
+                assert!(x.goal_traj < 2, "{demo:?}: on-policy {} borrowed from {}", x.traj, x.goal_traj);
+            } else if demo == ExpertDemo::Same {
+                assert_eq!(x.goal_traj, x.traj);
+            } else {
+                assert!(
+                    x.goal_traj < 2 && x.goal_traj != x.traj,
+                    "{demo:?}: expert {} lent by {}",
+                    x.traj,
+                    x.goal_traj
+                );
+            }
+        }
+        // Both experts lend (the draw is per sample).
+        let lenders: std::collections::HashSet<u32> = s.iter().filter(|x| x.traj >= 2).map(|x| x.goal_traj).collect();
+        assert_eq!(lenders.len(), 2, "{demo:?}: {lenders:?}");
+    }
+    // Within a split holding no expert of the task, on-policy trajectories give nothing.
+    assert!(cut_samples(&set, &[2, 3], ExpertDemo::Other, 5).is_empty());
+}
+
 #[test]
 fn the_split_is_by_trajectory() {
     let (train, val) = split_by_trajectory(50, 0.1, 3);

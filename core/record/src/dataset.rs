@@ -42,9 +42,9 @@ pub struct EpisodeHeader {
     pub seed: u64,
     /// How the run drew its episodes (the lab's plan, as JSON).
     pub plan: serde_json::Value,
-    /// `random` or `expert`.
+    /// `random`, `expert` or `on-policy`.
     pub kind: String,
-    /// The task, for expert episodes.
+    /// The task, for expert and on-policy episodes.
     pub task: Option<Task>,
     /// The cloth.
     pub cloth: ClothSpec,
@@ -79,9 +79,9 @@ pub struct Manifest {
     pub format: String,
     /// Format version.
     pub version: u32,
-    /// `random` or `expert`.
+    /// `random`, `expert` or `on-policy`.
     pub kind: String,
-    /// The task, for expert datasets.
+    /// The task, for expert and on-policy datasets.
     pub task: Option<Task>,
     /// The run's seed.
     pub seed: u64,
@@ -113,14 +113,22 @@ pub fn write_episode(
     plan: &serde_json::Value,
     traj: &Trajectory,
 ) -> Result<(), RecordError> {
-    let kind = if traj.task.is_some() { "expert" } else { "random" };
+    let kind = match (&traj.on_policy, traj.task) {
+        (Some(_), _) => "on-policy",
+        (None, Some(_)) => "expert",
+        (None, None) => "random",
+    };
     let bad = |why: String| RecordError::invalid(path, why);
     let run = RunInfo {
         command: "datagen".into(),
         task: traj.task.map(|t| t.name().to_string()),
         cloth: serde_json::to_string(&traj.cloth).map_err(|e| bad(e.to_string()))?,
         seed,
-        policy: if traj.task.is_some() { "demonstrator".into() } else { "random".into() },
+        policy: match (&traj.on_policy, traj.task) {
+            (Some(run), _) => run.policy.clone(),
+            (None, Some(_)) => "demonstrator".into(),
+            (None, None) => "random".into(),
+        },
         checkpoint: None,
         program_version: env!("CARGO_PKG_VERSION").into(),
         extra: [
@@ -132,7 +140,13 @@ pub fn write_episode(
     };
     let camera = Camera::new(traj.width_px).map_err(|e| bad(e.to_string()))?;
     let n = traj.depth_m.len();
-    if traj.masks.len() != n || traj.rgb.len() != n || traj.positions.len() != n || traj.actions.len() + 1 != n {
+    let executed_ok = traj.on_policy.as_ref().is_none_or(|run| run.executed.len() == traj.actions.len());
+    if traj.masks.len() != n
+        || traj.rgb.len() != n
+        || traj.positions.len() != n
+        || traj.actions.len() + 1 != n
+        || !executed_ok
+    {
         return Err(bad("a trajectory whose observations, masks, images, states and actions do not line up".into()));
     }
     let mut a = EpisodeArchive::create(path, &run, &camera)?;
@@ -155,7 +169,13 @@ pub fn write_episode(
         };
         a.action(k as f64, &rec, [None, None], &[])?;
         a.observation(k + 1, (k + 1) as f64, &frame(k + 1), &traj.positions[k + 1])?;
-        a.end_step(k, (k + 1) as f64, serde_json::json!({}))?;
+        // An on-policy step also keeps what the policy executed (`actions` are the labels).
+        let executed = traj.on_policy.as_ref().and_then(|run| run.executed.get(k));
+        let metrics = match executed {
+            Some(done) => serde_json::json!({ "executed": done }),
+            None => serde_json::json!({}),
+        };
+        a.end_step(k, (k + 1) as f64, metrics)?;
     }
     a.finish().map(|_| ())
 }

@@ -2,7 +2,8 @@
 //! preprocessed to the network's resolution (the one `Preprocess` of the
 //! policy crate), its actions as pixel labels at that resolution, and its
 //! demonstrations cut as SPEC section 6 says (windows for random episodes,
-//! the task's padded frames for expert ones).
+//! the task's padded frames for expert ones; on-policy episodes borrow an
+//! expert episode's frames).
 
 use std::path::Path;
 
@@ -34,9 +35,13 @@ pub fn episode_trajectory(ep: &EpisodeData, name: &str, img_px: usize) -> Result
         .iter()
         .map(|a| Label { pick_px: rescale_px(a.pick_px, src, img_px), place_px: rescale_px(a.place_px, src, img_px) })
         .collect();
-    let subgoals = match ep.header.task {
-        None => Subgoals::Windows,
-        Some(task) => Subgoals::Pattern { frames: task.subgoal_frames(), group: task.name().to_string() },
+    let subgoals = match (ep.header.task, ep.header.kind.as_str()) {
+        (None, _) => Subgoals::Windows,
+        // Its observations are a policy's, not sub-goals: it borrows an expert episode's.
+        (Some(task), "on-policy") => {
+            Subgoals::Borrowed { frames: task.subgoal_frames(), group: task.name().to_string() }
+        }
+        (Some(task), _) => Subgoals::Pattern { frames: task.subgoal_frames(), group: task.name().to_string() },
     };
     Ok(TrainTrajectory { name: name.to_string(), frames, labels, subgoals })
 }

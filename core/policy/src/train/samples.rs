@@ -10,6 +10,11 @@
 //! - Expert trajectories (`Subgoals::Pattern`): the task's padded sub-goal
 //!   frames (Double Triangle [0,1,1,2,2], ...) are the demonstration; each
 //!   observation o_j before an action is a sample labelled with that action.
+//! - On-policy trajectories (`Subgoals::Borrowed`, DAgger's relabelling):
+//!   a policy's observations, each labelled with the expert's action from
+//!   it. Their own frames are no demonstration, so every sample borrows the
+//!   sub-goal frames of an expert trajectory of the same task (drawn per
+//!   sample, seeded, whatever `expert_demo` says).
 
 use rand::seq::{IndexedRandom, SliceRandom};
 use rand_chacha::ChaCha8Rng;
@@ -33,6 +38,15 @@ pub enum Subgoals {
         /// The 5 frame indices.
         frames: [usize; SUBGOALS],
         /// The task, for example `double-triangle`.
+        group: String,
+    },
+    /// An on-policy trajectory: its samples borrow the sub-goal frames
+    /// `frames` of a `Pattern` trajectory of the same `group`; with none
+    /// among the same split it gives no samples.
+    Borrowed {
+        /// The 5 frame indices, in the borrowed trajectory.
+        frames: [usize; SUBGOALS],
+        /// The task.
         group: String,
     },
 }
@@ -110,7 +124,9 @@ impl TrainingSet {
                 Subgoals::Windows if t.frames.len() < SUBGOALS => {
                     return bad(format!("{} observations; windows need at least {SUBGOALS}", t.frames.len()));
                 }
-                Subgoals::Pattern { frames, .. } if frames.iter().any(|&k| k >= t.frames.len()) => {
+                Subgoals::Pattern { frames, .. } | Subgoals::Borrowed { frames, .. }
+                    if frames.iter().any(|&k| k >= t.frames.len()) =>
+                {
                     return bad(format!("sub-goal frames {frames:?} past its {} observations", t.frames.len()));
                 }
                 _ => {}
@@ -164,22 +180,30 @@ fn all_samples(set: &TrainingSet, ids: &[u32], demo: ExpertDemo, seed: u64) -> V
                     }
                 }
             }
-            Subgoals::Pattern { frames, group } => {
-                let partners: Vec<u32> = match demo {
-                    ExpertDemo::Same => vec![id],
-                    ExpertDemo::Other => {
-                        let p: Vec<u32> = ids
-                            .iter()
-                            .copied()
-                            .filter(|&o| o != id)
-                            .filter(|&o| {
-                                let other = &set.trajectories[o as usize];
-                                matches!(&other.subgoals, Subgoals::Pattern { frames: f, group: g } if g == group && f == frames)
-                            })
-                            .collect();
+            Subgoals::Pattern { frames, group } | Subgoals::Borrowed { frames, group } => {
+                let borrowed = matches!(t.subgoals, Subgoals::Borrowed { .. });
+                // The expert trajectories that may lend this one their frames.
+                let lenders = || -> Vec<u32> {
+                    ids.iter()
+                        .copied()
+                        .filter(|&o| o != id)
+                        .filter(|&o| {
+                            let other = &set.trajectories[o as usize];
+                            matches!(&other.subgoals, Subgoals::Pattern { frames: f, group: g } if g == group && f == frames)
+                        })
+                        .collect()
+                };
+                let partners: Vec<u32> = match (borrowed, demo) {
+                    (true, _) => lenders(),
+                    (false, ExpertDemo::Same) => vec![id],
+                    (false, ExpertDemo::Other) => {
+                        let p = lenders();
                         if p.is_empty() { vec![id] } else { p }
                     }
                 };
+                if partners.is_empty() {
+                    continue;
+                }
                 let mut rng: ChaCha8Rng = stream(seed, &[0x5045_4552, u64::from(id)]);
                 let steps = pattern_steps(frames).min(t.labels.len());
                 for j in 0..steps {
