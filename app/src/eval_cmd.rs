@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use foldsformer_lab::policies::{Learned, Oracle, PlaceRule, RandomCorner, Replay};
 use foldsformer_lab::{
     EpisodeObserver, EvalCase, LabError, Observers, Policy, Report, Setup, evaluate_observed, paper_cases,
@@ -37,7 +37,9 @@ pub struct EvalArgs {
     out: PathBuf,
     /// Where a network's place may go: `anywhere` (the paper's: the place
     /// heatmap's maximum) or `on-cloth` (ours: its maximum over the cloth;
-    /// see docs/RESULTS.md, "Placing on the cloth").
+    /// see docs/RESULTS.md, "Placing on the cloth"); `anywhere-subpixel` and
+    /// `on-cloth-subpixel` then read that peak to a fraction of a pixel
+    /// (ours; docs/RESULTS.md, "The place to a fraction of a pixel").
     #[arg(long, value_enum, default_value_t = Place::Anywhere)]
     place: Place,
     #[command(flatten)]
@@ -46,19 +48,33 @@ pub struct EvalArgs {
     rerun: crate::recording::RerunArgs,
 }
 
-/// `--place` of `eval` and `run`.
+/// `--place` of `eval`, `run` and `datagen on-policy`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Place {
     Anywhere,
     OnCloth,
+    AnywhereSubpixel,
+    OnClothSubpixel,
 }
 
 impl Place {
+    /// Where the place heatmap's maximum is taken.
     pub fn rule(self) -> PlaceRule {
         match self {
-            Place::Anywhere => PlaceRule::Anywhere,
-            Place::OnCloth => PlaceRule::OnCloth,
+            Place::Anywhere | Place::AnywhereSubpixel => PlaceRule::Anywhere,
+            Place::OnCloth | Place::OnClothSubpixel => PlaceRule::OnCloth,
         }
+    }
+
+    /// Whether that maximum is then read to a fraction of a pixel.
+    pub fn subpixel(self) -> bool {
+        matches!(self, Place::AnywhereSubpixel | Place::OnClothSubpixel)
+    }
+
+    /// Sets `policy`'s place decoding to this one.
+    pub fn apply(self, policy: &mut Learned) {
+        policy.place = self.rule();
+        policy.subpixel_place = self.subpixel();
     }
 
     /// What a run's header line gets: nothing for the paper's rule.
@@ -66,6 +82,8 @@ impl Place {
         match self {
             Place::Anywhere => "",
             Place::OnCloth => ", place on the cloth (--place on-cloth)",
+            Place::AnywhereSubpixel => ", place to a fraction of a pixel (--place anywhere-subpixel)",
+            Place::OnClothSubpixel => ", place on the cloth to a fraction of a pixel (--place on-cloth-subpixel)",
         }
     }
 
@@ -74,6 +92,8 @@ impl Place {
         match self {
             Place::Anywhere => "",
             Place::OnCloth => "+place-on-cloth",
+            Place::AnywhereSubpixel => "+place-subpixel",
+            Place::OnClothSubpixel => "+place-on-cloth-subpixel",
         }
     }
 }
@@ -102,7 +122,8 @@ pub(crate) fn make_policy(name: &str, place: Place) -> Result<Box<dyn Fn() -> Bo
     if let Some(factory) = scripted {
         if place != Place::Anywhere {
             bail!(
-                "--place on-cloth: only a network's place is decoded from a heatmap; give a checkpoint as --policy, or leave --place out"
+                "--place {}: only a network's place is decoded from a heatmap; give a checkpoint as --policy, or leave --place out",
+                place.to_possible_value().map_or_else(String::new, |v| v.get_name().to_string())
             );
         }
         return Ok(factory);
@@ -119,7 +140,7 @@ pub(crate) fn make_policy(name: &str, place: Place) -> Result<Box<dyn Fn() -> Bo
     let name = format!("foldsformer:{path}@{}{}", &ckpt.state.weights_digest, place.suffix());
     Ok(Box::new(move || {
         let mut p = Learned::new(model.clone(), name.clone());
-        p.place = place.rule();
+        place.apply(&mut p);
         Box::new(p) as Box<dyn Policy>
     }))
 }

@@ -42,7 +42,8 @@ pub struct RunArgs {
     seed: u64,
     /// Where the place may go: `anywhere` (the paper's: the place heatmap's
     /// maximum) or `on-cloth` (ours: its maximum over the cloth; see
-    /// docs/RESULTS.md, "Placing on the cloth").
+    /// docs/RESULTS.md, "Placing on the cloth"); `anywhere-subpixel` and
+    /// `on-cloth-subpixel` then read that peak to a fraction of a pixel.
     #[arg(long, value_enum, default_value_t = crate::eval_cmd::Place::Anywhere)]
     place: crate::eval_cmd::Place,
     #[command(flatten)]
@@ -77,7 +78,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     let run_id = crate::recording::run_id("run", args.task.name());
     let name = format!("foldsformer:{}@{}{}", ckpt.display(), files.state.weights_digest, args.place.suffix());
     let mut policy = Learned::new(Arc::new(model), name.clone());
-    policy.place = args.place.rule();
+    args.place.apply(&mut policy);
     let streamer = args.rerun.open(&run_id)?;
     // What the policy attends to is worth its cost when someone is looking.
     policy.capture_attention = streamer.is_on();

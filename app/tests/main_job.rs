@@ -92,13 +92,16 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
 /// 7.49, 2.31, 6.80 mm), and ("NoTimeAttn in the rotation window") the
 /// NoTimeAttn ablation (4.15, 12.64, 22.04, 26.74). Double Triangle, the
 /// full model: placing anywhere (15.22, 14.00, 48.97, 15.56) and on the
-/// cloth (5.26, 14.00, 19.10, 13.72).
-const SUBSET_MEAN_MM: [(&str, &str, &str, f64); 5] = [
+/// cloth (5.26, 14.00, 19.10, 13.72). All Corners Inward, the full model
+/// with its place read to a fraction of a pixel ("The place to a fraction
+/// of a pixel"): 2.59, 9.39, 2.02, 12.85.
+const SUBSET_MEAN_MM: [(&str, &str, &str, f64); 6] = [
     ("all-corners-inward", "demos/model", "anywhere", 7.71),
     ("all-corners-inward", "demos/ablations/goal-conditioned", "anywhere", 4.52),
     ("all-corners-inward", "demos/ablations/no-time-attn", "anywhere", 16.39),
     ("double-triangle", "demos/model", "anywhere", 23.44),
     ("double-triangle", "demos/model", "on-cloth", 13.02),
+    ("all-corners-inward", "demos/model", "anywhere-subpixel", 6.71),
 ];
 
 #[test]

@@ -219,6 +219,39 @@ pub fn place_on_cloth(heatmap: &[f32], n: usize, mask: &[bool], src_px: usize) -
     Some(network_to_src(best, n, src_px))
 }
 
+/// The heatmap's peak at `p` (a `src_px` image's pixel, as `Inference`
+/// gives it) read to a fraction of a network pixel: along each axis, the
+/// vertex of the parabola through the log-probabilities of `p`'s network
+/// pixel and its two neighbours, which is the centre exactly when the
+/// heatmap is a Gaussian blob (as the training targets are), kept within
+/// half a pixel of it. At the image's edge, or where the three do not bend
+/// down, that axis keeps the pixel's centre. A decoding of ours: SPEC
+/// section 9 takes the pixel, which at the `cpu` preset's 112 px is 4.8 mm
+/// of table, twice the paper's.
+pub fn refine_peak(heatmap: &[f32], n: usize, src_px: usize, p: [f32; 2]) -> [f32; 2] {
+    if n == 0 || src_px == 0 || heatmap.len() != n * n {
+        return p;
+    }
+    let scale = src_px as f32 / n as f32;
+    let cell = |c: f32| (((c + 0.5) / scale).floor().max(0.0) as usize).min(n - 1);
+    let (u, v) = (cell(p[0]), cell(p[1]));
+    let ln = |x: usize, y: usize| heatmap[y * n + x].max(f32::MIN_POSITIVE).ln();
+    let offset = |at: usize, get: &dyn Fn(usize) -> f32| -> f32 {
+        if at == 0 || at + 1 >= n {
+            return 0.0;
+        }
+        let (a, b, c) = (get(at - 1), get(at), get(at + 1));
+        let bend = a - 2.0 * b + c;
+        if !(bend < 0.0) {
+            return 0.0;
+        }
+        (0.5 * (a - c) / bend).clamp(-0.5, 0.5)
+    };
+    let du = offset(u, &|x| ln(x, v));
+    let dv = offset(v, &|y| ln(u, y));
+    [(u as f32 + 0.5 + du) * scale - 0.5, (v as f32 + 0.5 + dv) * scale - 0.5]
+}
+
 /// Network pixel `k` (of `n` x `n`, row-major) as a `src_px` image's pixel:
 /// network pixel (u, v) covers source pixels around ((u + 0.5) s - 0.5).
 fn network_to_src(k: usize, n: usize, src_px: usize) -> [f32; 2] {
@@ -240,6 +273,38 @@ pub fn nearest_cloth_pixel(mask: &[bool], width_px: usize, p: [f32; 2]) -> Optio
 #[cfg(test)]
 mod tests {
     use super::place_on_cloth;
+
+    /// A Gaussian blob's centre is found to a small fraction of a pixel
+    /// wherever it lies inside its pixel; at the edge the pixel stands.
+    #[test]
+    fn the_refined_peak_is_a_gaussian_blobs_centre() {
+        let n = 16;
+        let blob = |cx: f32, cy: f32| -> Vec<f32> {
+            (0..n * n)
+                .map(|k| {
+                    let (x, y) = ((k % n) as f32 - cx, (k / n) as f32 - cy);
+                    (-(x * x + y * y) / (2.0 * 1.25f32.powi(2))).exp()
+                })
+                .collect()
+        };
+        // At 32 px a network pixel u covers source pixels 2u, 2u + 1: centre 2u + 0.5.
+        for (cx, cy) in [(7.0, 5.0), (7.3, 5.45), (6.6, 9.9), (10.49, 3.2)] {
+            let heat = blob(cx, cy);
+            let k = heat.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap().0;
+            let pixel = [((k % n) as f32 + 0.5) * 2.0 - 0.5, ((k / n) as f32 + 0.5) * 2.0 - 0.5];
+            let got = super::refine_peak(&heat, n, 32, pixel);
+            let want = [(cx + 0.5) * 2.0 - 0.5, (cy + 0.5) * 2.0 - 0.5];
+            for a in 0..2 {
+                assert!((got[a] - want[a]).abs() < 1e-3, "blob at ({cx}, {cy}): {got:?}, want {want:?}");
+            }
+        }
+        // On the image's edge that axis keeps the pixel's centre; a flat map stays put.
+        let heat = blob(0.2, 7.3);
+        let got = super::refine_peak(&heat, n, 32, [0.5, 14.5]);
+        assert_eq!(got[0], 0.5);
+        assert!((got[1] - 15.1).abs() < 1e-3, "{got:?}");
+        assert_eq!(super::refine_peak(&[0.5; 256], n, 32, [9.5, 3.5]), [9.5, 3.5]);
+    }
 
     #[test]
     fn the_place_on_cloth_is_the_best_network_pixel_over_cloth() {

@@ -15,5 +15,5 @@ pub mod upsample;
 pub use config::{FoldsformerConfig, Variant};
 pub use device::{device_name, parse_device};
 pub use error::PolicyError;
-pub use inference::{GoalCache, Inference, Preprocess, infer, infer_cached, place_on_cloth};
+pub use inference::{GoalCache, Inference, Preprocess, infer, infer_cached, place_on_cloth, refine_peak};
 pub use model::{BlockAttention, Foldsformer, GoalEncoding, Output};

@@ -5,7 +5,7 @@
 use std::sync::Arc;
 use web_time::Instant;
 
-use foldsformer_policy::{BlockAttention, Foldsformer, GoalCache, Variant, infer_cached, place_on_cloth};
+use foldsformer_policy::{BlockAttention, Foldsformer, GoalCache, Variant, infer_cached, place_on_cloth, refine_peak};
 use foldsformer_sim::Task;
 
 use crate::attention::{AttentionWeights, BlockWeights, Head};
@@ -33,6 +33,9 @@ pub struct Learned {
     pub capture_attention: bool,
     /// Where the place may go.
     pub place: PlaceRule,
+    /// Read the place heatmap's peak to a fraction of a network pixel
+    /// (`foldsformer_policy::refine_peak`; ours, not the paper's).
+    pub subpixel_place: bool,
     /// The demonstration's encoding, kept between steps and episodes (it
     /// does not change; the output is the same as without it).
     cache: GoalCache,
@@ -41,7 +44,14 @@ pub struct Learned {
 impl Learned {
     /// The policy of `model`, reported as `name` (for example the checkpoint's folder).
     pub fn new(model: Arc<Foldsformer>, name: impl Into<String>) -> Self {
-        Self { model, name: name.into(), capture_attention: false, place: PlaceRule::Anywhere, cache: GoalCache::new() }
+        Self {
+            model,
+            name: name.into(),
+            capture_attention: false,
+            place: PlaceRule::Anywhere,
+            subpixel_place: false,
+            cache: GoalCache::new(),
+        }
     }
 }
 
@@ -115,6 +125,7 @@ impl Policy for Learned {
             PlaceRule::Anywhere => out.place_px,
             PlaceRule::OnCloth => place_on_cloth(&out.place_heatmap, n, obs.mask, src).unwrap_or(out.place_px),
         };
+        let place_px = if self.subpixel_place { refine_peak(&out.place_heatmap, n, src, place_px) } else { place_px };
         Ok(Decision {
             pick_px: out.pick_px,
             place_px,
