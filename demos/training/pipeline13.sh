@@ -12,7 +12,8 @@ set -e
 cd "$(dirname "$0")/../.."
 . demos/training/window.sh
 for v in "" -goal-conditioned; do
-  eval_tasks rot-15-75-200$v-subpixel runs/finetune-rot-15-75-200$v --place anywhere-subpixel
+  eval_tasks rot-15-75-200$v $(stage4 "$v")
+  eval_tasks rot-15-75-200$v-subpixel $(stage4 "$v") --place anywhere-subpixel
   for t in $TASKS; do
     $F compare --report runs/eval/rot-15-75-200$v-$t.json --report runs/eval/rot-15-75-200$v-subpixel-$t.json
   done

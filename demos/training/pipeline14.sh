@@ -4,7 +4,8 @@
 # goal-conditioned again with seed 1 (another validation split, data order
 # and augmentation; the same initial weights and data), the paper's
 # evaluation of each, `compare` with its seed 0 run (how far one run of the
-# same recipe moves), then goal-conditioned against full at seed 1.
+# same recipe moves), then goal-conditioned against full at seed 1. VARIANTS picks the
+# variants and their order (default: "full goal-conditioned").
 # About 20 + 9 min of training and 5 of evaluation on the 2-core machine.
 # Resumable: rerun it. From the repository root, after pipeline12.sh:
 #   mkdir -p runs && demos/training/pipeline14.sh > runs/pipeline14.log 2>&1
@@ -12,15 +13,17 @@ set -e
 cd "$(dirname "$0")/../.."
 . demos/training/window.sh
 make_window_data 3
-for v in "" -goal-conditioned; do
+VARIANTS=${VARIANTS:-full goal-conditioned}
+for name in $VARIANTS; do
+  if [ $name = full ]; then v=""; else v=-$name; fi
   on=""
   for t in $TASKS; do on="$on --data data/on-policy-rot-15-75-200$v-$t"; done
-  train_and_eval rot-15-75-200-dagger-seed1$v finetune-rot-15-75-200-dagger-seed1$v.toml runs/finetune-rot-15-75-200$v $(window_data 3) $on
+  train_and_eval rot-15-75-200-dagger-seed1$v finetune-rot-15-75-200-dagger-seed1$v.toml $(stage4 "$v") $(window_data 3) $on
   for t in $TASKS; do
-    $F compare --report runs/eval/rot-15-75-200-dagger$v-$t.json --report runs/eval/rot-15-75-200-dagger-seed1$v-$t.json
+    compare_if runs/eval/rot-15-75-200-dagger$v-$t.json runs/eval/rot-15-75-200-dagger-seed1$v-$t.json
   done
 done
 for t in $TASKS; do
-  $F compare --report runs/eval/rot-15-75-200-dagger-seed1-$t.json --report runs/eval/rot-15-75-200-dagger-seed1-goal-conditioned-$t.json
+  compare_if runs/eval/rot-15-75-200-dagger-seed1-$t.json runs/eval/rot-15-75-200-dagger-seed1-goal-conditioned-$t.json
 done
 echo TWO SEEDS DONE

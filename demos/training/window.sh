@@ -20,6 +20,18 @@ make_window_data() {
 }
 # The --data arguments of the window data of seeds 2 to $1.
 window_data() { for t in $TASKS; do for s in $(seq 2 $1); do echo --data $(window_folder $t $s); done; done; }
+# The 200-a-task run (stage 4) of variant $1 ("" for full,
+# -goal-conditioned, -no-time-attn): runs/finetune-rot-15-75-200$1 where
+# pipeline7.sh made it, else the shipped copy of the same weights (demos/model,
+# demos/ablations/VARIANT), so that a fresh clone can run what builds on it.
+stage4() {
+  local q=runs/finetune-rot-15-75-200$1
+  if [ -f $q/checkpoint.json ]; then echo $q
+  elif [ -z "$1" ]; then echo demos/model
+  else echo demos/ablations/${1#-}; fi
+}
+# `compare` of the reports $1 and $2 where both are there.
+compare_if() { if [ -f $1 ] && [ -f $2 ]; then $F compare --report $1 --report $2; fi; }
 # Trains runs/finetune-$1 with the configuration $T/$2 from the weights of
 # $3 on the data arguments that follow (or resumes it; a complete run is
 # left as it is), then evaluates it on the four tasks to
