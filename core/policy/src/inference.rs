@@ -303,7 +303,7 @@ mod tests {
         let got = super::refine_peak(&heat, n, 32, [0.5, 14.5]);
         assert_eq!(got[0], 0.5);
         assert!((got[1] - 15.1).abs() < 1e-3, "{got:?}");
-        assert_eq!(super::refine_peak(&[0.5; 256], n, 32, [9.5, 3.5]), [9.5, 3.5]);
+        assert_eq!(super::refine_peak(&[0.5; 256], n, 32, [8.5, 2.5]), [8.5, 2.5]);
     }
 
     #[test]
