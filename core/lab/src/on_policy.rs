@@ -115,15 +115,22 @@ mod tests {
         RandomPlan { min_side: 14, max_side: 16, rotate_deg: [-15.0, 75.0], ..RandomPlan::default() }
     }
 
+    /// Episode `index` of seed 7 on a small cloth: `policy`'s relabelled
+    /// run beside the expert's own trajectory.
+    fn both(task: Task, index: u64, policy: &mut dyn Policy) -> (Trajectory, Trajectory) {
+        let setup = Setup::default();
+        let demo = Demonstration::record(task, &ClothSpec::square(16), &setup.sim, &setup.pick, setup.camera).unwrap();
+        let on = on_policy_trajectory(task, 7, index, &small(), &setup, policy, &demo).unwrap();
+        let expert = expert_trajectory(task, 7, index, &small(), &setup.sim, &setup.pick, setup.camera).unwrap();
+        (on, expert)
+    }
+
     /// The expert acting on-policy is the expert's own trajectory: the same
     /// cloth, the same states, and labels equal to what it executed.
     #[test]
     fn relabelling_the_experts_own_run_gives_the_expert_trajectory() {
-        let setup = Setup::default();
         let task = Task::AllCornersInward;
-        let demo = Demonstration::record(task, &ClothSpec::square(16), &setup.sim, &setup.pick, setup.camera).unwrap();
-        let on = on_policy_trajectory(task, 7, 3, &small(), &setup, &mut Oracle::default(), &demo).unwrap();
-        let expert = expert_trajectory(task, 7, 3, &small(), &setup.sim, &setup.pick, setup.camera).unwrap();
+        let (on, expert) = both(task, 3, &mut Oracle::default());
         assert_eq!(on.cloth, expert.cloth);
         assert_eq!(on.depth_m.len(), task.steps() + 1);
         assert_eq!(on.actions.len(), task.steps());
@@ -142,11 +149,8 @@ mod tests {
     /// policy left the cloth, not the policy's own action.
     #[test]
     fn a_random_policys_states_are_labelled_with_the_experts_action_from_them() {
-        let setup = Setup::default();
         let task = Task::DoubleTriangle;
-        let demo = Demonstration::record(task, &ClothSpec::square(16), &setup.sim, &setup.pick, setup.camera).unwrap();
-        let on = on_policy_trajectory(task, 7, 1, &small(), &setup, &mut RandomCorner::default(), &demo).unwrap();
-        let expert = expert_trajectory(task, 7, 1, &small(), &setup.sim, &setup.pick, setup.camera).unwrap();
+        let (on, expert) = both(task, 1, &mut RandomCorner::default());
         let run = on.on_policy.as_ref().unwrap();
         // Step 0 starts from the same flat cloth: the expert's first action.
         assert_eq!(on.positions[0], expert.positions[0]);
@@ -156,7 +160,7 @@ mod tests {
         // place on corner 0, where they are now).
         assert_ne!(run.executed[0].action, on.actions[0].action, "random-corner did what the expert does");
         assert_ne!(on.positions[1], expert.positions[1]);
-        let mut sim = Sim::new(setup.sim.clone(), &on.cloth).unwrap();
+        let mut sim = Sim::new(Setup::default().sim, &on.cloth).unwrap();
         sim.set_positions(&on.positions[1]).unwrap();
         let mut fresh = Demonstrator::new(task);
         assert_eq!(fresh.action(1, &sim).unwrap(), on.actions[1].action);
