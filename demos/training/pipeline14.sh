@@ -3,10 +3,12 @@
 # stage"): the on-policy stage of pipeline12.sh for full and
 # goal-conditioned again with seed 1 (another validation split, data order
 # and augmentation; the same initial weights and data), the paper's
-# evaluation of each, `compare` with its seed 0 run (how far one run of the
-# same recipe moves), then goal-conditioned against full at seed 1. VARIANTS picks the
-# variants and their order (default: "full goal-conditioned").
-# About 20 + 9 min of training and 5 of evaluation on the 2-core machine.
+# evaluation of each, `compare` with its seed 0 run (how far one run of
+# the same recipe moves) and with stage 4, then goal-conditioned against
+# full at seed 1. VARIANTS picks the variants and their order (default:
+# "full goal-conditioned").
+# About 10 to 20 min of training for full, 6 to 9 for goal-conditioned,
+# and 2 of evaluation each, on the 2-core machine.
 # Resumable: rerun it. From the repository root, after pipeline12.sh:
 #   mkdir -p runs && demos/training/pipeline14.sh > runs/pipeline14.log 2>&1
 set -e
@@ -21,6 +23,7 @@ for name in $VARIANTS; do
   train_and_eval rot-15-75-200-dagger-seed1$v finetune-rot-15-75-200-dagger-seed1$v.toml $(stage4 "$v") $(window_data 3) $on
   for t in $TASKS; do
     compare_if runs/eval/rot-15-75-200-dagger$v-$t.json runs/eval/rot-15-75-200-dagger-seed1$v-$t.json
+    compare_if runs/eval/rot-15-75-200$v-$t.json runs/eval/rot-15-75-200-dagger-seed1$v-$t.json
   done
 done
 for t in $TASKS; do
