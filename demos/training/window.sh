@@ -1,7 +1,7 @@
-# Sourced, from the repository root, by pipeline6.sh to pipeline8.sh: the
-# program, the environment of a long run, the four tasks, and the rotation
+# Sourced, from the repository root, by pipeline6.sh to pipeline14.sh: the
+# program, the environment of a long run, the four tasks, the rotation
 # window's expert data (docs/RESULTS.md, "The rotation window" and "More
-# expert data").
+# expert data"), the stage-4 models, and training and evaluation loops.
 F=${FOLDSFORMER:-target/release/foldsformer}
 export MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=68719476736 FOLDSFORMER_RERUN=${FOLDSFORMER_RERUN:-off}
 T=demos/training
