@@ -13,7 +13,7 @@
 # full. VARIANTS picks the variants and their order (default: "full
 # goal-conditioned no-time-attn").
 # About 2 min of data a variant; 20 min of training for full, 6 to 12 for
-# each ablation, 3 min an evaluation of the four tasks, on the 2-core machine.
+# each ablation, 2 min an evaluation of the four tasks, on the 2-core machine.
 # Resumable: rerun it. From the repository root:
 #   mkdir -p runs && demos/training/pipeline12.sh > runs/pipeline12.log 2>&1
 set -e
@@ -21,10 +21,8 @@ cd "$(dirname "$0")/../.."
 . demos/training/window.sh
 make_window_data 3
 VARIANTS=${VARIANTS:-full goal-conditioned no-time-attn}
-# The on-policy data of variant $1 ("" for full) on task $2.
-on_policy_folder() { echo data/on-policy-rot-15-75-200$1-$2; }
 for name in $VARIANTS; do
-  if [ $name = full ]; then v=""; else v=-$name; fi
+  v=$(suffix $name)
   policy=$(stage4 "$v")
   on=""
   for t in $TASKS; do

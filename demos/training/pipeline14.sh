@@ -17,9 +17,9 @@ cd "$(dirname "$0")/../.."
 make_window_data 3
 VARIANTS=${VARIANTS:-full goal-conditioned no-time-attn}
 for name in $VARIANTS; do
-  if [ $name = full ]; then v=""; else v=-$name; fi
+  v=$(suffix $name)
   on=""
-  for t in $TASKS; do on="$on --data data/on-policy-rot-15-75-200$v-$t"; done
+  for t in $TASKS; do on="$on --data $(on_policy_folder "$v" $t)"; done
   train_and_eval rot-15-75-200-dagger-seed1$v finetune-rot-15-75-200-dagger-seed1$v.toml $(stage4 "$v") $(window_data 3) $on
   for t in $TASKS; do
     compare_if runs/eval/rot-15-75-200-dagger$v-$t.json runs/eval/rot-15-75-200-dagger-seed1$v-$t.json

@@ -30,6 +30,11 @@ stage4() {
   elif [ -z "$1" ]; then echo demos/model
   else echo demos/ablations/${1#-}; fi
 }
+# The run-name suffix of variant $1 (full, goal-conditioned, no-time-attn):
+# "" for full, -VARIANT otherwise.
+suffix() { [ $1 = full ] || echo -$1; }
+# The on-policy data (pipeline12.sh) of variant suffix $1 on task $2.
+on_policy_folder() { echo data/on-policy-rot-15-75-200$1-$2; }
 # `compare` of the reports $1 and $2 where both are there.
 compare_if() { if [ -f $1 ] && [ -f $2 ]; then $F compare --report $1 --report $2; fi; }
 # Trains runs/finetune-$1 with the configuration $T/$2 from the weights of
