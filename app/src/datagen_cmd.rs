@@ -10,7 +10,7 @@ use foldsformer_lab::on_policy::on_policy_trajectory;
 use foldsformer_record::dataset::{Manifest, ShardRun, parse_shard, run_shard};
 use foldsformer_sim::Task;
 
-use crate::eval_cmd::Place;
+use crate::eval_cmd::{Place, Views};
 
 #[derive(Debug, Subcommand)]
 pub enum DatagenCommand {
@@ -53,6 +53,9 @@ pub enum DatagenCommand {
         /// How the policy's place is decoded (as `eval --place`).
         #[arg(long, value_enum, default_value_t = Place::Anywhere)]
         place: Place,
+        /// Which views of the observation it reads (as `eval --views`).
+        #[arg(long, value_enum, default_value_t = Views::One)]
+        views: Views,
         /// The general demonstration that prompts it [default: demos/TASK].
         #[arg(long)]
         demo: Option<PathBuf>,
@@ -138,8 +141,8 @@ pub fn run(command: DatagenCommand) -> Result<()> {
             ("random", None, configs, plan, common)
         }
         DatagenCommand::Expert { task, episodes, common } => ("expert", Some(task), episodes, cloths(&common), common),
-        DatagenCommand::OnPolicy { task, policy, place, demo, episodes, common } => {
-            let factory = crate::eval_cmd::make_policy(&policy, place)?;
+        DatagenCommand::OnPolicy { task, policy, place, views, demo, episodes, common } => {
+            let factory = crate::eval_cmd::make_policy(&policy, place, views)?;
             let (demo, _) = crate::eval_cmd::read_task_demo(task, demo.as_deref())?;
             let name = factory().name();
             actor = Some((factory, demo, name));

@@ -7,6 +7,7 @@ use clap::{Args, ValueEnum};
 use foldsformer_lab::policies::{Learned, Oracle, PlaceRule, RandomCorner, Replay};
 use foldsformer_lab::{
     EpisodeObserver, EvalCase, LabError, Observers, Policy, Report, Setup, evaluate_observed, paper_cases,
+    validation_cases,
 };
 use foldsformer_record::archive::{ArchiveObserver, RunInfo};
 use foldsformer_sim::Task;
@@ -25,8 +26,9 @@ pub struct EvalArgs {
     /// The general demonstration folder [default: demos/TASK].
     #[arg(long)]
     demo: Option<PathBuf>,
-    /// `paper` (the 40 configurations of SPEC section 10) or a JSON file
-    /// listing configurations (see docs/EVALUATION.md).
+    /// `paper` (the 40 configurations of SPEC section 10), `validation` (40
+    /// others, held out for choosing options; ours) or a JSON file listing
+    /// configurations (see docs/EVALUATION.md).
     #[arg(long, default_value = "paper")]
     configs: String,
     /// Worker threads [default: the machine's cores]; results do not depend on it.
@@ -42,6 +44,13 @@ pub struct EvalArgs {
     /// (ours; docs/RESULTS.md, "The place to a fraction of a pixel").
     #[arg(long, value_enum, default_value_t = Place::Anywhere)]
     place: Place,
+    /// Which views of the observation a network reads, their heatmaps
+    /// averaged: `one` (the paper's: the image as it is); ours: `tta` (nine,
+    /// turned and shifted as in training), `wide` (nine, shifted 8 px at
+    /// 224), `patch` (sixteen, shifted by quarters of a patch). See
+    /// docs/RESULTS.md, "Views of the observation".
+    #[arg(long, value_enum, default_value_t = Views::One)]
+    views: Views,
     #[command(flatten)]
     archive: crate::recording::ArchiveArgs,
     #[command(flatten)]
@@ -98,6 +107,49 @@ impl Place {
     }
 }
 
+/// `--views` of `eval`, `run` and `datagen on-policy`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Views {
+    One,
+    Tta,
+    Wide,
+    Patch,
+}
+
+impl Views {
+    /// Sets `policy`'s views to these, for a network of `img_px` px.
+    pub fn apply(self, policy: &mut Learned, img_px: usize, patch_px: usize) {
+        policy.views = match self {
+            Views::One => vec![foldsformer_policy::Motion::IDENTITY],
+            Views::Tta => foldsformer_policy::tta_views(img_px),
+            Views::Wide => foldsformer_policy::wide_views(img_px),
+            Views::Patch => foldsformer_policy::patch_views(patch_px),
+        };
+    }
+
+    /// What a run's header line gets: nothing for the paper's one view.
+    pub fn described(self) -> &'static str {
+        match self {
+            Views::One => "",
+            Views::Tta => ", nine views of the observation averaged (--views tta)",
+            Views::Wide => ", nine views of the observation, shifted further, averaged (--views wide)",
+            Views::Patch => {
+                ", sixteen views of the observation, shifted by quarters of a patch, averaged (--views patch)"
+            }
+        }
+    }
+
+    /// What a policy's name gets: nothing for the paper's one view.
+    pub fn suffix(self) -> &'static str {
+        match self {
+            Views::One => "",
+            Views::Tta => "+views-tta",
+            Views::Wide => "+views-wide",
+            Views::Patch => "+views-patch",
+        }
+    }
+}
+
 /// The general demonstration of `task` in `demo` (`--demo`), or the shipped
 /// one, `demos/TASK`, with the folder read; one that shows another task is
 /// an error.
@@ -112,7 +164,7 @@ pub(crate) fn read_task_demo(task: Task, demo: Option<&Path>) -> Result<(foldsfo
 
 /// The policy `name` (oracle, random-corner, replay, or a checkpoint's run
 /// folder) as a factory of fresh instances, one per episode.
-pub(crate) fn make_policy(name: &str, place: Place) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
+pub(crate) fn make_policy(name: &str, place: Place, views: Views) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
     let scripted: Option<Box<dyn Fn() -> Box<dyn Policy> + Sync>> = match name {
         "oracle" => Some(Box::new(|| Box::new(Oracle::default()) as Box<dyn Policy>)),
         "random-corner" => Some(Box::new(|| Box::new(RandomCorner::default()) as Box<dyn Policy>)),
@@ -126,6 +178,9 @@ pub(crate) fn make_policy(name: &str, place: Place) -> Result<Box<dyn Fn() -> Bo
                 place.to_possible_value().map_or_else(String::new, |v| v.get_name().to_string())
             );
         }
+        if views != Views::One {
+            bail!("--views: only a network reads the observation; give a checkpoint as --policy, or leave --views out");
+        }
         return Ok(factory);
     }
     let path = name;
@@ -136,11 +191,13 @@ pub(crate) fn make_policy(name: &str, place: Place) -> Result<Box<dyn Fn() -> Bo
     }
     let (model, ckpt) =
         foldsformer_record::checkpoint::load_model(Path::new(path)).with_context(|| format!("--policy {path}"))?;
+    let (img_px, patch_px) = (model.config().img_px, model.config().patch_px);
     let model = std::sync::Arc::new(model);
-    let name = format!("foldsformer:{path}@{}{}", &ckpt.state.weights_digest, place.suffix());
+    let name = format!("foldsformer:{path}@{}{}{}", &ckpt.state.weights_digest, place.suffix(), views.suffix());
     Ok(Box::new(move || {
         let mut p = Learned::new(model.clone(), name.clone());
         place.apply(&mut p);
+        views.apply(&mut p, img_px, patch_px);
         Box::new(p) as Box<dyn Policy>
     }))
 }
@@ -148,6 +205,9 @@ pub(crate) fn make_policy(name: &str, place: Place) -> Result<Box<dyn Fn() -> Bo
 fn read_cases(task: Task, configs: &str) -> Result<Vec<EvalCase>> {
     if configs == "paper" {
         return Ok(paper_cases(task));
+    }
+    if configs == "validation" {
+        return Ok(validation_cases(task));
     }
     let text =
         std::fs::read_to_string(configs).with_context(|| format!("--configs {configs}: cannot read the file"))?;
@@ -157,7 +217,7 @@ fn read_cases(task: Task, configs: &str) -> Result<Vec<EvalCase>> {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
-    let factory = make_policy(&args.policy, args.place)?;
+    let factory = make_policy(&args.policy, args.place, args.views)?;
     let (demo, _) = read_task_demo(args.task, args.demo.as_deref())?;
     let cases = read_cases(args.task, &args.configs)?;
     foldsformer_lab::check_cases(args.task, &cases).with_context(|| format!("--configs {}", args.configs))?;

@@ -46,6 +46,11 @@ pub struct RunArgs {
     /// `on-cloth-subpixel` then read that peak to a fraction of a pixel.
     #[arg(long, value_enum, default_value_t = crate::eval_cmd::Place::Anywhere)]
     place: crate::eval_cmd::Place,
+    /// Which views of the observation the network reads, their heatmaps
+    /// averaged: `one` (the paper's), or ours: `tta`, `wide` or `patch`
+    /// (as `eval --views`; docs/RESULTS.md, "Views of the observation").
+    #[arg(long, value_enum, default_value_t = crate::eval_cmd::Views::One)]
+    views: crate::eval_cmd::Views,
     #[command(flatten)]
     archive: crate::recording::ArchiveArgs,
     #[command(flatten)]
@@ -76,9 +81,17 @@ pub fn run(args: RunArgs) -> Result<()> {
     let cloth = ClothSpec::new(shape).rotated(args.rotate_deg);
     let setup = Setup::default();
     let run_id = crate::recording::run_id("run", args.task.name());
-    let name = format!("foldsformer:{}@{}{}", ckpt.display(), files.state.weights_digest, args.place.suffix());
+    let name = format!(
+        "foldsformer:{}@{}{}{}",
+        ckpt.display(),
+        files.state.weights_digest,
+        args.place.suffix(),
+        args.views.suffix()
+    );
+    let (img_px, patch_px) = (model.config().img_px, model.config().patch_px);
     let mut policy = Learned::new(Arc::new(model), name.clone());
     args.place.apply(&mut policy);
+    args.views.apply(&mut policy, img_px, patch_px);
     let streamer = args.rerun.open(&run_id)?;
     // What the policy attends to is worth its cost when someone is looking.
     policy.capture_attention = streamer.is_on();
@@ -97,7 +110,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     let config = EpisodeConfig { cloth: cloth.clone(), seed: args.seed };
     say!(
-        "{}: {} on {} rotated {} deg, {:?} network ({} px) from {}{}",
+        "{}: {} on {} rotated {} deg, {:?} network ({} px) from {}{}{}",
         run_id,
         args.task,
         cloth.shape,
@@ -105,7 +118,8 @@ pub fn run(args: RunArgs) -> Result<()> {
         files.state.network.variant,
         files.state.network.img_px,
         ckpt.display(),
-        args.place.described()
+        args.place.described(),
+        args.views.described()
     );
     let (mut expert, expert_frame) = expert_states(args.task, &cloth, &setup)?;
     let mut observers = Observers::default();

@@ -254,6 +254,7 @@ fn eval_and_demo_refuse_bad_input_with_one_clear_line() {
         (with(with(acw(&[]), "--demo", &demo), "--out", Path::new("/proc/report.json")), "--out"),
         (with(with(acw(&["--threads", "0"]), "--demo", &demo), "--out", &report), "--threads"),
         (with(with(acw(&["--place", "on-cloth"]), "--demo", &demo), "--out", &report), "only a network's place"),
+        (with(with(acw(&["--views", "tta"]), "--demo", &demo), "--out", &report), "only a network reads"),
         (owned(&["demo", "make", "--task", "double-triangle", "--out", "/proc/demo"]), "demo"),
     ];
     for (args, needle) in cases {

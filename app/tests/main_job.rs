@@ -94,14 +94,17 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
 /// full model: placing anywhere (15.22, 14.00, 48.97, 15.56) and on the
 /// cloth (5.26, 14.00, 19.10, 13.72). All Corners Inward, the full model
 /// with its place read to a fraction of a pixel ("The place to a fraction
-/// of a pixel"): 2.59, 9.39, 2.02, 12.85.
-const SUBSET_MEAN_MM: [(&str, &str, &str, f64); 6] = [
-    ("all-corners-inward", "demos/model", "anywhere", 7.71),
-    ("all-corners-inward", "demos/ablations/goal-conditioned", "anywhere", 4.52),
-    ("all-corners-inward", "demos/ablations/no-time-attn", "anywhere", 16.39),
-    ("double-triangle", "demos/model", "anywhere", 23.44),
-    ("double-triangle", "demos/model", "on-cloth", 13.02),
-    ("all-corners-inward", "demos/model", "anywhere-subpixel", 6.71),
+/// of a pixel"): 2.59, 9.39, 2.02, 12.85. Double Triangle, the full model
+/// reading nine views of the observation, `--views wide` ("Views of the
+/// observation"): 9.77, 13.58, 33.32, 12.82.
+const SUBSET_MEAN_MM: [(&str, &str, &[&str], f64); 7] = [
+    ("all-corners-inward", "demos/model", &[], 7.71),
+    ("all-corners-inward", "demos/ablations/goal-conditioned", &[], 4.52),
+    ("all-corners-inward", "demos/ablations/no-time-attn", &[], 16.39),
+    ("double-triangle", "demos/model", &[], 23.44),
+    ("double-triangle", "demos/model", &["--place", "on-cloth"], 13.02),
+    ("all-corners-inward", "demos/model", &["--place", "anywhere-subpixel"], 6.71),
+    ("double-triangle", "demos/model", &["--views", "wide"], 17.37),
 ];
 
 #[test]
@@ -116,32 +119,24 @@ fn the_shipped_models_score_within_ten_percent_of_their_recorded_figures() {
             {"cloth": {"kind": "square", "n": 50}, "rotate_deg": 60, "seed": 3}]"#,
     )
     .unwrap();
-    for (task, policy, place, recorded) in SUBSET_MEAN_MM {
-        let mean = subset_mean(&dir, &configs, task, policy, place);
+    for (task, policy, decode, recorded) in SUBSET_MEAN_MM {
+        let mean = subset_mean(&dir, &configs, task, policy, decode);
         assert!(
             (mean - recorded).abs() <= 0.1 * recorded,
-            "{task}, {policy}, --place {place}: {mean} mm against {recorded} mm"
+            "{task}, {policy}, {decode:?}: {mean} mm against {recorded} mm"
         );
     }
 }
 
-fn subset_mean(dir: &Path, configs: &Path, task: &str, policy: &str, place: &str) -> f64 {
-    let report = dir.join(format!("{task}-{}-{place}.json", policy.replace('/', "-")));
-    let o = foldsformer(&[
-        "eval",
-        "--task",
-        task,
-        "--policy",
-        policy,
-        "--place",
-        place,
-        "--configs",
-        configs.to_str().unwrap(),
-        "--archive",
-        "off",
-        "--out",
-        report.to_str().unwrap(),
-    ]);
+/// The mean over `configs` of `policy` decoded as `decode` says (the
+/// paper's rule where it is empty).
+fn subset_mean(dir: &Path, configs: &Path, task: &str, policy: &str, decode: &[&str]) -> f64 {
+    let report = dir.join(format!("{task}-{}{}.json", policy.replace('/', "-"), decode.join("")));
+    let mut args =
+        vec!["eval", "--task", task, "--policy", policy, "--configs", configs.to_str().unwrap(), "--archive", "off"];
+    args.extend(decode);
+    args.extend(["--out", report.to_str().unwrap()]);
+    let o = foldsformer(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     r["mean_mm"].as_f64().unwrap()

@@ -4,11 +4,29 @@
 //! depend on the thread count.
 
 use foldsformer_lab::policies::{Oracle, RandomCorner, Replay};
-use foldsformer_lab::{Demonstration, EvalCase, Policy, Setup, evaluate, paper_cases};
+use foldsformer_lab::{Demonstration, EvalCase, Policy, Setup, evaluate, paper_cases, validation_cases};
 use foldsformer_sim::{ClothShape, Task};
 
 fn demo(task: Task, setup: &Setup) -> Demonstration {
     Demonstration::record(task, &task.demo_cloth(), &setup.sim, &setup.pick, setup.camera).expect("demonstration")
+}
+
+/// The held-out configurations are the paper's cloths at other poses:
+/// 40 a task, none of them one of the paper's, every seed its own.
+#[test]
+fn validation_configurations_are_held_out_from_the_papers() {
+    for task in [Task::DoubleTriangle, Task::DoubleStraight, Task::AllCornersInward, Task::TshirtFold] {
+        let (paper, held) = (paper_cases(task), validation_cases(task));
+        assert_eq!(held.len(), 40, "{task}");
+        for v in &held {
+            assert!(paper.iter().any(|p| p.cloth == v.cloth), "{task}: {} is a cloth of the paper's", v.cloth);
+            assert!(!paper.iter().any(|p| p.cloth == v.cloth && p.rotate_deg == v.rotate_deg), "{task}: {v:?}");
+            assert!(!paper.iter().any(|p| p.seed == v.seed), "{task}: seed {}", v.seed);
+        }
+        let mut seeds: Vec<u64> = held.iter().map(|c| c.seed).collect();
+        seeds.dedup();
+        assert_eq!(seeds.len(), 40, "{task}: one seed a configuration");
+    }
 }
 
 #[test]

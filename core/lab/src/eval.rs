@@ -47,12 +47,29 @@ impl EvalCase {
 /// particles (44, 45, 46, 46, 47, 48, 49, 50, 50, 51). Garments have one
 /// size: 40 rotations, 9 deg apart. Seeds are the case index.
 pub fn paper_cases(task: Task) -> Vec<EvalCase> {
-    let rotations = [0.0, 30.0, 45.0, 60.0];
+    cases_at(task, [0.0, 30.0, 45.0, 60.0], 0.0, 0)
+}
+
+/// 40 configurations held out from the paper's, for choosing what the
+/// paper leaves open (a decoding, a checkpoint) without looking at the
+/// paper's 40: the same 10 sizes at rotations 10, 20, 40 and 50 deg
+/// (garments: 4.5 deg past each of the paper's), seeds 40 to 79. Ours.
+pub fn validation_cases(task: Task) -> Vec<EvalCase> {
+    cases_at(task, [10.0, 20.0, 40.0, 50.0], 4.5, 40)
+}
+
+/// 10 sizes x `rotations`, or for garments 40 rotations 9 deg apart from
+/// `garment_from_deg`; seeds count up from `first_seed`.
+fn cases_at(task: Task, rotations: [f32; 4], garment_from_deg: f32, first_seed: u64) -> Vec<EvalCase> {
     let mut cases = Vec::with_capacity(40);
     match task.cloth_kind() {
         ClothKind::Garment(garment) => {
             for k in 0..40 {
-                cases.push(EvalCase { cloth: ClothShape::Garment { garment }, rotate_deg: 9.0 * k as f32, seed: k });
+                cases.push(EvalCase {
+                    cloth: ClothShape::Garment { garment },
+                    rotate_deg: garment_from_deg + 9.0 * k as f32,
+                    seed: first_seed + k,
+                });
             }
         }
         kind => {
@@ -65,7 +82,7 @@ pub fn paper_cases(task: Task) -> Vec<EvalCase> {
                         let ny = ((27.5 + 0.5 * size as f32) / 0.625).round() as usize;
                         ClothShape::Rect { nx, ny }
                     };
-                    let seed = cases.len() as u64;
+                    let seed = first_seed + cases.len() as u64;
                     cases.push(EvalCase { cloth, rotate_deg, seed });
                 }
             }

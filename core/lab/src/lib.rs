@@ -37,6 +37,6 @@ pub use episode::{
     expert_states, run_episode, run_episode_observed,
 };
 pub use error::LabError;
-pub use eval::{CaseResult, EvalCase, Report, check_cases, evaluate, evaluate_observed, paper_cases};
+pub use eval::{CaseResult, EvalCase, Report, check_cases, evaluate, evaluate_observed, paper_cases, validation_cases};
 pub use policy::{Decision, Diagnostics, NamedMap, Observation, Policy, StepContext};
 pub use steps::{OUT_OF_ORDER_MARGIN_MM, OutOfOrder, StepComparison, StepRow, by_step};

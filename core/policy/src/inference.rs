@@ -6,6 +6,7 @@ use candle_core::{Device, Tensor};
 
 use crate::error::{Context, PolicyError};
 use crate::model::{BlockAttention, Foldsformer, GoalEncoding};
+use crate::train::augment::Motion;
 
 /// Depth preprocessing, documented once for training and inference.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -162,6 +163,80 @@ pub fn infer_cached(
     src_px: usize,
     capture: bool,
 ) -> Result<Inference, PolicyError> {
+    infer_views(model, cache, observation_m, subgoals_m, mask, src_px, capture, &[Motion::IDENTITY])
+}
+
+/// The views of `--views tta` (`infer_views`): the observation as it is and
+/// moved by the training augmentation's kind of motion (SPEC section 8),
+/// inside its range (5 degrees, 5 px at 224): turned 2 and 4 degrees each
+/// way, and shifted 4 px at 224 (2 network pixels at 112) each way along
+/// each axis. Nine views.
+pub fn tta_views(n: usize) -> Vec<Motion> {
+    let s = (crate::train::augment::scaled(4.0, n) as f32).round().max(1.0);
+    let turn = |deg: f32| Motion { deg, shift: [0.0, 0.0] };
+    let shift = |x: f32, y: f32| Motion { deg: 0.0, shift: [x, y] };
+    vec![
+        Motion::IDENTITY,
+        turn(-4.0),
+        turn(-2.0),
+        turn(2.0),
+        turn(4.0),
+        shift(s, 0.0),
+        shift(-s, 0.0),
+        shift(0.0, s),
+        shift(0.0, -s),
+    ]
+}
+
+/// The views of `--views wide` (`infer_views`): the observation as it is
+/// and shifted 8 px at 224 (a quarter of a `cpu` patch) each way along
+/// each axis and both diagonals, past training's 5 px. Nine views.
+pub fn wide_views(n: usize) -> Vec<Motion> {
+    let s = (crate::train::augment::scaled(8.0, n) as f32).round().max(1.0);
+    let mut views = vec![Motion::IDENTITY];
+    for (x, y) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0)]
+    {
+        views.push(Motion { deg: 0.0, shift: [x * s, y * s] });
+    }
+    views
+}
+
+/// The views of `--views patch` (`infer_views`): the observation shifted
+/// by every combination of -1, 0, 1 and 2 quarters of a patch along each
+/// axis (at the `cpu` preset, 4 px of 112), so that a corner falls at each
+/// quarter of its patch in one view or another. Sixteen views, the
+/// identity first.
+pub fn patch_views(patch_px: usize) -> Vec<Motion> {
+    let q = (patch_px as f32 / 4.0).round().max(1.0);
+    let mut views = vec![Motion::IDENTITY];
+    for y in [0.0, -1.0, 1.0, 2.0] {
+        for x in [0.0, -1.0, 1.0, 2.0] {
+            if x != 0.0 || y != 0.0 {
+                views.push(Motion { deg: 0.0, shift: [x * q, y * q] });
+            }
+        }
+    }
+    views
+}
+
+/// `infer_cached` on each of `views` of the observation (the sub-goals
+/// stay as they are): each view's heatmaps are brought back onto the
+/// observation (`Motion::pull_back`) and averaged, and the action is read
+/// off the mean. Test-time augmentation, ours, not the paper's: training
+/// moved the observation alike, so the network should read each view the
+/// same, and the mean keeps what they agree on. Attention is the first
+/// view's. One view, the identity, is `infer_cached` bit for bit.
+#[allow(clippy::too_many_arguments)]
+pub fn infer_views(
+    model: &Foldsformer,
+    cache: &mut GoalCache,
+    observation_m: &[f32],
+    subgoals_m: &[&[f32]],
+    mask: &[bool],
+    src_px: usize,
+    capture: bool,
+    views: &[Motion],
+) -> Result<Inference, PolicyError> {
     let cfg = model.config();
     if subgoals_m.len() + 1 != cfg.frames {
         return Err(PolicyError::Input(format!(
@@ -173,6 +248,9 @@ pub fn infer_cached(
     if mask.len() != src_px * src_px {
         return Err(PolicyError::Input(format!("a mask of {} pixels, expected {src_px} x {src_px}", mask.len())));
     }
+    if views.is_empty() {
+        return Err(PolicyError::Input("no views of the observation to read".into()));
+    }
     let pre = Preprocess::default();
     let n = cfg.img_px;
     let obs = pre.frame(observation_m, src_px, n)?;
@@ -180,13 +258,30 @@ pub fn infer_cached(
     for g in subgoals_m {
         goals.extend(pre.frame(g, src_px, n)?);
     }
-    let x = Tensor::from_vec(obs, (1, 1, n, n), &Device::Cpu).ctx("input")?;
-    let encoding = cache.get(model, goals, capture)?;
-    let out = model.forward_encoded(&x, encoding, capture)?;
     let probs = |t: &Tensor| -> Result<Vec<f32>, PolicyError> {
         candle_nn::ops::sigmoid(t).and_then(|p| p.flatten_all()).and_then(|p| p.to_vec1()).ctx("heatmap")
     };
-    let (pick_heatmap, place_heatmap) = (probs(&out.pick_logits)?, probs(&out.place_logits)?);
+    let mut pick_heatmap = vec![0.0f32; n * n];
+    let mut place_heatmap = vec![0.0f32; n * n];
+    let mut attention = None;
+    for (k, view) in views.iter().enumerate() {
+        let x = Tensor::from_vec(view.warp(&obs, n), (1, 1, n, n), &Device::Cpu).ctx("input")?;
+        let capture = capture && k == 0;
+        let encoding = cache.get(model, goals.clone(), capture)?;
+        let out = model.forward_encoded(&x, encoding, capture)?;
+        for (sum, map) in [(&mut pick_heatmap, &out.pick_logits), (&mut place_heatmap, &out.place_logits)] {
+            for (s, p) in sum.iter_mut().zip(view.pull_back(&probs(map)?, n)) {
+                *s += p;
+            }
+        }
+        if k == 0 {
+            attention = out.attention;
+        }
+    }
+    if views.len() > 1 {
+        let w = 1.0 / views.len() as f32;
+        pick_heatmap.iter_mut().chain(place_heatmap.iter_mut()).for_each(|p| *p *= w);
+    }
     let argmax = |h: &[f32]| h.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(k, _)| k);
     let to_src = |k: usize| network_to_src(k, n, src_px);
     let pick_raw = to_src(argmax(&pick_heatmap));
@@ -197,7 +292,7 @@ pub fn infer_cached(
         pick_heatmap,
         place_heatmap,
         heatmap_px: n,
-        attention: out.attention,
+        attention,
     })
 }
 

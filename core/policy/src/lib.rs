@@ -15,5 +15,9 @@ pub mod upsample;
 pub use config::{FoldsformerConfig, Variant};
 pub use device::{device_name, parse_device};
 pub use error::PolicyError;
-pub use inference::{GoalCache, Inference, Preprocess, infer, infer_cached, place_on_cloth, refine_peak};
+pub use inference::{
+    GoalCache, Inference, Preprocess, infer, infer_cached, infer_views, patch_views, place_on_cloth, refine_peak,
+    tta_views, wide_views,
+};
 pub use model::{BlockAttention, Foldsformer, GoalEncoding, Output};
+pub use train::augment::Motion;

@@ -5,7 +5,10 @@ use candle_core::{DType, Device};
 use candle_nn::VarBuilder;
 use foldsformer_policy::inference::nearest_cloth_pixel;
 use foldsformer_policy::init::init_varmap;
-use foldsformer_policy::{Foldsformer, FoldsformerConfig, GoalCache, Preprocess, Variant, infer, infer_cached};
+use foldsformer_policy::{
+    Foldsformer, FoldsformerConfig, GoalCache, Motion, Preprocess, Variant, infer, infer_cached, infer_views,
+    patch_views, tta_views, wide_views,
+};
 
 fn model(cfg: &FoldsformerConfig) -> Foldsformer {
     let varmap = init_varmap(cfg, 7, &Device::Cpu).unwrap();
@@ -107,6 +110,37 @@ fn cached_sub_goals_give_the_same_action_and_heatmaps_bit_for_bit() {
         let b = infer_cached(&m, &mut cache, &depth, &demo_b, &mask, 224, false).unwrap();
         assert_ne!(a.place_heatmap, b.place_heatmap, "{variant:?}: a changed demonstration changes the output");
     }
+}
+
+/// One view, the identity, is the paper's reading bit for bit; nine views
+/// average nine readings, each a probability map, and still pick on the cloth.
+#[test]
+fn views_of_the_observation_are_averaged() {
+    let (depth, mask) = scene();
+    let cfg = FoldsformerConfig::cpu();
+    let m = model(&cfg);
+    let goals: Vec<&[f32]> = (1..cfg.frames).map(|_| depth.as_slice()).collect();
+    let mut cache = GoalCache::new();
+    let paper = infer(&m, &depth, &goals, &mask, 224, false).unwrap();
+    let one = infer_views(&m, &mut cache, &depth, &goals, &mask, 224, false, &[Motion::IDENTITY]).unwrap();
+    assert_eq!(
+        (one.pick_heatmap, one.pick_px, one.place_px),
+        (paper.pick_heatmap.clone(), paper.pick_px, paper.place_px)
+    );
+    let views = tta_views(cfg.img_px);
+    assert_eq!(views.len(), 9);
+    assert_eq!(views[0], Motion::IDENTITY);
+    assert!(
+        views.iter().all(|v| v.deg.abs() <= 5.0 && v.shift.iter().all(|s| s.abs() <= 2.5)),
+        "inside training's range"
+    );
+    let nine = infer_views(&m, &mut cache, &depth, &goals, &mask, 224, true, &views).unwrap();
+    assert!(nine.pick_heatmap.iter().chain(&nine.place_heatmap).all(|p| (0.0..=1.0).contains(p)));
+    assert_ne!(nine.pick_heatmap, paper.pick_heatmap, "the other views change the mean");
+    let (u, v) = (nine.pick_px[0] as usize, nine.pick_px[1] as usize);
+    assert!(mask[v * 224 + u], "the pick {:?} lies on the cloth", nine.pick_px);
+    assert!(nine.attention.is_some(), "the first view's attention is kept");
+    assert!(infer_views(&m, &mut cache, &depth, &goals, &mask, 224, false, &[]).is_err(), "no views, an error");
 }
 
 #[test]

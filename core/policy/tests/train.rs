@@ -216,6 +216,22 @@ fn augmentation_moves_the_labels_with_the_image() {
     assert!((g[25 * N + 10] - 1.0).abs() < 1e-6);
 }
 
+/// `pull_back` brings a map of the moved frame back where the frame was:
+/// a blob warped and pulled back peaks where it started.
+#[test]
+fn pulling_back_undoes_the_motion() {
+    let blob = gaussian([14.0, 19.0], 2.0, N);
+    for m in [Motion { deg: 4.0, shift: [2.0, 0.0] }, Motion { deg: -2.0, shift: [0.0, -2.0] }, Motion::IDENTITY] {
+        let moved = m.warp(&blob, N);
+        if m != Motion::IDENTITY {
+            assert_ne!(argmax(&moved), [14.0, 19.0], "{m:?} moves the blob");
+        }
+        let back = m.pull_back(&moved, N);
+        assert_eq!(argmax(&back), [14.0, 19.0], "{m:?}");
+        assert!((back[19 * N + 14] - 1.0).abs() < 0.1, "{m:?}: the peak keeps its height");
+    }
+}
+
 #[test]
 fn a_tiny_model_overfits_rectangles() {
     let set = rectangles();

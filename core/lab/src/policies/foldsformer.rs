@@ -5,7 +5,9 @@
 use std::sync::Arc;
 use web_time::Instant;
 
-use foldsformer_policy::{BlockAttention, Foldsformer, GoalCache, Variant, infer_cached, place_on_cloth, refine_peak};
+use foldsformer_policy::{
+    BlockAttention, Foldsformer, GoalCache, Motion, Variant, infer_views, place_on_cloth, refine_peak,
+};
 use foldsformer_sim::Task;
 
 use crate::attention::{AttentionWeights, BlockWeights, Head};
@@ -36,6 +38,10 @@ pub struct Learned {
     /// Read the place heatmap's peak to a fraction of a network pixel
     /// (`foldsformer_policy::refine_peak`; ours, not the paper's).
     pub subpixel_place: bool,
+    /// The views of the observation whose heatmaps are averaged
+    /// (`foldsformer_policy::infer_views`): the identity alone is the
+    /// paper's; `foldsformer_policy::tta_views` is ours.
+    pub views: Vec<Motion>,
     /// The demonstration's encoding, kept between steps and episodes (it
     /// does not change; the output is the same as without it).
     cache: GoalCache,
@@ -50,6 +56,7 @@ impl Learned {
             capture_attention: false,
             place: PlaceRule::Anywhere,
             subpixel_place: false,
+            views: vec![Motion::IDENTITY],
             cache: GoalCache::new(),
         }
     }
@@ -93,9 +100,17 @@ impl Policy for Learned {
         let goals: Vec<&[f32]> = frames.iter().map(|&k| demo.frames_m[k].as_slice()).collect();
         let src = ctx.observation.width_px as usize;
         let obs = &ctx.observation;
-        let out =
-            infer_cached(&self.model, &mut self.cache, obs.depth_m, &goals, obs.mask, src, self.capture_attention)
-                .map_err(|e| fail(e.to_string()))?;
+        let out = infer_views(
+            &self.model,
+            &mut self.cache,
+            obs.depth_m,
+            &goals,
+            obs.mask,
+            src,
+            self.capture_attention,
+            &self.views,
+        )
+        .map_err(|e| fail(e.to_string()))?;
         let n = out.heatmap_px;
         let weights = match &out.attention {
             Some(blocks) => {

@@ -51,21 +51,17 @@ impl Motion {
         if *self == Self::IDENTITY {
             return frame.to_vec();
         }
-        let at = |u: isize, v: isize| {
-            if u < 0 || v < 0 || u >= n as isize || v >= n as isize { 0.0 } else { frame[v as usize * n + u as usize] }
-        };
-        let mut out = vec![0.0; n * n];
-        for v in 0..n {
-            for u in 0..n {
-                let [x, y] = self.invert([u as f32, v as f32], n);
-                let (x0, y0) = (x.floor(), y.floor());
-                let (fx, fy) = (x - x0, y - y0);
-                let (i, j) = (x0 as isize, y0 as isize);
-                out[v * n + u] = (1.0 - fy) * ((1.0 - fx) * at(i, j) + fx * at(i + 1, j))
-                    + fy * ((1.0 - fx) * at(i, j + 1) + fx * at(i + 1, j + 1));
-            }
+        sample(frame, n, |q| self.invert(q, n))
+    }
+
+    /// The inverse of `warp`: a map of the moved frame (a heatmap the
+    /// network read off it) brought back onto the source frame, 0 where
+    /// the motion took that pixel outside. The identity returns it unchanged.
+    pub fn pull_back(&self, map: &[f32], n: usize) -> Vec<f32> {
+        if *self == Self::IDENTITY {
+            return map.to_vec();
         }
-        out
+        sample(map, n, |p| self.apply(p, n))
     }
 
     /// The label moved alike, kept inside the image.
@@ -73,6 +69,26 @@ impl Motion {
         let clamp = |p: [f32; 2]| p.map(|c| c.clamp(0.0, n as f32 - 1.0));
         Label { pick_px: clamp(self.apply(l.pick_px, n)), place_px: clamp(self.apply(l.place_px, n)) }
     }
+}
+
+/// Each pixel `q` of the result is `frame` (`n` square) read bilinearly at
+/// `from(q)`, 0 outside it.
+fn sample(frame: &[f32], n: usize, from: impl Fn([f32; 2]) -> [f32; 2]) -> Vec<f32> {
+    let at = |u: isize, v: isize| {
+        if u < 0 || v < 0 || u >= n as isize || v >= n as isize { 0.0 } else { frame[v as usize * n + u as usize] }
+    };
+    let mut out = vec![0.0; n * n];
+    for v in 0..n {
+        for u in 0..n {
+            let [x, y] = from([u as f32, v as f32]);
+            let (x0, y0) = (x.floor(), y.floor());
+            let (fx, fy) = (x - x0, y - y0);
+            let (i, j) = (x0 as isize, y0 as isize);
+            out[v * n + u] = (1.0 - fy) * ((1.0 - fx) * at(i, j) + fx * at(i + 1, j))
+                + fy * ((1.0 - fx) * at(i, j + 1) + fx * at(i + 1, j + 1));
+        }
+    }
+    out
 }
 
 /// A target heatmap: a Gaussian of peak 1 and standard deviation `sigma_px`
