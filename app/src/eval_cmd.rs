@@ -150,6 +150,12 @@ impl Views {
     }
 }
 
+/// A network policy's name in reports and archives: its checkpoint, the
+/// weights' digest, and how its heatmaps are read where that is not the paper's.
+pub(crate) fn learned_name(checkpoint: &str, digest: &str, place: Place, views: Views) -> String {
+    format!("foldsformer:{checkpoint}@{digest}{}{}", place.suffix(), views.suffix())
+}
+
 /// The general demonstration of `task` in `demo` (`--demo`), or the shipped
 /// one, `demos/TASK`, with the folder read; one that shows another task is
 /// an error.
@@ -193,7 +199,7 @@ pub(crate) fn make_policy(name: &str, place: Place, views: Views) -> Result<Box<
         foldsformer_record::checkpoint::load_model(Path::new(path)).with_context(|| format!("--policy {path}"))?;
     let (img_px, patch_px) = (model.config().img_px, model.config().patch_px);
     let model = std::sync::Arc::new(model);
-    let name = format!("foldsformer:{path}@{}{}{}", &ckpt.state.weights_digest, place.suffix(), views.suffix());
+    let name = learned_name(path, &ckpt.state.weights_digest, place, views);
     Ok(Box::new(move || {
         let mut p = Learned::new(model.clone(), name.clone());
         place.apply(&mut p);

@@ -81,13 +81,8 @@ pub fn run(args: RunArgs) -> Result<()> {
     let cloth = ClothSpec::new(shape).rotated(args.rotate_deg);
     let setup = Setup::default();
     let run_id = crate::recording::run_id("run", args.task.name());
-    let name = format!(
-        "foldsformer:{}@{}{}{}",
-        ckpt.display(),
-        files.state.weights_digest,
-        args.place.suffix(),
-        args.views.suffix()
-    );
+    let name =
+        crate::eval_cmd::learned_name(&ckpt.display().to_string(), &files.state.weights_digest, args.place, args.views);
     let (img_px, patch_px) = (model.config().img_px, model.config().patch_px);
     let mut policy = Learned::new(Arc::new(model), name.clone());
     args.place.apply(&mut policy);

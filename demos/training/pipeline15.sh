@@ -1,11 +1,13 @@
 #!/bin/bash
 # Views of the observation (docs/RESULTS.md, "Views of the observation"):
-# no training in parts 1 to 3.
+# no training in parts 1 and 2.
 # 1. The held-out configurations (`--configs validation`): the DAgger
 #    round's full model and goal-conditioned ablation (pipeline12.sh) read
 #    with each view set, `--views one tta wide patch`, to
 #    runs/eval/val-dagger[-goal-conditioned]-VIEWS-TASK.json. The set the
-#    paper's configurations are read with is chosen here: `wide`.
+#    paper's configurations are read with is chosen here: `wide`. Then
+#    stage 4 (val-stage4[-goal-conditioned]-wide-TASK.json) and DAgger
+#    seed 1 (val-dagger-seed1[-goal-conditioned]-wide-TASK.json) read wide.
 # 2. The paper's configurations: the stage-4 models of the three variants
 #    (window.sh's stage4; shipped) and, where pipeline12.sh and
 #    pipeline14.sh made them, the DAgger round's at seeds 0 and 1, read
@@ -15,8 +17,10 @@
 # 3. One task (docs/RESULTS.md, "One task, All Corners Inward"): the DAgger
 #    round's full and goal-conditioned models fine-tuned 4 epochs on All
 #    Corners Inward alone (finetune-rot-15-75-200-dagger-aci[-goal-conditioned].toml),
-#    then read one view and wide on both configuration sets.
-# About 40 min of evaluation and 15 of training on the 2-core machine.
+#    then read one view and wide on both configuration sets, each paired
+#    with the four-task model read the same way, and goal-conditioned
+#    with full.
+# About 40 min of evaluation and 32 of training on the 2-core machine.
 # Resumable: rerun it. From the repository root, after pipeline12.sh and
 # pipeline14.sh:
 #   mkdir -p runs && demos/training/pipeline15.sh > runs/pipeline15.log 2>&1
@@ -30,12 +34,18 @@ for views in one tta wide patch; do
     eval_tasks val-dagger$v-$views runs/finetune-$D$v --configs validation --views $views
   done
 done
+for v in "" -goal-conditioned; do
+  eval_tasks val-stage4$v-wide $(stage4 "$v") --configs validation --views wide
+  if [ -f runs/finetune-$D-seed1$v/checkpoint.json ]; then
+    eval_tasks val-dagger-seed1$v-wide runs/finetune-$D-seed1$v --configs validation --views wide
+  fi
+done
 # 2. The paper's configurations.
 for name in full goal-conditioned no-time-attn; do
   v=$(suffix $name)
   runs="rot-15-75-200$v:$(stage4 "$v")"
   for s in "" -seed1; do
-    [ -f runs/finetune-$D$s$v/checkpoint.json ] && runs="$runs $D$s$v:runs/finetune-$D$s$v"
+    if [ -f runs/finetune-$D$s$v/checkpoint.json ]; then runs="$runs $D$s$v:runs/finetune-$D$s$v"; fi
   done
   for r in $runs; do
     eval_tasks ${r%%:*} ${r#*:}
@@ -54,6 +64,10 @@ for views in tta wide; do
         compare_if runs/eval/$base-$views-$t.json runs/eval/$base$v-$views-$t.json
       done
     done
+    # The DAgger round against stage 4, the full model read the same way.
+    for t in $TASKS; do
+      compare_if runs/eval/rot-15-75-200-$views-$t.json runs/eval/$base-$views-$t.json
+    done
   done
 done
 # 3. One task.
@@ -69,6 +83,20 @@ for v in "" -goal-conditioned; do
       o=runs/eval/$D-aci$v-$views-$c-$aci.json
       [ -f $o ] || $F eval --task $aci --policy $q --views $views --configs $c --out $o --archive off
     done
+  done
+done
+# Each against the four-task model read the same way, then goal-conditioned against full.
+four() { # the four-task report of variant $1, views $2, configurations $3
+  local w=-$2
+  if [ $2 = one ]; then w=""; fi
+  if [ $3 = paper ]; then echo runs/eval/$D$1$w-$aci.json; else echo runs/eval/val-dagger$1-$2-$aci.json; fi
+}
+for views in one wide; do
+  for c in paper validation; do
+    for v in "" -goal-conditioned; do
+      compare_if $(four "$v" $views $c) runs/eval/$D-aci$v-$views-$c-$aci.json
+    done
+    compare_if runs/eval/$D-aci-$views-$c-$aci.json runs/eval/$D-aci-goal-conditioned-$views-$c-$aci.json
   done
 done
 echo VIEWS DONE

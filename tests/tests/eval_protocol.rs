@@ -19,12 +19,11 @@ fn validation_configurations_are_held_out_from_the_papers() {
         let (paper, held) = (paper_cases(task), validation_cases(task));
         assert_eq!(held.len(), 40, "{task}");
         for v in &held {
-            assert!(paper.iter().any(|p| p.cloth == v.cloth), "{task}: {} is a cloth of the paper's", v.cloth);
+            assert!(paper.iter().any(|p| p.cloth == v.cloth), "{task}: {} is not a cloth of the paper's", v.cloth);
             assert!(!paper.iter().any(|p| p.cloth == v.cloth && p.rotate_deg == v.rotate_deg), "{task}: {v:?}");
             assert!(!paper.iter().any(|p| p.seed == v.seed), "{task}: seed {}", v.seed);
         }
-        let mut seeds: Vec<u64> = held.iter().map(|c| c.seed).collect();
-        seeds.dedup();
+        let seeds: std::collections::HashSet<u64> = held.iter().map(|c| c.seed).collect();
         assert_eq!(seeds.len(), 40, "{task}: one seed a configuration");
     }
 }

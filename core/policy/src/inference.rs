@@ -172,7 +172,7 @@ pub fn infer_cached(
 /// way, and shifted 4 px at 224 (2 network pixels at 112) each way along
 /// each axis. Nine views.
 pub fn tta_views(n: usize) -> Vec<Motion> {
-    let s = (crate::train::augment::scaled(4.0, n) as f32).round().max(1.0);
+    let s = whole_px(4.0, n);
     let turn = |deg: f32| Motion { deg, shift: [0.0, 0.0] };
     let shift = |x: f32, y: f32| Motion { deg: 0.0, shift: [x, y] };
     vec![
@@ -192,7 +192,7 @@ pub fn tta_views(n: usize) -> Vec<Motion> {
 /// and shifted 8 px at 224 (a quarter of a `cpu` patch) each way along
 /// each axis and both diagonals, past training's 5 px. Nine views.
 pub fn wide_views(n: usize) -> Vec<Motion> {
-    let s = (crate::train::augment::scaled(8.0, n) as f32).round().max(1.0);
+    let s = whole_px(8.0, n);
     let mut views = vec![Motion::IDENTITY];
     for (x, y) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0)]
     {
@@ -219,13 +219,22 @@ pub fn patch_views(patch_px: usize) -> Vec<Motion> {
     views
 }
 
+/// A length at 224 px as whole pixels at `n` px, at least one.
+fn whole_px(px_at_224: f64, n: usize) -> f32 {
+    (crate::train::augment::scaled(px_at_224, n) as f32).round().max(1.0)
+}
+
 /// `infer_cached` on each of `views` of the observation (the sub-goals
 /// stay as they are): each view's heatmaps are brought back onto the
 /// observation (`Motion::pull_back`) and averaged, and the action is read
 /// off the mean. Test-time augmentation, ours, not the paper's: training
 /// moved the observation alike, so the network should read each view the
-/// same, and the mean keeps what they agree on. Attention is the first
-/// view's. One view, the identity, is `infer_cached` bit for bit.
+/// same, and the mean keeps what they agree on. A view says nothing where
+/// it moved a pixel out of the frame, and counts as 0 there (so the mean
+/// is damped within a shift of the image's edge; docs/RESULTS.md, "Views
+/// of the observation", measures that this is not where the gain comes
+/// from). Attention, if captured, is the identity view's (none without
+/// one). One view, the identity, is `infer_cached` bit for bit.
 #[allow(clippy::too_many_arguments)]
 pub fn infer_views(
     model: &Foldsformer,
@@ -264,20 +273,23 @@ pub fn infer_views(
     let mut pick_heatmap = vec![0.0f32; n * n];
     let mut place_heatmap = vec![0.0f32; n * n];
     let mut attention = None;
-    for (k, view) in views.iter().enumerate() {
+    let encoding = cache.get(model, goals, capture)?;
+    for view in views {
         let x = Tensor::from_vec(view.warp(&obs, n), (1, 1, n, n), &Device::Cpu).ctx("input")?;
-        let capture = capture && k == 0;
-        let encoding = cache.get(model, goals.clone(), capture)?;
+        // The observation's attention is the identity view's.
+        let capture = capture && attention.is_none() && *view == Motion::IDENTITY;
         let out = model.forward_encoded(&x, encoding, capture)?;
         for (sum, map) in [(&mut pick_heatmap, &out.pick_logits), (&mut place_heatmap, &out.place_logits)] {
             for (s, p) in sum.iter_mut().zip(view.pull_back(&probs(map)?, n)) {
                 *s += p;
             }
         }
-        if k == 0 {
+        if capture {
             attention = out.attention;
         }
     }
+    // Where a view moved a pixel out of its frame, its map reads 0 there:
+    // near the edge fewer views count, and the mean is lower.
     if views.len() > 1 {
         let w = 1.0 / views.len() as f32;
         pick_heatmap.iter_mut().chain(place_heatmap.iter_mut()).for_each(|p| *p *= w);

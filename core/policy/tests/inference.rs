@@ -123,10 +123,8 @@ fn views_of_the_observation_are_averaged() {
     let mut cache = GoalCache::new();
     let paper = infer(&m, &depth, &goals, &mask, 224, false).unwrap();
     let one = infer_views(&m, &mut cache, &depth, &goals, &mask, 224, false, &[Motion::IDENTITY]).unwrap();
-    assert_eq!(
-        (one.pick_heatmap, one.pick_px, one.place_px),
-        (paper.pick_heatmap.clone(), paper.pick_px, paper.place_px)
-    );
+    assert_eq!((&one.pick_heatmap, &one.place_heatmap), (&paper.pick_heatmap, &paper.place_heatmap));
+    assert_eq!((one.pick_px, one.place_px), (paper.pick_px, paper.place_px));
     let views = tta_views(cfg.img_px);
     assert_eq!(views.len(), 9);
     assert_eq!(views[0], Motion::IDENTITY);
@@ -139,7 +137,10 @@ fn views_of_the_observation_are_averaged() {
     assert_ne!(nine.pick_heatmap, paper.pick_heatmap, "the other views change the mean");
     let (u, v) = (nine.pick_px[0] as usize, nine.pick_px[1] as usize);
     assert!(mask[v * 224 + u], "the pick {:?} lies on the cloth", nine.pick_px);
-    assert!(nine.attention.is_some(), "the first view's attention is kept");
+    assert!(nine.attention.is_some(), "the identity view's attention is kept");
+    let moved = [Motion { deg: 0.0, shift: [4.0, 0.0] }];
+    let none = infer_views(&m, &mut cache, &depth, &goals, &mask, 224, true, &moved).unwrap();
+    assert!(none.attention.is_none(), "no identity view, no attention that would not line up");
     assert!(infer_views(&m, &mut cache, &depth, &goals, &mask, 224, false, &[]).is_err(), "no views, an error");
 }
 
