@@ -13,7 +13,9 @@
 #    pipeline14.sh made them, the DAgger round's at seeds 0 and 1, read
 #    with `--views tta` and `--views wide`, to
 #    runs/eval/NAME-tta-TASK.json and NAME-wide-TASK.json; each `compare`d
-#    with its one-view report, and each ablation with full.
+#    with its one-view report, and each ablation with full; and the
+#    stage-4 full and goal-conditioned models read wide with the place on
+#    the cloth (runs/eval/NAME-on-cloth-wide-TASK.json).
 # 3. One task (docs/RESULTS.md, "One task, All Corners Inward"): the DAgger
 #    round's full and goal-conditioned models fine-tuned 4 epochs on All
 #    Corners Inward alone (finetune-rot-15-75-200-dagger-aci[-goal-conditioned].toml),
@@ -56,6 +58,18 @@ for name in full goal-conditioned no-time-attn; do
       done
     done
   done
+done
+# Both rules of ours: the stage-4 full and goal-conditioned models read
+# wide with the place on the cloth, against the place on the cloth alone.
+for v in "" -goal-conditioned; do
+  eval_tasks rot-15-75-200$v-on-cloth $(stage4 "$v") --place on-cloth
+  eval_tasks rot-15-75-200$v-on-cloth-wide $(stage4 "$v") --place on-cloth --views wide
+  for t in $TASKS; do
+    $F compare --report runs/eval/rot-15-75-200$v-on-cloth-$t.json --report runs/eval/rot-15-75-200$v-on-cloth-wide-$t.json
+  done
+done
+for t in $TASKS; do
+  $F compare --report runs/eval/rot-15-75-200-on-cloth-wide-$t.json --report runs/eval/rot-15-75-200-goal-conditioned-on-cloth-wide-$t.json
 done
 for views in tta wide; do
   for base in rot-15-75-200 $D $D-seed1; do
