@@ -126,12 +126,18 @@ fn views_of_the_observation_are_averaged() {
     assert_eq!((&one.pick_heatmap, &one.place_heatmap), (&paper.pick_heatmap, &paper.place_heatmap));
     assert_eq!((one.pick_px, one.place_px), (paper.pick_px, paper.place_px));
     let views = tta_views(cfg.img_px);
-    assert_eq!(views.len(), 9);
-    assert_eq!(views[0], Motion::IDENTITY);
     assert!(
         views.iter().all(|v| v.deg.abs() <= 5.0 && v.shift.iter().all(|s| s.abs() <= 2.5)),
         "inside training's range"
     );
+    // Each set: the identity first, no view twice; `wide` shifts 4 px and
+    // `patch` every quarter of a 16 px patch (-4, 0, 4, 8) along each axis.
+    for (set, n) in [(tta_views(112), 9), (wide_views(112), 9), (patch_views(16), 16)] {
+        assert_eq!((set.len(), set[0]), (n, Motion::IDENTITY));
+        assert!(set.iter().enumerate().all(|(i, a)| set[..i].iter().all(|b| a != b)), "{set:?}");
+    }
+    assert!(wide_views(112).iter().all(|v| v.deg == 0.0 && v.shift.iter().all(|s| [-4.0, 0.0, 4.0].contains(s))));
+    assert!(patch_views(16).iter().all(|v| v.shift.iter().all(|s| [-4.0, 0.0, 4.0, 8.0].contains(s))));
     let nine = infer_views(&m, &mut cache, &depth, &goals, &mask, 224, true, &views).unwrap();
     assert!(nine.pick_heatmap.iter().chain(&nine.place_heatmap).all(|p| (0.0..=1.0).contains(p)));
     assert_ne!(nine.pick_heatmap, paper.pick_heatmap, "the other views change the mean");
