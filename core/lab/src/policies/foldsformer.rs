@@ -40,7 +40,7 @@ pub struct Learned {
     pub subpixel_place: bool,
     /// The views of the observation whose heatmaps are averaged
     /// (`foldsformer_policy::infer_views`): the identity alone is the
-    /// paper's; `foldsformer_policy::tta_views` is ours.
+    /// paper's; `tta_views`, `wide_views` and `patch_views` are ours.
     pub views: Vec<Motion>,
     /// The demonstration's encoding, kept between steps and episodes (it
     /// does not change; the output is the same as without it).
