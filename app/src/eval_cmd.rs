@@ -117,13 +117,13 @@ pub enum Views {
 }
 
 impl Views {
-    /// Sets `policy`'s views to these, for a network of `img_px` px.
-    pub fn apply(self, policy: &mut Learned, img_px: usize, patch_px: usize) {
+    /// Sets `policy`'s views to these, for the network of `cfg`.
+    pub fn apply(self, policy: &mut Learned, cfg: &foldsformer_policy::FoldsformerConfig) {
         policy.views = match self {
             Views::One => vec![foldsformer_policy::Motion::IDENTITY],
-            Views::Tta => foldsformer_policy::tta_views(img_px),
-            Views::Wide => foldsformer_policy::wide_views(img_px),
-            Views::Patch => foldsformer_policy::patch_views(patch_px),
+            Views::Tta => foldsformer_policy::tta_views(cfg.img_px),
+            Views::Wide => foldsformer_policy::wide_views(cfg.img_px),
+            Views::Patch => foldsformer_policy::patch_views(cfg.patch_px),
         };
     }
 
@@ -197,13 +197,12 @@ pub(crate) fn make_policy(name: &str, place: Place, views: Views) -> Result<Box<
     }
     let (model, ckpt) =
         foldsformer_record::checkpoint::load_model(Path::new(path)).with_context(|| format!("--policy {path}"))?;
-    let (img_px, patch_px) = (model.config().img_px, model.config().patch_px);
     let model = std::sync::Arc::new(model);
     let name = learned_name(path, &ckpt.state.weights_digest, place, views);
     Ok(Box::new(move || {
         let mut p = Learned::new(model.clone(), name.clone());
         place.apply(&mut p);
-        views.apply(&mut p, img_px, patch_px);
+        views.apply(&mut p, model.config());
         Box::new(p) as Box<dyn Policy>
     }))
 }

@@ -83,10 +83,10 @@ pub fn run(args: RunArgs) -> Result<()> {
     let run_id = crate::recording::run_id("run", args.task.name());
     let name =
         crate::eval_cmd::learned_name(&ckpt.display().to_string(), &files.state.weights_digest, args.place, args.views);
-    let (img_px, patch_px) = (model.config().img_px, model.config().patch_px);
-    let mut policy = Learned::new(Arc::new(model), name.clone());
+    let model = Arc::new(model);
+    let mut policy = Learned::new(model.clone(), name.clone());
     args.place.apply(&mut policy);
-    args.views.apply(&mut policy, img_px, patch_px);
+    args.views.apply(&mut policy, model.config());
     let streamer = args.rerun.open(&run_id)?;
     // What the policy attends to is worth its cost when someone is looking.
     policy.capture_attention = streamer.is_on();
