@@ -1,21 +1,23 @@
 //! `foldsformer compare`: evaluation reports side by side, by rotation, and
 //! paired against the first; evaluation archives step by step against the
-//! expert's.
+//! expert's; candidates ranked by their error as a fraction of the first's.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{ArgGroup, Args};
-use foldsformer_lab::{OUT_OF_ORDER_MARGIN_MM, Report, by_rotation, by_step, paired};
+use foldsformer_lab::{OUT_OF_ORDER_MARGIN_MM, Report, by_rotation, by_step, paired, rank};
 use foldsformer_record::archive::{ArchivedEpisode, read_archive};
-use foldsformer_sim::PickPlace;
+use foldsformer_sim::{PickPlace, Task};
 
 /// Prints each report's Table I row and its mean distance by rotation, then
 /// each later report paired with the first over the same configurations.
 /// With `--archive` and `--expert`: each step's pick and place against the
 /// expert's on the same configuration, and the steps taken out of order.
+/// With `--candidate`: each candidate's error on every task and reading as
+/// a fraction of the first candidate's, and the one with the lowest mean.
 #[derive(Debug, Args)]
-#[command(group(ArgGroup::new("inputs").required(true).multiple(true).args(["report", "archive"])))]
+#[command(group(ArgGroup::new("inputs").required(true).multiple(true).args(["report", "archive", "candidate"])))]
 pub struct CompareArgs {
     /// Reports of `foldsformer eval` (JSON), the reference first.
     #[arg(long)]
@@ -28,12 +30,30 @@ pub struct CompareArgs {
     /// task and `--configs`.
     #[arg(long, requires = "archive")]
     expert: Option<PathBuf>,
+    /// A candidate to rank, the reference first: report prefixes separated
+    /// by commas, one per reading (for example
+    /// `runs/eval/val-dagger-one,runs/eval/val-dagger-wide`); each stands for
+    /// PREFIX-TASK.json of every `--tasks` task.
+    #[arg(long)]
+    candidate: Vec<String>,
+    /// The tasks of `--candidate`'s reports, separated by commas.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "double-triangle,double-straight,all-corners-inward,corners-edges-inward",
+        requires = "candidate"
+    )]
+    tasks: Vec<Task>,
 }
 
 fn read(path: &Path) -> Result<Report> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("--report {}: cannot read it", path.display()))?;
+    read_as("--report", path)
+}
+
+fn read_as(flag: &str, path: &Path) -> Result<Report> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{flag} {}: cannot read it", path.display()))?;
     serde_json::from_str(&text)
-        .with_context(|| format!("--report {}: not a report of `foldsformer eval`", path.display()))
+        .with_context(|| format!("{flag} {}: not a report of `foldsformer eval`", path.display()))
 }
 
 fn label(path: &Path) -> String {
@@ -47,6 +67,86 @@ pub fn run(args: CompareArgs) -> Result<()> {
     if let Some(expert) = &args.expert {
         steps(expert, &args.archive)?;
     }
+    if !args.candidate.is_empty() {
+        candidates(&args.candidate, &args.tasks)?;
+    }
+    Ok(())
+}
+
+/// The report files a `--candidate` stands for: each prefix's, task by task.
+fn candidate_paths(candidate: &str, tasks: &[Task]) -> Result<Vec<PathBuf>> {
+    let prefixes: Vec<&str> = candidate.split(',').filter(|p| !p.is_empty()).collect();
+    if prefixes.is_empty() {
+        bail!("--candidate {candidate:?}: no report prefixes in it; give PREFIX[,PREFIX...]");
+    }
+    Ok(prefixes
+        .iter()
+        .flat_map(|prefix| tasks.iter().map(move |t| PathBuf::from(format!("{prefix}-{t}.json"))))
+        .collect())
+}
+
+/// What a report's policy name says of how it was read: the text after the
+/// checkpoint's digest (`+views-wide`, `+place-on-cloth`; empty for the
+/// paper's rule and for the scripted policies).
+fn reading(policy: &str) -> &str {
+    policy.rsplit_once('@').map_or("", |(_, rest)| rest.find('+').map_or("", |k| &rest[k..]))
+}
+
+fn candidates(list: &[String], tasks: &[Task]) -> Result<()> {
+    if list.len() < 2 {
+        bail!("--candidate: give at least two, the reference first");
+    }
+    let paths = list.iter().map(|c| candidate_paths(c, tasks)).collect::<Result<Vec<_>>>()?;
+    let reference = &paths[0];
+    if let Some((c, _)) = list.iter().zip(&paths).find(|(_, p)| p.len() != reference.len()) {
+        bail!(
+            "--candidate {c:?}: {} prefixes, the reference {:?} has {}; give one prefix per reading, in the reference's order",
+            c.split(',').filter(|p| !p.is_empty()).count(),
+            list[0],
+            reference.len() / tasks.len()
+        );
+    }
+    if let Some(p) = paths.iter().flatten().find(|p| !p.is_file()) {
+        bail!("--candidate: {} is not there; run that evaluation first, or fix the prefix or --tasks", p.display());
+    }
+    let sets = paths
+        .iter()
+        .map(|ps| ps.iter().map(|p| read_as("--candidate", p)).collect::<Result<Vec<_>>>())
+        .collect::<Result<Vec<_>>>()?;
+    // Check every report against the reference's, naming both files.
+    for ((c, ps), reports) in list.iter().zip(&paths).zip(&sets).skip(1) {
+        for ((p, r), (q, base)) in ps.iter().zip(reports).zip(reference.iter().zip(&sets[0])) {
+            paired(r, base).with_context(|| format!("--candidate {}: against {}", p.display(), q.display()))?;
+        }
+        // The same readings as the reference in another order would divide
+        // one reading by another.
+        let mut mine: Vec<&str> = reports.iter().map(|r| reading(&r.policy)).collect();
+        let theirs: Vec<&str> = sets[0].iter().map(|r| reading(&r.policy)).collect();
+        if mine != theirs {
+            let mut sorted = theirs.clone();
+            sorted.sort_unstable();
+            mine.sort_unstable();
+            if mine == sorted {
+                bail!(
+                    "--candidate {c:?}: its reports are read in another order than the reference's {:?}; give its prefixes in the reference's order",
+                    list[0]
+                );
+            }
+        }
+    }
+    let (ranked, best) = rank(&sets[0], &sets).with_context(|| format!("--candidate, against {:?}", list[0]))?;
+    let columns: Vec<String> = reference.iter().map(|p| label(p)).collect();
+    say!(
+        "Each report's mean (mm) and, in brackets, as a fraction of {}'s; the lowest mean fraction is named below:",
+        list[0]
+    );
+    say!("| candidate | {} | mean fraction |", columns.join(" | "));
+    say!("|---|{}---|", "---|".repeat(columns.len()));
+    for (c, r) in list.iter().zip(&ranked) {
+        let cells: Vec<String> = r.mean_mm.iter().zip(&r.fraction).map(|(m, f)| format!("{m:.2} ({f:.3})")).collect();
+        say!("| {c} | {} | {:.3} |", cells.join(" | "), r.mean_fraction);
+    }
+    say!("Lowest mean fraction: {} ({:.3})", list[best], ranked[best].mean_fraction);
     Ok(())
 }
 

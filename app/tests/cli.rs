@@ -196,6 +196,56 @@ fn demo_make_then_eval_writes_a_report_and_a_table_row() {
         assert_eq!(err.lines().filter(|l| l.starts_with("error")).count(), 1, "{args:?}: {err}");
         assert!(o.stdout.is_empty(), "{args:?}: nothing printed before the error");
     }
+    // `compare --candidate` ranks sets of reports by their error as a
+    // fraction of the first's: the report above with its distances set to
+    // 4 mm (the reference) and to 3 mm (the candidate, 0.75 of it).
+    let with_reading = |name: &str, mm: f64, policy: &str| {
+        let mut x = r.clone();
+        x["policy"] = serde_json::json!(policy);
+        x["mean_mm"] = serde_json::json!(mm);
+        for c in x["configs"].as_array_mut().unwrap() {
+            c["mean_mm"] = serde_json::json!(mm);
+        }
+        std::fs::write(dir.join(format!("{name}-double-triangle.json")), serde_json::to_vec(&x).unwrap()).unwrap();
+        dir.join(name).to_str().unwrap().to_string()
+    };
+    let with_error = |name: &str, mm: f64| with_reading(name, mm, "oracle");
+    let (reference, candidate) = (with_error("ref", 4.0), with_error("cand", 3.0));
+    let ranked = |extra: &[&str]| {
+        let mut args = vec!["compare", "--candidate", &reference, "--candidate", &candidate];
+        args.extend(extra);
+        foldsformer(&args)
+    };
+    let o = ranked(&["--tasks", "double-triangle"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains(&format!("| {candidate} | 3.00 (0.750) | 0.750 |")), "{out}");
+    assert!(out.contains(&format!("Lowest mean fraction: {candidate} (0.750)")), "{out}");
+    // A task whose report is not there (the four tasks by default), or one candidate alone.
+    let o = ranked(&[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("ref-double-straight.json is not there"), "{err}");
+    let o = foldsformer(&["compare", "--candidate", &reference, "--tasks", "double-triangle"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("give at least two") && !err.contains("panicked"), "{err}");
+    // Two readings a candidate: given in another order than the reference's, refused.
+    let one = with_reading("one", 4.0, "foldsformer:m@0123+place-on-cloth");
+    let wide = with_reading("wide", 2.0, "foldsformer:m@0123+views-wide");
+    let (c_one, c_wide) = (
+        with_reading("c-one", 3.0, "foldsformer:n@4567+place-on-cloth"),
+        with_reading("c-wide", 2.0, "foldsformer:n@4567+views-wide"),
+    );
+    let pair = |a: &str, b: &str| format!("{a},{b}");
+    let (r2, good, swapped) = (pair(&one, &wide), pair(&c_one, &c_wide), pair(&c_wide, &c_one));
+    let o = foldsformer(&["compare", "--candidate", &r2, "--candidate", &good, "--tasks", "double-triangle"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success() && out.contains(&format!("| {good} | 3.00 (0.750) | 2.00 (1.000) | 0.875 |")), "{out}");
+    let o = foldsformer(&["compare", "--candidate", &r2, "--candidate", &swapped, "--tasks", "double-triangle"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("in the reference's order") && o.stdout.is_empty(), "{err}");
+    let o = foldsformer(&["compare", "--candidate", &r2, "--candidate", &c_one, "--tasks", "double-triangle"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("1 prefixes, the reference") && err.contains("has 2"), "{err}");
 }
 
 #[test]
@@ -312,11 +362,12 @@ fn plot_loss_draws_the_shipped_training_records_and_refuses_what_is_not_one() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let out = dir.join("loss.png");
     // The shipped model's chain: its pre-training and two fine-tuning
-    // records, then its run folder.
+    // records, the run folder of stage 4 it was trained from, then its own.
     let pretrain = root.join("demos/model/pretrain-record.json");
     let stage2 = root.join("demos/model/finetune-record.json");
     let stage3 = root.join("demos/model/window-record.json");
-    let finetune = root.join("demos/model");
+    let stage4 = root.join("demos/model/stage4");
+    let stage5 = root.join("demos/model");
     let o = foldsformer(&[
         "plot",
         "loss",
@@ -327,16 +378,19 @@ fn plot_loss_draws_the_shipped_training_records_and_refuses_what_is_not_one() {
         "--run",
         stage3.to_str().unwrap(),
         "--run",
-        finetune.to_str().unwrap(),
+        stage4.to_str().unwrap(),
+        "--run",
+        stage5.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let said = String::from_utf8_lossy(&o.stdout);
     // Pre-training's 4,430 steps, then the two fine-tunings' 2,940 each,
-    // then the 1,465 on twice the data.
+    // then the 1,465 on twice the data, then the 878 on the policy's own states.
     assert!(said.contains("steps 1 to 4430") && said.contains("steps 4431 to 7370"), "{said}");
     assert!(said.contains("steps 7371 to 10310") && said.contains("steps 10311 to 11775"), "{said}");
+    assert!(said.contains("steps 11776 to 12653"), "{said}");
     let png = image::open(&out).unwrap();
     assert!(png.width() > 100 && png.height() > 100);
     // An evaluation summary is not a training record: one clear error, no PNG.

@@ -12,12 +12,12 @@ set -e
 cd "$(dirname "$0")/../.."
 . demos/training/window.sh
 # name, the policy evaluated
-RUNS="rot-15-75-200:demos/model rot-15-75-200-goal-conditioned:demos/ablations/goal-conditioned
+RUNS="rot-15-75-200:demos/model/stage4 rot-15-75-200-goal-conditioned:demos/ablations/goal-conditioned/stage4
 rot-15-75-200-lr2e-5:runs/finetune-rot-15-75-200-lr2e-5 rot-15-75-200-lr2e-5-goal-conditioned:runs/finetune-rot-15-75-200-lr2e-5-goal-conditioned
 rot-15-75-300:runs/finetune-rot-15-75-300 rot-15-75-300-goal-conditioned:runs/finetune-rot-15-75-300-goal-conditioned"
 for r in $RUNS; do eval_tasks ${r%%:*}-on-cloth ${r#*:} --place on-cloth; done
 for t in tshirt-fold shorts-fold; do
-  [ -f runs/eval/rot-15-75-200-on-cloth-$t.json ] || $F eval --task $t --policy demos/model --place on-cloth --archive off --out runs/eval/rot-15-75-200-on-cloth-$t.json
+  [ -f runs/eval/rot-15-75-200-on-cloth-$t.json ] || $F eval --task $t --policy demos/model/stage4 --place on-cloth --archive off --out runs/eval/rot-15-75-200-on-cloth-$t.json
 done
 for r in $RUNS; do
   n=${r%%:*}
@@ -28,12 +28,12 @@ for r in $RUNS; do
     esac
   done
 done
-# Step by step against the oracle: archives of the shipped models with
+# Step by step against the oracle: archives of the stage-4 models with
 # both rules (runs/archive/TASK/NAME/, one .mcap a configuration).
 for t in $TASKS; do
-  for p in oracle:oracle:anywhere demos/model:full:anywhere demos/model:full-on-cloth:on-cloth \
-      demos/ablations/goal-conditioned:goal-conditioned:anywhere \
-      demos/ablations/goal-conditioned:goal-conditioned-on-cloth:on-cloth; do
+  for p in oracle:oracle:anywhere demos/model/stage4:full:anywhere demos/model/stage4:full-on-cloth:on-cloth \
+      demos/ablations/goal-conditioned/stage4:goal-conditioned:anywhere \
+      demos/ablations/goal-conditioned/stage4:goal-conditioned-on-cloth:on-cloth; do
     IFS=: read -r pol name rule <<< "$p"
     [ -f runs/archive/$t/$name.json ] || $F eval --task $t --policy $pol --place $rule --archive runs/archive/$t/$name --out runs/archive/$t/$name.json
   done

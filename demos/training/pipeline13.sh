@@ -1,6 +1,6 @@
 #!/bin/bash
 # The place to a fraction of a pixel (docs/RESULTS.md, "The place to a
-# fraction of a pixel"): no training. The shipped full model and
+# fraction of a pixel"): no training. The stage-4 full model and
 # goal-conditioned ablation evaluated with `--place anywhere-subpixel` (the
 # paper's maximum, then read between pixels) on the four tasks, to
 # runs/eval/rot-15-75-200[-goal-conditioned]-subpixel-TASK.json, and each

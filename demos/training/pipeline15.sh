@@ -9,7 +9,7 @@
 #    stage 4 (val-stage4[-goal-conditioned]-wide-TASK.json) and DAgger
 #    seed 1 (val-dagger-seed1[-goal-conditioned]-wide-TASK.json) read wide.
 # 2. The paper's configurations: the stage-4 models of the three variants
-#    (window.sh's stage4; shipped) and, where pipeline12.sh and
+#    (window.sh's stage4; shipped until 2026-12-17) and, where pipeline12.sh and
 #    pipeline14.sh made them, the DAgger round's at seeds 0 and 1, read
 #    with `--views tta` and `--views wide`, to
 #    runs/eval/NAME-tta-TASK.json and NAME-wide-TASK.json; each `compare`d

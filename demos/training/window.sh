@@ -1,4 +1,4 @@
-# Sourced, from the repository root, by pipeline6.sh to pipeline15.sh: the
+# Sourced, from the repository root, by pipeline6.sh to pipeline16.sh: the
 # program, the environment of a long run, the four tasks, the rotation
 # window's expert data (docs/RESULTS.md, "The rotation window" and "More
 # expert data"), the stage-4 models, and training and evaluation loops.
@@ -22,13 +22,14 @@ make_window_data() {
 window_data() { for t in $TASKS; do for s in $(seq 2 $1); do echo --data $(window_folder $t $s); done; done; }
 # The 200-a-task run (stage 4) of variant $1 ("" for full,
 # -goal-conditioned, -no-time-attn): runs/finetune-rot-15-75-200$1 where
-# pipeline7.sh made it, else the shipped copy of the same weights (demos/model,
-# demos/ablations/VARIANT), so that a fresh clone can run what builds on it.
+# pipeline7.sh made it, else the shipped copy of the same weights
+# (demos/model/stage4, demos/ablations/VARIANT/stage4: what the shipped
+# models were trained from), so that a fresh clone can run what builds on it.
 stage4() {
   local q=runs/finetune-rot-15-75-200$1
   if [ -f $q/checkpoint.json ]; then echo $q
-  elif [ -z "$1" ]; then echo demos/model
-  else echo demos/ablations/${1#-}; fi
+  elif [ -z "$1" ]; then echo demos/model/stage4
+  else echo demos/ablations/${1#-}/stage4; fi
 }
 # The run-name suffix of variant $1 (full, goal-conditioned, no-time-attn):
 # "" for full, -VARIANT otherwise.

@@ -26,6 +26,7 @@ pub mod eval;
 pub mod on_policy;
 pub mod policies;
 pub mod policy;
+pub mod select;
 pub mod steps;
 pub mod symmetry;
 
@@ -39,4 +40,5 @@ pub use episode::{
 pub use error::LabError;
 pub use eval::{CaseResult, EvalCase, Report, check_cases, evaluate, evaluate_observed, paper_cases, validation_cases};
 pub use policy::{Decision, Diagnostics, NamedMap, Observation, Policy, StepContext};
+pub use select::{Ranked, rank};
 pub use steps::{OUT_OF_ORDER_MARGIN_MM, OutOfOrder, StepComparison, StepRow, by_step};
