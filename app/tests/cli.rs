@@ -165,7 +165,7 @@ fn demo_make_then_eval_writes_a_report_and_a_table_row() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for step in 1..=2 {
-        assert!(out.contains(&format!("| archive | {step} | 2 | 0.0 / 0.0 | 0.0 / 0.0 | 0 |")), "{out}");
+        assert!(out.contains(&format!("| archive | {step} | 2 | 0.0 / 0.0 | 0.0 / 0.0 | 0 | +0.0 |")), "{out}");
     }
     assert!(out.contains("Out of order in archive: none"), "{out}");
     let empty = dir.join("empty");

@@ -11,7 +11,8 @@
 # Then the shipped runs on the paper's configurations (one view and wide,
 # as pipeline14.sh and pipeline15.sh made them, the garments, zero shot,
 # and the full model with the place on the cloth), each ablation
-# `compare`d with full and full with stage 4, one view and wide.
+# `compare`d with full and full with stage 4, one view and wide; then
+# All Corners Inward step by step against the oracle (`compare --archive`).
 # About 35 min of evaluation on the 2-core machine. Resumable: rerun it.
 # From the repository root, after pipeline12.sh and pipeline14.sh:
 #   mkdir -p runs && demos/training/pipeline16.sh > runs/pipeline16.log 2>&1
@@ -48,4 +49,16 @@ for r in "" -wide; do
     compare_if $E/rot-15-75-200$r-$t.json $E/$S$r-$t.json
   done
 done
+# Step by step against the oracle on All Corners Inward: the shipped full
+# and goal-conditioned models, one view and wide, archived to
+# runs/archive/all-corners-inward/{oracle,full5,gc5,full5-wide,gc5-wide}.
+A=runs/archive/all-corners-inward
+mkdir -p $A
+[ -f $A/oracle.json ] || $F eval --task all-corners-inward --policy oracle --archive $A/oracle --out $A/oracle.json
+for p in full5:runs/finetune-$S gc5:runs/finetune-$S-goal-conditioned; do
+  n=${p%%:*} q=${p#*:}
+  [ -f $A/$n.json ] || $F eval --task all-corners-inward --policy $q --archive $A/$n --out $A/$n.json
+  [ -f $A/$n-wide.json ] || $F eval --task all-corners-inward --policy $q --views wide --archive $A/$n-wide --out $A/$n-wide.json
+done
+$F compare --expert $A/oracle --archive $A/full5 --archive $A/gc5 --archive $A/full5-wide --archive $A/gc5-wide
 echo CHOSEN DONE

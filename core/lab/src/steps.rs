@@ -1,6 +1,8 @@
 //! Step by step against the demonstrator: how far each step's pick and
 //! place land from the expert's on the same configuration, and which picks
-//! went where the expert picks at another step (steps taken out of order).
+//! went where the expert picks at another step (steps taken out of order),
+//! and whether the places lean toward where the expert places at its other
+//! steps (a policy that cannot tell the steps apart blurs them together).
 //! Where Table I says how far the final state is, this says which step went
 //! wrong and how.
 
@@ -28,6 +30,12 @@ pub struct StepRow {
     pub place_mm: (f64, f64),
     /// Picks of this step that were out of order.
     pub out_of_order: usize,
+    /// The place's pull toward the expert's other places (mm, mean over the
+    /// episodes): the policy's place minus the expert's, along the line from
+    /// the expert's place to the mean of its places at the episode's other
+    /// steps (positive: toward them). `None` where no episode has other
+    /// places at least 1 mm away (a one-step task).
+    pub place_pull_mm: Option<f64>,
 }
 
 /// A pick that went nearer to where the expert picks at another step.
@@ -58,6 +66,14 @@ fn distance_mm(a: [f32; 2], b: [f32; 2]) -> f64 {
     1000.0 * f64::from(a[0] - b[0]).hypot(f64::from(a[1] - b[1]))
 }
 
+/// The component of `a - e` (mm) along the unit vector from `e` toward
+/// `toward`, or `None` where `toward` is within 1 mm of `e`.
+fn pull_mm(a: [f32; 2], e: [f32; 2], toward: [f64; 2]) -> Option<f64> {
+    let u = [toward[0] - f64::from(e[0]), toward[1] - f64::from(e[1])];
+    let len = u[0].hypot(u[1]);
+    (len >= 1e-3).then(|| 1000.0 * (f64::from(a[0] - e[0]) * u[0] + f64::from(a[1] - e[1]) * u[1]) / len)
+}
+
 fn median_mean(values: &mut [f64]) -> (f64, f64) {
     values.sort_by(f64::total_cmp);
     let n = values.len();
@@ -81,12 +97,20 @@ pub fn by_step(policy: &[Vec<PickPlace>], expert: &[Vec<PickPlace>]) -> Result<S
     let steps = policy.iter().zip(expert).map(|(p, x)| p.len().min(x.len())).max().unwrap_or(0);
     let mut picks = vec![Vec::new(); steps];
     let mut places = vec![Vec::new(); steps];
+    let mut pulls = vec![Vec::new(); steps];
     let mut out_of_order = Vec::new();
     for (episode, (p, x)) in policy.iter().zip(expert).enumerate() {
         for (step, (a, e)) in p.iter().zip(x).enumerate() {
             let own_mm = distance_mm(a.pick_m, e.pick_m);
             picks[step].push(own_mm);
             places[step].push(distance_mm(a.place_m, e.place_m));
+            if x.len() > 1 {
+                let n = (x.len() - 1) as f64;
+                let others = x.iter().enumerate().filter(|&(k, _)| k != step).fold([0.0, 0.0], |m, (_, o)| {
+                    [m[0] + f64::from(o.place_m[0]) / n, m[1] + f64::from(o.place_m[1]) / n]
+                });
+                pulls[step].extend(pull_mm(a.place_m, e.place_m, others));
+            }
             let nearest = x
                 .iter()
                 .enumerate()
@@ -107,6 +131,8 @@ pub fn by_step(policy: &[Vec<PickPlace>], expert: &[Vec<PickPlace>]) -> Result<S
             pick_mm: median_mean(&mut picks[step]),
             place_mm: median_mean(&mut places[step]),
             out_of_order: out_of_order.iter().filter(|o| o.step == step).count(),
+            place_pull_mm: (!pulls[step].is_empty())
+                .then(|| pulls[step].iter().sum::<f64>() / pulls[step].len() as f64),
         })
         .collect();
     Ok(StepComparison { rows, out_of_order })
@@ -166,6 +192,21 @@ mod tests {
         let o = &c.out_of_order[0];
         assert!(o.other_mm < 1e-6 && (o.own_mm - 424.26).abs() < 0.01, "{o:?}");
         assert_eq!(c.rows.iter().map(|r| r.out_of_order).collect::<Vec<_>>(), vec![1, 1]);
+    }
+
+    #[test]
+    fn a_place_leaning_toward_the_other_steps_places_pulls() {
+        // The expert places 20 mm left of the centre, then 20 mm right of it.
+        let x = vec![act([-0.15, 0.0], [-0.02, 0.0]), act([0.15, 0.0], [0.02, 0.0])];
+        // Step 0 lands 2 mm toward step 1's place and 3 mm across; step 1
+        // lands 1 mm away from step 0's.
+        let p = vec![act([-0.15, 0.0], [-0.018, 0.003]), act([0.15, 0.0], [0.021, 0.0])];
+        let c = by_step(&[p], &[x]).unwrap();
+        let pulls: Vec<f64> = c.rows.iter().map(|r| r.place_pull_mm.unwrap()).collect();
+        assert!((pulls[0] - 2.0).abs() < 1e-3 && (pulls[1] + 1.0).abs() < 1e-3, "{pulls:?}");
+        // Where every step places at one spot, there is nothing to lean toward.
+        let c = by_step(&[expert()], &[expert()]).unwrap();
+        assert!(c.rows.iter().all(|r| r.place_pull_mm.is_none()));
     }
 
     #[test]
