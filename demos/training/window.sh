@@ -1,7 +1,7 @@
 # Sourced, from the repository root, by pipeline6.sh to pipeline16.sh: the
 # program, the environment of a long run, the four tasks, the rotation
 # window's expert data (docs/RESULTS.md, "The rotation window" and "More
-# expert data"), the stage-4 models, and training and evaluation loops.
+# expert data"), the stage-4 and stage-5 models, and training and evaluation loops.
 F=${FOLDSFORMER:-target/release/foldsformer}
 export MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=68719476736 FOLDSFORMER_RERUN=${FOLDSFORMER_RERUN:-off}
 T=demos/training
@@ -30,6 +30,14 @@ stage4() {
   if [ -f $q/checkpoint.json ]; then echo $q
   elif [ -z "$1" ]; then echo demos/model/stage4
   else echo demos/ablations/${1#-}/stage4; fi
+}
+# The shipped stage 5 of variant $1 (the DAgger round at seed 1,
+# pipeline14.sh): its run folder where it is there, else the shipped copy.
+stage5() {
+  local q=runs/finetune-rot-15-75-200-dagger-seed1$1
+  if [ -f $q/checkpoint.json ]; then echo $q
+  elif [ -z "$1" ]; then echo demos/model
+  else echo demos/ablations/${1#-}; fi
 }
 # The run-name suffix of variant $1 (full, goal-conditioned, no-time-attn):
 # "" for full, -VARIANT otherwise.
