@@ -263,14 +263,15 @@ fn steps(expert_dir: &Path, dirs: &[PathBuf]) -> Result<()> {
     }
     let who = &expert[0].1.run.policy;
     say!(
-        "Step by step against {who} ({}): distance of each step's pick and place to the expert's on the same configuration (mm, median / mean); out of order: the pick at most half as far, and {OUT_OF_ORDER_MARGIN_MM} mm or more nearer, to the expert's pick of another step; place pull: the place's mean lean toward the expert's places at the other steps (mm, + toward them)",
+        "Step by step against {who} ({}): distance of each step's pick and place to the expert's on the same configuration (mm, median / mean); out of order: the pick at most half as far, and {OUT_OF_ORDER_MARGIN_MM} mm or more nearer, to the expert's pick of another step; place pull: the place's mean lean toward the mean of the expert's places at the other steps (mm, + toward it)",
         expert_dir.display()
     );
     say!("| archive | step | episodes | pick (mm) | place (mm) | out of order | place pull (mm) |");
     say!("|---|---|---|---|---|---|---|");
     for (l, c) in &tables {
         for r in &c.rows {
-            let pull = r.place_pull_mm.map_or_else(|| "n/a".to_string(), |m| format!("{m:+.1}"));
+            // `+ 0.0` turns a negative zero into a positive one.
+            let pull = r.place_pull_mm.map_or_else(|| "n/a".to_string(), |m| format!("{:+.1}", m + 0.0));
             say!(
                 "| {l} | {} | {} | {:.1} / {:.1} | {:.1} / {:.1} | {} | {pull} |",
                 r.step + 1,

@@ -13,7 +13,7 @@
 # and the full model with the place on the cloth), each ablation
 # `compare`d with full and full with stage 4, one view and wide; then
 # All Corners Inward step by step against the oracle (`compare --archive`).
-# About 35 min of evaluation on the 2-core machine. Resumable: rerun it.
+# About 40 min of evaluation on the 2-core machine. Resumable: rerun it.
 # From the repository root, after pipeline12.sh and pipeline14.sh:
 #   mkdir -p runs && demos/training/pipeline16.sh > runs/pipeline16.log 2>&1
 set -e

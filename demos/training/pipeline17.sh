@@ -9,10 +9,12 @@
 # held-out configurations first, one view and wide, and ranked against
 # stage 5 with `compare --candidate` (the rule that chose stage 5); then on
 # the paper's configurations, `compare`d with stage 5 and goal-conditioned
-# with full. VARIANTS picks the variants (default: "full goal-conditioned").
-# About 3 min of data, 15 min of training for full and 8 for
-# goal-conditioned, and 12 min of evaluation a variant, on the 2-core
-# machine. Resumable: rerun it. From the repository root:
+# with full. VARIANTS picks the variants (default: "full goal-conditioned";
+# NoTimeAttn has no configuration for this round).
+# About 2 min of data a variant, 14 min of training for full and 5 for
+# goal-conditioned, and 10 min of evaluation a variant, on the 2-core
+# machine (about 45 min in all). Resumable: rerun it. From the repository
+# root (after pipeline12.sh and pipeline14.sh, or with the shipped copies):
 #   mkdir -p runs && demos/training/pipeline17.sh > runs/pipeline17.log 2>&1
 set -e
 cd "$(dirname "$0")/../.."
@@ -42,14 +44,16 @@ for name in $VARIANTS; do
     eval_tasks val-dagger2$v-$views $q --configs validation --views $views
   done
   $F compare --candidate $E/val-dagger-seed1$v-one,$E/val-dagger-seed1$v-wide --candidate $E/val-dagger2$v-one,$E/val-dagger2$v-wide
-  # Then the paper's configurations.
+  # Then the paper's configurations (stage 5's made here where missing).
+  eval_tasks $S$v $five
+  eval_tasks $S$v-wide $five --views wide
   eval_tasks $R$v $q
   eval_tasks $R$v-wide $q --views wide
-  for r in "" -wide; do
-    for t in $TASKS; do compare_if $E/$S$v$r-$t.json $E/$R$v$r-$t.json; done
+  for reading in "" -wide; do
+    for t in $TASKS; do compare_if $E/$S$v$reading-$t.json $E/$R$v$reading-$t.json; done
   done
 done
-for r in "" -wide; do
-  for t in $TASKS; do compare_if $E/$R$r-$t.json $E/$R-goal-conditioned$r-$t.json; done
+for reading in "" -wide; do
+  for t in $TASKS; do compare_if $E/$R$reading-$t.json $E/$R-goal-conditioned$reading-$t.json; done
 done
 echo ROUND TWO DONE

@@ -30,11 +30,12 @@ pub struct StepRow {
     pub place_mm: (f64, f64),
     /// Picks of this step that were out of order.
     pub out_of_order: usize,
-    /// The place's pull toward the expert's other places (mm, mean over the
-    /// episodes): the policy's place minus the expert's, along the line from
-    /// the expert's place to the mean of its places at the episode's other
-    /// steps (positive: toward them). `None` where no episode has other
-    /// places at least 1 mm away (a one-step task).
+    /// The place's pull toward the expert's other places (mm): the policy's
+    /// place minus the expert's, along the line from the expert's place to
+    /// the mean of its places at the episode's other steps (positive: toward
+    /// it), averaged over the episodes where that mean lies 1 mm or more from
+    /// this step's place. `None` where there are none (a one-step task, or
+    /// other places symmetric about this one).
     pub place_pull_mm: Option<f64>,
 }
 
