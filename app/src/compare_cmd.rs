@@ -10,6 +10,8 @@ use foldsformer_lab::{OUT_OF_ORDER_MARGIN_MM, Report, by_rotation, by_step, pair
 use foldsformer_record::archive::{ArchivedEpisode, read_archive};
 use foldsformer_sim::{PickPlace, Task};
 
+use crate::eval_cmd::reading_of;
+
 /// Prints each report's Table I row and its mean distance by rotation, then
 /// each later report paired with the first over the same configurations.
 /// With `--archive` and `--expert`: each step's pick and place against the
@@ -85,23 +87,16 @@ fn candidate_paths(candidate: &str, tasks: &[Task]) -> Result<Vec<PathBuf>> {
         .collect())
 }
 
-/// What a report's policy name says of how it was read: the text after the
-/// checkpoint's digest (`+views-wide`, `+place-on-cloth`; empty for the
-/// paper's rule and for the scripted policies).
-fn reading(policy: &str) -> &str {
-    policy.rsplit_once('@').map_or("", |(_, rest)| rest.find('+').map_or("", |k| &rest[k..]))
-}
-
 fn candidates(list: &[String], tasks: &[Task]) -> Result<()> {
     if list.len() < 2 {
         bail!("--candidate: give at least two, the reference first");
     }
     let paths = list.iter().map(|c| candidate_paths(c, tasks)).collect::<Result<Vec<_>>>()?;
     let reference = &paths[0];
-    if let Some((c, _)) = list.iter().zip(&paths).find(|(_, p)| p.len() != reference.len()) {
+    if let Some((c, p)) = list.iter().zip(&paths).find(|(_, p)| p.len() != reference.len()) {
         bail!(
             "--candidate {c:?}: {} prefixes, the reference {:?} has {}; give one prefix per reading, in the reference's order",
-            c.split(',').filter(|p| !p.is_empty()).count(),
+            p.len() / tasks.len(),
             list[0],
             reference.len() / tasks.len()
         );
@@ -120,8 +115,8 @@ fn candidates(list: &[String], tasks: &[Task]) -> Result<()> {
         }
         // The same readings as the reference in another order would divide
         // one reading by another.
-        let mut mine: Vec<&str> = reports.iter().map(|r| reading(&r.policy)).collect();
-        let theirs: Vec<&str> = sets[0].iter().map(|r| reading(&r.policy)).collect();
+        let mut mine: Vec<&str> = reports.iter().map(|r| reading_of(&r.policy)).collect();
+        let theirs: Vec<&str> = sets[0].iter().map(|r| reading_of(&r.policy)).collect();
         if mine != theirs {
             let mut sorted = theirs.clone();
             sorted.sort_unstable();

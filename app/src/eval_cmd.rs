@@ -156,6 +156,13 @@ pub(crate) fn learned_name(checkpoint: &str, digest: &str, place: Place, views: 
     format!("foldsformer:{checkpoint}@{digest}{}{}", place.suffix(), views.suffix())
 }
 
+/// What a policy name of `learned_name` says of how the network was read:
+/// the suffixes after the digest (`+views-wide`, `+place-on-cloth`; empty
+/// for the paper's rule and for the scripted policies).
+pub(crate) fn reading_of(policy: &str) -> &str {
+    policy.rsplit_once('@').map_or("", |(_, rest)| rest.find('+').map_or("", |k| &rest[k..]))
+}
+
 /// The general demonstration of `task` in `demo` (`--demo`), or the shipped
 /// one, `demos/TASK`, with the folder read; one that shows another task is
 /// an error.

@@ -25,20 +25,14 @@ window_data() { for t in $TASKS; do for s in $(seq 2 $1); do echo --data $(windo
 # pipeline7.sh made it, else the shipped copy of the same weights
 # (demos/model/stage4, demos/ablations/VARIANT/stage4: what the shipped
 # models were trained from), so that a fresh clone can run what builds on it.
-stage4() {
-  local q=runs/finetune-rot-15-75-200$1
-  if [ -f $q/checkpoint.json ]; then echo $q
-  elif [ -z "$1" ]; then echo demos/model/stage4
-  else echo demos/ablations/${1#-}/stage4; fi
-}
+stage4() { run_or_shipped runs/finetune-rot-15-75-200$1 $(shipped "$1")/stage4; }
 # The shipped stage 5 of variant $1 (the DAgger round at seed 1,
 # pipeline14.sh): its run folder where it is there, else the shipped copy.
-stage5() {
-  local q=runs/finetune-rot-15-75-200-dagger-seed1$1
-  if [ -f $q/checkpoint.json ]; then echo $q
-  elif [ -z "$1" ]; then echo demos/model
-  else echo demos/ablations/${1#-}; fi
-}
+stage5() { run_or_shipped runs/finetune-rot-15-75-200-dagger-seed1$1 $(shipped "$1"); }
+# The shipped folder of variant suffix $1: demos/model or demos/ablations/VARIANT.
+shipped() { if [ -z "$1" ]; then echo demos/model; else echo demos/ablations/${1#-}; fi; }
+# The run folder $1 where it holds a checkpoint, else $2.
+run_or_shipped() { if [ -f $1/checkpoint.json ]; then echo $1; else echo $2; fi; }
 # The run-name suffix of variant $1 (full, goal-conditioned, no-time-attn):
 # "" for full, -VARIANT otherwise.
 suffix() { [ $1 = full ] || echo -$1; }
