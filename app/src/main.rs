@@ -8,6 +8,7 @@ macro_rules! say {
     };
 }
 
+mod average_cmd;
 mod bench_cmd;
 mod compare_cmd;
 mod datagen_cmd;
@@ -75,6 +76,8 @@ enum Command {
     },
     /// Trains Foldsformer on dataset folders.
     Train(train_cmd::TrainArgs),
+    /// Averages the weights of checkpoints of one network (a model soup), into a new run folder.
+    Average(average_cmd::AverageArgs),
     /// Training data: random and expert trajectories.
     Datagen {
         #[command(subcommand)]
@@ -104,6 +107,7 @@ fn main() {
         Command::Datagen { command } => datagen_cmd::run(command),
         Command::Bench { command } => bench_cmd::run(command),
         Command::Train(args) => train_cmd::run(args),
+        Command::Average(args) => average_cmd::run(args),
         Command::Inspect(args) => inspect_cmd::run(args),
         Command::Replay(args) => replay_cmd::run(args),
         Command::Gui { demos, model } => {

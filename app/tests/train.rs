@@ -1,6 +1,6 @@
 //! `foldsformer train` end to end on a tiny dataset: the run folder, a
 //! resume that continues exactly, Ctrl-C leaving a checkpoint that resumes,
-//! refusals, and `eval --policy RUN` using the checkpoint.
+//! refusals, `eval --policy RUN` using the checkpoint, and `average`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -225,6 +225,58 @@ fn train_resume_interrupt_and_evaluate() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success() && err.contains(needle) && !err.contains("panicked"), "{err}");
     }
+
+    // `average`: `whole` and a run of another seed share the network;
+    // their mean is a checkpoint that `eval` reads, that records its
+    // sources, and that refuses --resume and `plot loss`. Refusals: one
+    // checkpoint, shares that do not match, an existing folder, another network.
+    let seed_cfg = dir.join("seed4.toml");
+    std::fs::write(&seed_cfg, std::fs::read_to_string(&one).unwrap().replace("seed = 3", "seed = 4")).unwrap();
+    let seed4 = dir.join("seed4");
+    assert!(train(&seed_cfg, &data, &seed4, &[]).status.success());
+    let soup = dir.join("soup");
+    let (w, r, soup_s) = (whole.to_str().unwrap(), seed4.to_str().unwrap(), soup.to_str().unwrap());
+    let o = foldsformer(&["average", "--checkpoint", w, "--checkpoint", r, "--shares", "3,1", "--out", soup_s]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = state(&soup);
+    let from = s["averaged_from"].as_array().unwrap();
+    assert_eq!(from.len(), 2);
+    assert_eq!((from[0]["share"].as_f64(), from[1]["share"].as_f64()), (Some(0.75), Some(0.25)));
+    assert_eq!(from[0]["weights_digest"], state(&whole)["weights_digest"]);
+    let digest = s["weights_digest"].as_str().unwrap().to_string();
+    assert!(digest != from[0]["weights_digest"] && digest != from[1]["weights_digest"], "new weights");
+    let o = eval(&soup);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r2: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    assert!(r2["policy"].as_str().unwrap().ends_with(&digest), "{}", r2["policy"]);
+    let png = dir.join("loss.png");
+    let o = foldsformer(&["plot", "loss", "--run", soup_s, "--out", png.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("plot the runs averaged") && !png.exists(), "{err}");
+    let o = train(&two, &data, &soup, &["--resume"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--init") && !err.contains("panicked"), "{err}");
+    let one_cfg = dir.join("narrow.toml");
+    std::fs::write(&one_cfg, std::fs::read_to_string(&one).unwrap().replace("dim = 16", "dim = 8")).unwrap();
+    let narrow = dir.join("narrow");
+    assert!(train(&one_cfg, &data, &narrow, &[]).status.success());
+    let n = narrow.to_str().unwrap();
+    let other = dir.join("soup2");
+    let o2 = other.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["--checkpoint", w, "--out", o2], "at least two"),
+        (vec!["--checkpoint", w, "--checkpoint", r, "--shares", "1", "--out", o2], "2 checkpoints"),
+        (vec!["--checkpoint", w, "--checkpoint", r, "--shares", "1,0", "--out", o2], "above 0"),
+        (vec!["--checkpoint", w, "--checkpoint", r, "--out", soup_s], "already holds a checkpoint"),
+        (vec!["--checkpoint", w, "--checkpoint", n, "--out", o2], "one network"),
+    ] {
+        let mut full = vec!["average"];
+        full.extend(args);
+        let o = foldsformer(&full);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(needle) && !err.contains("panicked"), "{needle}: {err}");
+    }
+    assert!(!other.join("checkpoint.json").exists(), "a refused average writes nothing");
 
     // A damaged weights file: one clear error naming it.
     std::fs::write(whole.join("step-00000006.weights.safetensors"), b"not safetensors").unwrap();

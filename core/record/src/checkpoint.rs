@@ -17,7 +17,8 @@ use std::path::{Path, PathBuf};
 
 use candle_core::Tensor;
 use foldsformer_policy::Foldsformer;
-use foldsformer_policy::train::checkpoint::{fnv1a, from_safetensors, model_from};
+use foldsformer_policy::train::average::{Ingredient, average_weights};
+use foldsformer_policy::train::checkpoint::{AveragedFrom, fnv1a, from_safetensors, model_from, to_safetensors};
 use foldsformer_policy::train::{TrainConfig, TrainState, Trainer};
 
 use crate::dataset::write_atomically;
@@ -92,6 +93,9 @@ pub struct TrainingRecord {
     pub history: Vec<foldsformer_policy::train::StepRecord>,
     /// Every finished epoch.
     pub epochs: Vec<foldsformer_policy::train::EpochRecord>,
+    /// The checkpoints averaged, for averaged weights (which have no losses of their own).
+    #[serde(default)]
+    pub averaged_from: Vec<AveragedFrom>,
 }
 
 /// Reads the losses of a run: a run folder (its `checkpoint.json`), or a
@@ -117,6 +121,16 @@ pub fn read_training_record(path: &Path) -> Result<TrainingRecord, RecordError> 
                 "format \"{}\", not {}: not a training record",
                 record.format,
                 foldsformer_policy::train::checkpoint::FORMAT
+            ),
+        ));
+    }
+    if !record.averaged_from.is_empty() {
+        let sources: Vec<&str> = record.averaged_from.iter().map(|a| a.checkpoint.as_str()).collect();
+        return Err(RecordError::invalid(
+            &file,
+            format!(
+                "averaged weights (`foldsformer average`) have no losses of their own: plot the runs averaged, {}",
+                sources.join(", ")
             ),
         ));
     }
@@ -159,6 +173,12 @@ pub fn read_checkpoint(path: &Path) -> Result<CheckpointFiles, RecordError> {
 
 /// The optimiser moments of a checkpoint (for `--resume`).
 pub fn read_moments(ckpt: &CheckpointFiles) -> Result<HashMap<String, Tensor>, RecordError> {
+    if !ckpt.state.averaged_from.is_empty() {
+        return Err(RecordError::invalid(
+            ckpt.dir.join(STATE_FILE),
+            "averaged weights (`foldsformer average`) have no optimiser state to resume: start a new run from them with --init",
+        ));
+    }
     let p = ckpt.dir.join(optimizer_file(ckpt.state.step));
     let bytes = fs::read(&p).map_err(RecordError::io(&p))?;
     from_safetensors(&bytes, &p.display().to_string()).map_err(|e| RecordError::invalid(&p, e.to_string()))
@@ -170,6 +190,83 @@ pub fn load_model(path: &Path) -> Result<(Foldsformer, CheckpointFiles), RecordE
     let model = model_from(&ckpt.state.network, &ckpt.weights, &path.display().to_string())
         .map_err(|e| RecordError::invalid(path, e.to_string()))?;
     Ok((model, ckpt))
+}
+
+/// Writes into the new run folder `out` the weighted mean of the
+/// checkpoints `sources` (run folders, each with its share; see
+/// `foldsformer_policy::train::average`). They must be of one network.
+/// The folder holds `checkpoint.json`, `train.toml` and the weights, like a
+/// trained run, so every command that reads a checkpoint reads it. Its
+/// state is the first source's configuration and data, with no losses of
+/// its own, marked complete, and lists the sources in `averaged_from`.
+/// `out` must not hold a checkpoint yet: nothing is overwritten.
+pub fn write_average(out: &Path, sources: &[(PathBuf, f64)]) -> Result<TrainState, RecordError> {
+    if crate::files::exists(&out.join(STATE_FILE)) {
+        return Err(RecordError::invalid(
+            out,
+            format!("already holds a checkpoint ({STATE_FILE}): choose another --out, or remove the folder first"),
+        ));
+    }
+    let read: Vec<CheckpointFiles> = sources.iter().map(|(p, _)| read_checkpoint(p)).collect::<Result<_, _>>()?;
+    let Some(first) = read.first() else {
+        return Err(RecordError::invalid(out, "no checkpoints to average: name each with --checkpoint"));
+    };
+    for (c, (p, _)) in read.iter().zip(sources).skip(1) {
+        if c.state.network != first.state.network {
+            return Err(RecordError::invalid(
+                p,
+                format!(
+                    "a {:?} network of {} px and width {}, but {} is {:?} of {} px and width {}: only checkpoints of one network can be averaged",
+                    c.state.network.variant,
+                    c.state.network.img_px,
+                    c.state.network.dim,
+                    sources[0].0.display(),
+                    first.state.network.variant,
+                    first.state.network.img_px,
+                    first.state.network.dim
+                ),
+            ));
+        }
+    }
+    let names: Vec<String> = sources.iter().map(|(p, _)| p.display().to_string()).collect();
+    let ingredients: Vec<Ingredient<'_>> = read
+        .iter()
+        .zip(sources)
+        .zip(&names)
+        .map(|((c, (_, share)), name)| Ingredient { weights: &c.weights, share: *share, origin: name })
+        .collect();
+    let bad = |e: foldsformer_policy::PolicyError| RecordError::invalid(out, e.to_string());
+    let shares = foldsformer_policy::train::average::normalised_shares(&ingredients).map_err(bad)?;
+    let mean = average_weights(&first.state.network, &ingredients).map_err(bad)?;
+    let bytes = to_safetensors(&mean).map_err(bad)?;
+    let mut state = first.state.clone();
+    state.init = None;
+    state.epoch = state.config.epochs;
+    state.batch_in_epoch = 0;
+    state.step = 0;
+    state.order = Vec::new();
+    state.history = Vec::new();
+    state.epochs = Vec::new();
+    state.complete = true;
+    state.seconds = 0.0;
+    state.weights_digest = fnv1a(&[&bytes]);
+    state.averaged_from = read
+        .iter()
+        .zip(&names)
+        .zip(&shares)
+        .map(|((c, name), share)| AveragedFrom {
+            checkpoint: name.clone(),
+            weights_digest: c.state.weights_digest.clone(),
+            share: *share,
+        })
+        .collect();
+    fs::create_dir_all(out).map_err(RecordError::io(out))?;
+    write_atomically(&out.join(weights_file(state.step)), &bytes)?;
+    write_atomically(&out.join(CONFIG_FILE), state.config.to_toml().as_bytes())?;
+    let json = serde_json::to_vec_pretty(&state).map_err(|e| RecordError::invalid(out, e.to_string()))?;
+    // Last, so that a folder without it holds no checkpoint.
+    write_atomically(&out.join(STATE_FILE), &json)?;
+    Ok(state)
 }
 
 /// Reads a training configuration file.

@@ -91,6 +91,21 @@ pub struct TrainState {
     pub seconds: f64,
     /// FNV-1a 64 of the weights file, hex (the checkpoint's identity).
     pub weights_digest: String,
+    /// For weights averaged from other checkpoints (`foldsformer average`):
+    /// those checkpoints and their shares. Empty for a trained run.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub averaged_from: Vec<AveragedFrom>,
+}
+
+/// One checkpoint in an average, as the averaged state records it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AveragedFrom {
+    /// The checkpoint, as it was named.
+    pub checkpoint: String,
+    /// Its weights' digest (`weights_digest`).
+    pub weights_digest: String,
+    /// Its share of the mean (the shares sum to 1).
+    pub share: f64,
 }
 
 /// FNV-1a 64, fed piece by piece.

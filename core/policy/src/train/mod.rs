@@ -4,6 +4,7 @@
 
 pub mod adam;
 pub mod augment;
+pub mod average;
 pub mod checkpoint;
 pub mod config;
 pub mod rng;

@@ -172,6 +172,7 @@ impl<'a> Trainer<'a> {
             complete: false,
             seconds: 0.0,
             weights_digest: String::new(),
+            averaged_from: Vec::new(),
         };
         Ok(Self { set, net, varmap, model, adam, train, val, state, device: device.clone() })
     }
