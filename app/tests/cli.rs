@@ -362,12 +362,13 @@ fn plot_loss_draws_the_shipped_training_records_and_refuses_what_is_not_one() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let out = dir.join("loss.png");
     // The shipped model's chain: its pre-training and two fine-tuning
-    // records, the run folder of stage 4 it was trained from, then its own.
+    // records, the run folder of stage 4, then one of the three stage-5
+    // seeds it averages (seed 1's record).
     let pretrain = root.join("demos/model/pretrain-record.json");
     let stage2 = root.join("demos/model/finetune-record.json");
     let stage3 = root.join("demos/model/window-record.json");
     let stage4 = root.join("demos/model/stage4");
-    let stage5 = root.join("demos/model");
+    let stage5 = root.join("demos/model/stage5-seed1-record.json");
     let o = foldsformer(&[
         "plot",
         "loss",
@@ -393,8 +394,14 @@ fn plot_loss_draws_the_shipped_training_records_and_refuses_what_is_not_one() {
     assert!(said.contains("steps 11776 to 12653"), "{said}");
     let png = image::open(&out).unwrap();
     assert!(png.width() > 100 && png.height() > 100);
-    // An evaluation summary is not a training record: one clear error, no PNG.
+    // An evaluation summary is not a training record, and the shipped
+    // average has no losses of its own: one clear error each, no PNG.
     let bad = dir.join("bad.png");
+    let average = root.join("demos/model");
+    let o = foldsformer(&["plot", "loss", "--run", average.to_str().unwrap(), "--out", bad.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("plot the runs averaged"), "{err}");
+    assert!(!bad.exists());
     let summary = root.join("demos/model/evaluation.jsonl");
     let o = foldsformer(&["plot", "loss", "--run", summary.to_str().unwrap(), "--out", bad.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&o.stderr);

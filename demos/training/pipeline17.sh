@@ -14,7 +14,8 @@
 # About 2 min of data a variant, 14 min of training for full and 5 for
 # goal-conditioned, and 10 min of evaluation a variant, on the 2-core
 # machine (about 45 min in all). Resumable: rerun it. From the repository
-# root (after pipeline12.sh and pipeline14.sh, or with the shipped copies):
+# root (after pipeline12.sh and pipeline14.sh; the ablations can use their
+# shipped copies, the full model needs pipeline14.sh's run folder):
 #   mkdir -p runs && demos/training/pipeline17.sh > runs/pipeline17.log 2>&1
 set -e
 cd "$(dirname "$0")/../.."

@@ -26,9 +26,18 @@ window_data() { for t in $TASKS; do for s in $(seq 2 $1); do echo --data $(windo
 # (demos/model/stage4, demos/ablations/VARIANT/stage4: what the shipped
 # models were trained from), so that a fresh clone can run what builds on it.
 stage4() { run_or_shipped runs/finetune-rot-15-75-200$1 $(shipped "$1")/stage4; }
-# The shipped stage 5 of variant $1 (the DAgger round at seed 1,
-# pipeline14.sh): its run folder where it is there, else the shipped copy.
-stage5() { run_or_shipped runs/finetune-rot-15-75-200-dagger-seed1$1 $(shipped "$1"); }
+# Stage 5 of variant $1 (the DAgger round at seed 1, pipeline14.sh): its
+# run folder where it is there, else the shipped copy for the ablations,
+# which ship it. The full model ships the average of three seeds instead
+# (docs/RESULTS.md, "Averaging the seeds"), so its stage 5 needs the run
+# folder: pipeline14.sh makes it.
+stage5() {
+  if [ -z "$1" ] && [ ! -f runs/finetune-rot-15-75-200-dagger-seed1/checkpoint.json ]; then
+    echo "runs/finetune-rot-15-75-200-dagger-seed1 holds no checkpoint: run demos/training/pipeline14.sh first (demos/model holds the average of three seeds, not stage 5)" >&2
+    return 1
+  fi
+  run_or_shipped runs/finetune-rot-15-75-200-dagger-seed1$1 $(shipped "$1")
+}
 # The shipped folder of variant suffix $1: demos/model or demos/ablations/VARIANT.
 shipped() { if [ -z "$1" ]; then echo demos/model; else echo demos/ablations/${1#-}; fi; }
 # The run folder $1 where it holds a checkpoint, else $2.
