@@ -18,9 +18,7 @@ make_window_data 3
 VARIANTS=${VARIANTS:-full goal-conditioned no-time-attn}
 for name in $VARIANTS; do
   v=$(suffix $name)
-  on=""
-  for t in $TASKS; do on="$on --data $(on_policy_folder "$v" $t)"; done
-  train_and_eval rot-15-75-200-dagger-seed1$v finetune-rot-15-75-200-dagger-seed1$v.toml $(stage4 "$v") $(window_data 3) $on
+  train_and_eval rot-15-75-200-dagger-seed1$v finetune-rot-15-75-200-dagger-seed1$v.toml $(stage4 "$v") $(window_data 3) $(on_policy_data "$v")
   for t in $TASKS; do
     compare_if runs/eval/rot-15-75-200-dagger$v-$t.json runs/eval/rot-15-75-200-dagger-seed1$v-$t.json
     compare_if runs/eval/rot-15-75-200$v-$t.json runs/eval/rot-15-75-200-dagger-seed1$v-$t.json

@@ -23,9 +23,6 @@ for name in $VARIANTS; do
   for views in one wide; do
     eval_tasks val-soup-s01$v-$views $soup --configs validation --views $views
   done
-  $F compare --candidate $E/val-stage4$v-one,$E/val-stage4$v-wide \
-    --candidate $E/val-dagger$v-one,$E/val-dagger$v-wide \
-    --candidate $E/val-dagger-seed1$v-one,$E/val-dagger-seed1$v-wide \
-    --candidate $E/val-soup-s01$v-one,$E/val-soup-s01$v-wide
+  rank_held_out "$v" val-stage4 val-dagger val-dagger-seed1 val-soup-s01
 done
 echo SOUP DONE

@@ -21,9 +21,7 @@ E=runs/eval
 VARIANTS=${VARIANTS:-full goal-conditioned no-time-attn}
 for name in $VARIANTS; do
   v=$(suffix $name)
-  on=""
-  for t in $TASKS; do on="$on --data $(on_policy_folder "$v" $t)"; done
-  train_and_eval rot-15-75-200-dagger-seed2$v finetune-rot-15-75-200-dagger-seed2$v.toml $(stage4 "$v") $(window_data 3) $on
+  train_and_eval rot-15-75-200-dagger-seed2$v finetune-rot-15-75-200-dagger-seed2$v.toml $(stage4 "$v") $(window_data 3) $(on_policy_data "$v")
   soup=runs/soup-dagger-s012$v
   [ -f $soup/checkpoint.json ] || $F average --checkpoint runs/finetune-rot-15-75-200-dagger$v \
     --checkpoint runs/finetune-rot-15-75-200-dagger-seed1$v \
@@ -32,11 +30,6 @@ for name in $VARIANTS; do
     eval_tasks val-dagger-seed2$v-$views runs/finetune-rot-15-75-200-dagger-seed2$v --configs validation --views $views
     eval_tasks val-soup-s012$v-$views $soup --configs validation --views $views
   done
-  $F compare --candidate $E/val-stage4$v-one,$E/val-stage4$v-wide \
-    --candidate $E/val-dagger$v-one,$E/val-dagger$v-wide \
-    --candidate $E/val-dagger-seed1$v-one,$E/val-dagger-seed1$v-wide \
-    --candidate $E/val-dagger-seed2$v-one,$E/val-dagger-seed2$v-wide \
-    --candidate $E/val-soup-s01$v-one,$E/val-soup-s01$v-wide \
-    --candidate $E/val-soup-s012$v-one,$E/val-soup-s012$v-wide
+  rank_held_out "$v" val-stage4 val-dagger val-dagger-seed1 val-dagger-seed2 val-soup-s01 val-soup-s012
 done
 echo THREE SEEDS DONE

@@ -21,13 +21,11 @@ E=runs/eval
 VARIANTS=${VARIANTS:-full goal-conditioned}
 for name in $VARIANTS; do
   v=$(suffix $name)
-  on=""
-  for t in $TASKS; do on="$on --data $(on_policy_folder "$v" $t)"; done
   for s in 3 4; do
     q=runs/finetune-rot-15-75-200-dagger-seed$s$v
     if [ -f $q/checkpoint.json ]; then r=--resume; else r="--init $(stage4 "$v")"; fi
     grep -q '"complete": true' $q/checkpoint.json 2>/dev/null ||
-      $F train --config $T/finetune-rot-15-75-200-dagger-seed$s$v.toml $(window_data 3) $on --out $q $r
+      $F train --config $T/finetune-rot-15-75-200-dagger-seed$s$v.toml $(window_data 3) $(on_policy_data "$v") --out $q $r
   done
   soup=runs/soup-dagger-s01234$v
   [ -f $soup/checkpoint.json ] || $F average --checkpoint runs/finetune-rot-15-75-200-dagger$v \
@@ -35,12 +33,6 @@ for name in $VARIANTS; do
   for views in one wide; do
     eval_tasks val-soup-s01234$v-$views $soup --configs validation --views $views
   done
-  $F compare --candidate $E/val-stage4$v-one,$E/val-stage4$v-wide \
-    --candidate $E/val-dagger$v-one,$E/val-dagger$v-wide \
-    --candidate $E/val-dagger-seed1$v-one,$E/val-dagger-seed1$v-wide \
-    --candidate $E/val-dagger-seed2$v-one,$E/val-dagger-seed2$v-wide \
-    --candidate $E/val-soup-s01$v-one,$E/val-soup-s01$v-wide \
-    --candidate $E/val-soup-s012$v-one,$E/val-soup-s012$v-wide \
-    --candidate $E/val-soup-s01234$v-one,$E/val-soup-s01234$v-wide
+  rank_held_out "$v" val-stage4 val-dagger val-dagger-seed1 val-dagger-seed2 val-soup-s01 val-soup-s012 val-soup-s01234
 done
 echo FIVE SEEDS DONE

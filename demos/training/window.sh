@@ -1,4 +1,4 @@
-# Sourced, from the repository root, by pipeline6.sh to pipeline17.sh: the
+# Sourced, from the repository root, by pipeline6.sh to pipeline21.sh: the
 # program, the environment of a long run, the four tasks, the rotation
 # window's expert data (docs/RESULTS.md, "The rotation window" and "More
 # expert data"), the stage-4 and stage-5 models, and training and evaluation loops.
@@ -47,6 +47,17 @@ run_or_shipped() { if [ -f $1/checkpoint.json ]; then echo $1; else echo $2; fi;
 suffix() { [ $1 = full ] || echo -$1; }
 # The on-policy data (pipeline12.sh) of variant suffix $1 on task $2.
 on_policy_folder() { echo data/on-policy-rot-15-75-200$1-$2; }
+# The --data arguments of the on-policy data of variant suffix $1, the four tasks.
+on_policy_data() { for t in $TASKS; do echo --data $(on_policy_folder "$1" $t); done; }
+# `compare --candidate` of the held-out reports of variant suffix $1: for
+# each report prefix that follows (the first is the reference), its
+# readings with one view and wide, runs/eval/PREFIX$1-{one,wide}-TASK.json.
+rank_held_out() {
+  local v=$1 p args=""
+  shift
+  for p in "$@"; do args="$args --candidate runs/eval/$p$v-one,runs/eval/$p$v-wide"; done
+  $F compare $args
+}
 # `compare` of the reports $1 and $2 where both are there.
 compare_if() { if [ -f $1 ] && [ -f $2 ]; then $F compare --report $1 --report $2; fi; }
 # Trains runs/finetune-$1 with the configuration $T/$2 from the weights of
