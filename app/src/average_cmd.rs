@@ -33,8 +33,22 @@ pub fn run(args: AverageArgs) -> Result<()> {
             args.checkpoints.len()
         );
     }
-    if let Some(p) = args.checkpoints.iter().find(|p| p.canonicalize().ok() == args.out.canonicalize().ok()) {
-        bail!("--out {} is also a --checkpoint: write the average to a new folder", p.display());
+    if let Some((p, s)) = args.checkpoints.iter().zip(&shares).find(|(_, s)| !(s.is_finite() && **s > 0.0)) {
+        bail!("--shares: {s} for {} is not a positive number: give each checkpoint a share above 0", p.display());
+    }
+    // Folders that exist, as the file system names them (`a/../a` is `a`).
+    let same = |a: &PathBuf, b: &PathBuf| matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y);
+    for (i, p) in args.checkpoints.iter().enumerate() {
+        if same(p, &args.out) {
+            bail!("--out {} is also a --checkpoint: write the average to a new folder", args.out.display());
+        }
+        if let Some(q) = args.checkpoints[..i].iter().find(|q| same(q, p)) {
+            bail!(
+                "--checkpoint {} is given twice (also as {}): name each checkpoint once, and weigh them with --shares",
+                p.display(),
+                q.display()
+            );
+        }
     }
     let sources: Vec<(PathBuf, f64)> = args.checkpoints.into_iter().zip(shares).collect();
     let state = write_average(&args.out, &sources)?;

@@ -245,6 +245,19 @@ fn train_resume_interrupt_and_evaluate() {
     assert_eq!(from[0]["weights_digest"], state(&whole)["weights_digest"]);
     let digest = s["weights_digest"].as_str().unwrap().to_string();
     assert!(digest != from[0]["weights_digest"] && digest != from[1]["weights_digest"], "new weights");
+    // Every weight is 3/4 of `whole`'s and 1/4 of the other seed's.
+    let weights = |p: &Path| foldsformer_record::checkpoint::read_checkpoint(p).unwrap().weights;
+    let (wa, wb, ws) = (weights(&whole), weights(&seed4), weights(&soup));
+    let mut differing = 0;
+    for (name, t) in &ws {
+        let v = |t: &candle_core::Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let (a, b, m) = (v(&wa[name]), v(&wb[name]), v(t));
+        for ((x, y), z) in a.iter().zip(&b).zip(&m) {
+            assert!((z - (0.75 * x + 0.25 * y)).abs() <= 1e-5 * (1.0 + x.abs() + y.abs()), "{name}");
+        }
+        differing += usize::from(a != b);
+    }
+    assert!(ws.len() == wa.len() && differing > 0);
     let o = eval(&soup);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r2: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
@@ -263,12 +276,20 @@ fn train_resume_interrupt_and_evaluate() {
     let n = narrow.to_str().unwrap();
     let other = dir.join("soup2");
     let o2 = other.to_str().unwrap();
+    let kept = std::fs::read(soup.join("checkpoint.json")).unwrap();
+    let missing = dir.join("no-such-run");
+    let m = missing.to_str().unwrap();
     for (args, needle) in [
         (vec!["--checkpoint", w, "--out", o2], "at least two"),
+        (vec!["--checkpoint", w, "--checkpoint", m, "--out", o2], "no-such-run: no checkpoint.json here"),
+        (vec!["--checkpoint", w, "--checkpoint", r, "--out", r], "is also a --checkpoint"),
+        (vec!["--checkpoint", w, "--checkpoint", w, "--out", o2], "given twice"),
+        (vec!["--checkpoint", w, "--checkpoint", r, "--shares", "1,nan", "--out", o2], "--shares: NaN"),
+        (vec!["--checkpoint", w, "--checkpoint", r, "--shares", "1e308,1e308", "--out", o2], "sum to inf"),
         (vec!["--checkpoint", w, "--checkpoint", r, "--shares", "1", "--out", o2], "2 checkpoints"),
         (vec!["--checkpoint", w, "--checkpoint", r, "--shares", "1,0", "--out", o2], "above 0"),
         (vec!["--checkpoint", w, "--checkpoint", r, "--out", soup_s], "already holds a checkpoint"),
-        (vec!["--checkpoint", w, "--checkpoint", n, "--out", o2], "one network"),
+        (vec!["--checkpoint", w, "--checkpoint", n, "--out", o2], "dim 8 here, 16 there"),
     ] {
         let mut full = vec!["average"];
         full.extend(args);
@@ -277,6 +298,7 @@ fn train_resume_interrupt_and_evaluate() {
         assert!(!o.status.success() && err.contains(needle) && !err.contains("panicked"), "{needle}: {err}");
     }
     assert!(!other.join("checkpoint.json").exists(), "a refused average writes nothing");
+    assert_eq!(std::fs::read(soup.join("checkpoint.json")).unwrap(), kept, "nor touches the average already there");
 
     // A damaged weights file: one clear error naming it.
     std::fs::write(whole.join("step-00000006.weights.safetensors"), b"not safetensors").unwrap();

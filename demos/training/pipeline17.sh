@@ -1,6 +1,6 @@
 #!/bin/bash
 # A second round of DAgger (docs/RESULTS.md, "A second round of DAgger"):
-# each variant's shipped stage 5 (window.sh's stage5) folds 100 cloths a
+# each variant's stage 5, seed 1 (window.sh's stage5; shipped then) folds 100 cloths a
 # task in the rotation window (seed 6, a seed no other data used), every
 # observation labelled with the expert's action from it; then 2 epochs at
 # lr 2e-5 from stage 5 on the 200 expert trajectories a task, the first

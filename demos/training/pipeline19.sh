@@ -8,7 +8,7 @@
 # with `compare --candidate` against stage 4, the seeds and the average
 # of seeds 0 and 1 (pipeline18.sh). VARIANTS picks the variants and their
 # order (default: "full goal-conditioned no-time-attn").
-# About 10 min of training for full and 6 to 8 for each ablation, and 16
+# About 10 to 12 min of training for full and 4 to 7 for each ablation, and 16
 # min of evaluation a variant, on the 2-core machine. Resumable: rerun it.
 # From the repository root, after pipeline12.sh, pipeline14.sh,
 # pipeline16.sh and pipeline18.sh:

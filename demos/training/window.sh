@@ -30,7 +30,8 @@ stage4() { run_or_shipped runs/finetune-rot-15-75-200$1 $(shipped "$1")/stage4; 
 # run folder where it is there, else the shipped copy for the ablations,
 # which ship it. The full model ships the average of three seeds instead
 # (docs/RESULTS.md, "Averaging the seeds"), so its stage 5 needs the run
-# folder: pipeline14.sh makes it.
+# folder: pipeline14.sh makes it. Call it as an assignment,
+# `five=$(stage5 "$v")`, so that `set -e` stops the script when it fails.
 stage5() {
   if [ -z "$1" ] && [ ! -f runs/finetune-rot-15-75-200-dagger-seed1/checkpoint.json ]; then
     echo "runs/finetune-rot-15-75-200-dagger-seed1 holds no checkpoint: run demos/training/pipeline14.sh first (demos/model holds the average of three seeds, not stage 5)" >&2

@@ -204,7 +204,7 @@ pub fn write_average(out: &Path, sources: &[(PathBuf, f64)]) -> Result<TrainStat
     if crate::files::exists(&out.join(STATE_FILE)) {
         return Err(RecordError::invalid(
             out,
-            format!("already holds a checkpoint ({STATE_FILE}): choose another --out, or remove the folder first"),
+            format!("already holds a checkpoint ({STATE_FILE}): choose a new folder for --out"),
         ));
     }
     let read: Vec<CheckpointFiles> = sources.iter().map(|(p, _)| read_checkpoint(p)).collect::<Result<_, _>>()?;
@@ -212,18 +212,12 @@ pub fn write_average(out: &Path, sources: &[(PathBuf, f64)]) -> Result<TrainStat
         return Err(RecordError::invalid(out, "no checkpoints to average: name each with --checkpoint"));
     };
     for (c, (p, _)) in read.iter().zip(sources).skip(1) {
-        if c.state.network != first.state.network {
+        if let Some(why) = network_difference(&c.state.network, &first.state.network) {
             return Err(RecordError::invalid(
                 p,
                 format!(
-                    "a {:?} network of {} px and width {}, but {} is {:?} of {} px and width {}: only checkpoints of one network can be averaged",
-                    c.state.network.variant,
-                    c.state.network.img_px,
-                    c.state.network.dim,
-                    sources[0].0.display(),
-                    first.state.network.variant,
-                    first.state.network.img_px,
-                    first.state.network.dim
+                    "another network than {}: {why}; only checkpoints of one network can be averaged",
+                    sources[0].0.display()
                 ),
             ));
         }
@@ -267,6 +261,25 @@ pub fn write_average(out: &Path, sources: &[(PathBuf, f64)]) -> Result<TrainStat
     // Last, so that a folder without it holds no checkpoint.
     write_atomically(&out.join(STATE_FILE), &json)?;
     Ok(state)
+}
+
+/// The first field in which network `a` differs from `b`, as "FIELD A
+/// here, B there"; `None` when they are the same network.
+fn network_difference(
+    a: &foldsformer_policy::FoldsformerConfig,
+    b: &foldsformer_policy::FoldsformerConfig,
+) -> Option<String> {
+    if a == b {
+        return None;
+    }
+    let (va, vb) = (serde_json::to_value(a).ok()?, serde_json::to_value(b).ok()?);
+    let (Some(ma), Some(mb)) = (va.as_object(), vb.as_object()) else {
+        return Some("the networks differ".into());
+    };
+    ma.iter()
+        .find(|(k, v)| mb.get(*k) != Some(*v))
+        .map(|(k, v)| format!("{k} {v} here, {} there", mb.get(k).map_or("none".to_string(), ToString::to_string)))
+        .or_else(|| Some("the networks differ".into()))
 }
 
 /// Reads a training configuration file.

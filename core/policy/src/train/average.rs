@@ -44,6 +44,11 @@ pub fn normalised_shares(ingredients: &[Ingredient<'_>]) -> Result<Vec<f64>, Pol
         }
     }
     let total: f64 = ingredients.iter().map(|i| i.share).sum();
+    if !total.is_finite() {
+        return Err(PolicyError::Input(format!(
+            "the shares sum to {total}: give shares of an ordinary size (they are normalised to sum to 1)"
+        )));
+    }
     Ok(ingredients.iter().map(|i| i.share / total).collect())
 }
 
@@ -135,6 +140,16 @@ mod tests {
             &[Ingredient { weights: &a, share: 1.0, origin: "a" }, Ingredient { weights: &a, share: 0.0, origin: "z" }],
         );
         assert!(zero.unwrap_err().to_string().contains("z: share 0"));
+        let huge = [
+            Ingredient { weights: &a, share: 1e308, origin: "a" },
+            Ingredient { weights: &a, share: 1e308, origin: "b" },
+        ];
+        assert!(normalised_shares(&huge).unwrap_err().to_string().contains("sum to inf"));
+        let nan = [
+            Ingredient { weights: &a, share: 1.0, origin: "a" },
+            Ingredient { weights: &a, share: f64::NAN, origin: "n" },
+        ];
+        assert!(normalised_shares(&nan).unwrap_err().to_string().contains("n: share NaN"));
         let gc = weights(&small(Variant::GoalConditioned), 1);
         let mixed = average_weights(
             &cfg,
