@@ -85,27 +85,27 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
     assert!(!o.status.success() && err.contains("/nonexistent/demo") && !err.contains("panicked"), "{err}");
 }
 
-/// docs/RESULTS.md ("Averaging the seeds"): the shipped models on the
-/// first 4 paper configurations of a task (50 x 50 particles at 0, 30, 45,
-/// 60 deg). All Corners Inward: the full model, the average of three
-/// seeds of stage 5 (1.67, 8.73, 2.21, 11.84 mm), the goal-conditioned
-/// ablation, stage 5 (1.90, 8.02, 4.93, 9.92) and the NoTimeAttn
-/// ablation, stage 5 (2.18, 13.44, 9.88, 15.12). Double Triangle, the full
-/// model: placing anywhere (3.05, 11.12, 47.70, 9.07), on the cloth (4.73,
-/// 11.12, 16.47, 5.15) and reading nine views of the observation, `--views
-/// wide` (5.07, 9.49, 7.05, 8.45). All Corners Inward, the full model with
-/// its place read to a fraction of a pixel: 1.39, 11.04, 1.96, 11.81. And
-/// stage 4, which the shipped models were trained from and the training
-/// pipelines start from on a fresh clone ("More expert data"): 2.17, 9.22,
-/// 7.68, 11.78.
+/// docs/RESULTS.md ("Five seeds"): the shipped models on the first 4
+/// paper configurations of a task (50 x 50 particles at 0, 30, 45, 60
+/// deg). All Corners Inward: the full model, the average of five seeds of
+/// stage 5 (1.39, 9.39, 2.26, 11.69 mm), the goal-conditioned ablation,
+/// stage 5 (1.90, 8.02, 4.93, 9.92) and the NoTimeAttn ablation, stage 5
+/// (2.18, 13.44, 9.88, 15.12). Double Triangle, the full model: placing
+/// anywhere (3.05, 11.12, 47.70, 9.07), on the cloth (4.73, 11.12, 6.86,
+/// 5.15) and reading nine views of the observation, `--views wide` (5.07,
+/// 9.49, 7.05, 11.93). All Corners Inward, the full model with its place
+/// read to a fraction of a pixel: 1.67, 9.69, 1.74, 12.16. And stage 4,
+/// which the shipped models were trained from and the training pipelines
+/// start from on a fresh clone ("More expert data"): 2.17, 9.22, 7.68,
+/// 11.78.
 const SUBSET_MEAN_MM: [(&str, &str, &[&str], f64); 8] = [
-    ("all-corners-inward", "demos/model", &[], 6.11),
+    ("all-corners-inward", "demos/model", &[], 6.18),
     ("all-corners-inward", "demos/ablations/goal-conditioned", &[], 6.20),
     ("all-corners-inward", "demos/ablations/no-time-attn", &[], 10.16),
     ("double-triangle", "demos/model", &[], 17.73),
-    ("double-triangle", "demos/model", &["--place", "on-cloth"], 9.37),
-    ("all-corners-inward", "demos/model", &["--place", "anywhere-subpixel"], 6.55),
-    ("double-triangle", "demos/model", &["--views", "wide"], 7.52),
+    ("double-triangle", "demos/model", &["--place", "on-cloth"], 6.97),
+    ("all-corners-inward", "demos/model", &["--place", "anywhere-subpixel"], 6.32),
+    ("double-triangle", "demos/model", &["--views", "wide"], 8.39),
     ("all-corners-inward", "demos/model/stage4", &[], 7.71),
 ];
 
