@@ -89,8 +89,8 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
 /// paper configurations of a task (50 x 50 particles at 0, 30, 45, 60
 /// deg). All Corners Inward: the full model, the average of five seeds of
 /// stage 5 (1.39, 9.39, 2.26, 11.69 mm), the goal-conditioned ablation,
-/// stage 5 (1.90, 8.02, 4.93, 9.92) and the NoTimeAttn ablation, stage 5
-/// (2.18, 13.44, 9.88, 15.12). Double Triangle, the full model: placing
+/// the average of its five seeds (1.47, 8.97, 4.81, 8.92), and the
+/// NoTimeAttn ablation, stage 5 (2.18, 13.44, 9.88, 15.12). Double Triangle, the full model: placing
 /// anywhere (3.05, 11.12, 47.70, 9.07), on the cloth (4.73, 11.12, 6.86,
 /// 5.15) and reading nine views of the observation, `--views wide` (5.07,
 /// 9.49, 7.05, 11.93). All Corners Inward, the full model with its place
@@ -100,7 +100,7 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
 /// 11.78.
 const SUBSET_MEAN_MM: [(&str, &str, &[&str], f64); 8] = [
     ("all-corners-inward", "demos/model", &[], 6.18),
-    ("all-corners-inward", "demos/ablations/goal-conditioned", &[], 6.20),
+    ("all-corners-inward", "demos/ablations/goal-conditioned", &[], 6.05),
     ("all-corners-inward", "demos/ablations/no-time-attn", &[], 10.16),
     ("double-triangle", "demos/model", &[], 17.73),
     ("double-triangle", "demos/model", &["--place", "on-cloth"], 6.97),

@@ -27,17 +27,18 @@ window_data() { for t in $TASKS; do for s in $(seq 2 $1); do echo --data $(windo
 # models were trained from), so that a fresh clone can run what builds on it.
 stage4() { run_or_shipped runs/finetune-rot-15-75-200$1 $(shipped "$1")/stage4; }
 # Stage 5 of variant $1 (the DAgger round at seed 1, pipeline14.sh): its
-# run folder where it is there, else the shipped copy for the ablations,
-# which ship it. The full model ships the average of three seeds instead
-# (docs/RESULTS.md, "Averaging the seeds"), so its stage 5 needs the run
-# folder: pipeline14.sh makes it. Call it as an assignment,
+# run folder where it is there, else the shipped copy where that is stage
+# 5 (NoTimeAttn). The full model and goal-conditioned ship averages of five
+# seeds instead (docs/RESULTS.md, "Five seeds"), so their stage 5 needs
+# the run folder: pipeline14.sh makes it. Call it as an assignment,
 # `five=$(stage5 "$v")`, so that `set -e` stops the script when it fails.
 stage5() {
-  if [ -z "$1" ] && [ ! -f runs/finetune-rot-15-75-200-dagger-seed1/checkpoint.json ]; then
-    echo "runs/finetune-rot-15-75-200-dagger-seed1 holds no checkpoint: run demos/training/pipeline14.sh first (demos/model holds the average of three seeds, not stage 5)" >&2
+  local run=runs/finetune-rot-15-75-200-dagger-seed1$1
+  if [ ! -f $run/checkpoint.json ] && grep -q averaged_from $(shipped "$1")/checkpoint.json; then
+    echo "$run holds no checkpoint: run demos/training/pipeline14.sh first ($(shipped "$1") holds an average of seeds, not stage 5)" >&2
     return 1
   fi
-  run_or_shipped runs/finetune-rot-15-75-200-dagger-seed1$1 $(shipped "$1")
+  run_or_shipped $run $(shipped "$1")
 }
 # The shipped folder of variant suffix $1: demos/model or demos/ablations/VARIANT.
 shipped() { if [ -z "$1" ]; then echo demos/model; else echo demos/ablations/${1#-}; fi; }
