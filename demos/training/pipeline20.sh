@@ -20,12 +20,8 @@ E=runs/eval
 S=rot-15-75-200-dagger-seed1
 CHOSEN_FULL=runs/soup-dagger-s012 NAME_FULL=soup-s012
 NAME_GC=$S-goal-conditioned NAME_NTA=$S-no-time-attn
-eval_tasks $NAME_FULL $CHOSEN_FULL
-eval_tasks $NAME_FULL-wide $CHOSEN_FULL --views wide
+read_paper $NAME_FULL $CHOSEN_FULL
 eval_tasks $NAME_FULL-on-cloth $CHOSEN_FULL --place on-cloth
-for t in tshirt-fold shorts-fold; do
-  [ -f $E/$NAME_FULL-$t.json ] || $F eval --task $t --policy $CHOSEN_FULL --out $E/$NAME_FULL-$t.json --archive off
-done
 for r in "" -wide; do
   for t in $TASKS; do
     for n in $NAME_GC $NAME_NTA; do compare_if $E/$NAME_FULL$r-$t.json $E/$n$r-$t.json; done

@@ -23,17 +23,9 @@ S=rot-15-75-200-dagger-seed1
 CHOSEN_FULL=runs/soup-dagger-s01234 NAME_FULL=soup-s01234
 CHOSEN_GC=runs/soup-dagger-s01234-goal-conditioned NAME_GC=soup-s01234-goal-conditioned
 NAME_NTA=$S-no-time-attn
-eval_tasks $NAME_GC $CHOSEN_GC
-eval_tasks $NAME_GC-wide $CHOSEN_GC --views wide
-for t in tshirt-fold shorts-fold; do
-  [ -f $E/$NAME_GC-$t.json ] || $F eval --task $t --policy $CHOSEN_GC --out $E/$NAME_GC-$t.json --archive off
-done
-eval_tasks $NAME_FULL $CHOSEN_FULL
-eval_tasks $NAME_FULL-wide $CHOSEN_FULL --views wide
+read_paper $NAME_GC $CHOSEN_GC
+read_paper $NAME_FULL $CHOSEN_FULL
 eval_tasks $NAME_FULL-on-cloth $CHOSEN_FULL --place on-cloth
-for t in tshirt-fold shorts-fold; do
-  [ -f $E/$NAME_FULL-$t.json ] || $F eval --task $t --policy $CHOSEN_FULL --out $E/$NAME_FULL-$t.json --archive off
-done
 for r in "" -wide; do
   for t in $TASKS; do
     for n in $NAME_GC $NAME_NTA; do compare_if $E/$NAME_FULL$r-$t.json $E/$n$r-$t.json; done

@@ -60,6 +60,17 @@ rank_held_out() {
   for p in "$@"; do args="$args --candidate runs/eval/$p$v-one,runs/eval/$p$v-wide"; done
   $F compare $args
 }
+# The paper's configurations for the policy $2, to runs/eval/$1-TASK.json:
+# with one view, `--views wide` ($1-wide-TASK.json) and the garments, zero
+# shot ($1-tshirt-fold.json, $1-shorts-fold.json); reports already there are kept.
+read_paper() {
+  local t
+  eval_tasks $1 $2
+  eval_tasks $1-wide $2 --views wide
+  for t in tshirt-fold shorts-fold; do
+    [ -f runs/eval/$1-$t.json ] || $F eval --task $t --policy $2 --out runs/eval/$1-$t.json --archive off
+  done
+}
 # `compare` of the reports $1 and $2 where both are there.
 compare_if() { if [ -f $1 ] && [ -f $2 ]; then $F compare --report $1 --report $2; fi; }
 # Trains runs/finetune-$1 with the configuration $T/$2 from the weights of
