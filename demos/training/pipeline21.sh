@@ -9,7 +9,7 @@
 # pipeline19.sh (the rule of "Choosing the shipped checkpoints"). The
 # seeds themselves are not read. VARIANTS picks the variants (default
 # "full goal-conditioned"; NoTimeAttn stops at three seeds).
-# About 20 min of training for full and 10 for goal-conditioned, and 7
+# About 20 to 28 min of training for full and 10 to 16 for goal-conditioned, and 7
 # min of evaluation a variant, on the 2-core machine. Resumable: rerun it.
 # From the repository root, after pipeline19.sh:
 #   mkdir -p runs && demos/training/pipeline21.sh > runs/pipeline21.log 2>&1
