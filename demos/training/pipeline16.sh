@@ -52,13 +52,5 @@ done
 # Step by step against the oracle on All Corners Inward: the shipped full
 # and goal-conditioned models, one view and wide, archived to
 # runs/archive/all-corners-inward/{oracle,full5,gc5,full5-wide,gc5-wide}.
-A=runs/archive/all-corners-inward
-mkdir -p $A
-[ -f $A/oracle.json ] || $F eval --task all-corners-inward --policy oracle --archive $A/oracle --out $A/oracle.json
-for p in full5:runs/finetune-$S gc5:runs/finetune-$S-goal-conditioned; do
-  n=${p%%:*} q=${p#*:}
-  [ -f $A/$n.json ] || $F eval --task all-corners-inward --policy $q --archive $A/$n --out $A/$n.json
-  [ -f $A/$n-wide.json ] || $F eval --task all-corners-inward --policy $q --views wide --archive $A/$n-wide --out $A/$n-wide.json
-done
-$F compare --expert $A/oracle --archive $A/full5 --archive $A/gc5 --archive $A/full5-wide --archive $A/gc5-wide
+aci_steps full5:runs/finetune-$S gc5:runs/finetune-$S-goal-conditioned
 echo CHOSEN DONE

@@ -28,14 +28,6 @@ for r in "" -wide; do
     compare_if $E/$S$r-$t.json $E/$NAME_FULL$r-$t.json
   done
 done
-A=runs/archive/all-corners-inward
-mkdir -p $A
-[ -f $A/oracle.json ] || $F eval --task all-corners-inward --policy oracle --archive $A/oracle --out $A/oracle.json
-# gc5, gc5-wide: the goal-conditioned model's, made by pipeline16.sh.
-for p in full6:$CHOSEN_FULL gc5:runs/finetune-$S-goal-conditioned; do
-  n=${p%%:*} q=${p#*:}
-  [ -f $A/$n.json ] || $F eval --task all-corners-inward --policy $q --archive $A/$n --out $A/$n.json
-  [ -f $A/$n-wide.json ] || $F eval --task all-corners-inward --policy $q --views wide --archive $A/$n-wide --out $A/$n-wide.json
-done
-$F compare --expert $A/oracle --archive $A/full6 --archive $A/gc5 --archive $A/full6-wide --archive $A/gc5-wide
+# gc5: the goal-conditioned model's archives, made by pipeline16.sh.
+aci_steps full6:$CHOSEN_FULL gc5:runs/finetune-$S-goal-conditioned
 echo CHOSEN AVERAGES DONE

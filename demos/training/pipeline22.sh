@@ -34,13 +34,5 @@ for r in "" -wide; do
     compare_if $E/$S-goal-conditioned$r-$t.json $E/$NAME_GC$r-$t.json
   done
 done
-A=runs/archive/all-corners-inward
-mkdir -p $A
-[ -f $A/oracle.json ] || $F eval --task all-corners-inward --policy oracle --archive $A/oracle --out $A/oracle.json
-for p in full7:$CHOSEN_FULL gc7:$CHOSEN_GC; do
-  n=${p%%:*} q=${p#*:}
-  [ -f $A/$n.json ] || $F eval --task all-corners-inward --policy $q --archive $A/$n --out $A/$n.json
-  [ -f $A/$n-wide.json ] || $F eval --task all-corners-inward --policy $q --views wide --archive $A/$n-wide --out $A/$n-wide.json
-done
-$F compare --expert $A/oracle --archive $A/full7 --archive $A/gc7 --archive $A/full7-wide --archive $A/gc7-wide
+aci_steps full7:$CHOSEN_FULL gc7:$CHOSEN_GC
 echo FIVE SEEDS READ

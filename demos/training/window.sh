@@ -71,6 +71,23 @@ read_paper() {
     [ -f runs/eval/$1-$t.json ] || $F eval --task $t --policy $2 --out runs/eval/$1-$t.json --archive off
   done
 }
+# All Corners Inward step by step against the oracle: each NAME:RUN
+# that follows is evaluated with one view and `--views wide`, archived to
+# runs/archive/all-corners-inward/NAME[-wide] (archives already there are
+# kept), then `compare --expert` sets them all, one view first, against
+# the oracle's.
+aci_steps() {
+  local A=runs/archive/all-corners-inward p n q one="" wide=""
+  mkdir -p $A
+  [ -f $A/oracle.json ] || $F eval --task all-corners-inward --policy oracle --archive $A/oracle --out $A/oracle.json
+  for p in "$@"; do
+    n=${p%%:*} q=${p#*:}
+    [ -f $A/$n.json ] || $F eval --task all-corners-inward --policy $q --archive $A/$n --out $A/$n.json
+    [ -f $A/$n-wide.json ] || $F eval --task all-corners-inward --policy $q --views wide --archive $A/$n-wide --out $A/$n-wide.json
+    one="$one --archive $A/$n" wide="$wide --archive $A/$n-wide"
+  done
+  $F compare --expert $A/oracle $one $wide
+}
 # `compare` of the reports $1 and $2 where both are there.
 compare_if() { if [ -f $1 ] && [ -f $2 ]; then $F compare --report $1 --report $2; fi; }
 # Trains runs/finetune-$1 with the configuration $T/$2 from the weights of

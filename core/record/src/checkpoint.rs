@@ -230,8 +230,7 @@ pub fn write_average(out: &Path, sources: &[(PathBuf, f64)]) -> Result<TrainStat
         .map(|((c, (_, share)), name)| Ingredient { weights: &c.weights, share: *share, origin: name })
         .collect();
     let bad = |e: foldsformer_policy::PolicyError| RecordError::invalid(out, e.to_string());
-    let shares = foldsformer_policy::train::average::normalised_shares(&ingredients).map_err(bad)?;
-    let mean = average_weights(&first.state.network, &ingredients).map_err(bad)?;
+    let (mean, shares) = average_weights(&first.state.network, &ingredients).map_err(bad)?;
     let bytes = to_safetensors(&mean).map_err(bad)?;
     let mut state = first.state.clone();
     state.init = None;

@@ -53,11 +53,12 @@ pub fn normalised_shares(ingredients: &[Ingredient<'_>]) -> Result<Vec<f64>, Pol
 }
 
 /// The weighted mean of `ingredients`' parameters, each checked against
-/// `cfg` first (every ingredient must be a checkpoint of this network).
+/// `cfg` first (every ingredient must be a checkpoint of this network),
+/// and the normalised shares it used (`normalised_shares`).
 pub fn average_weights(
     cfg: &FoldsformerConfig,
     ingredients: &[Ingredient<'_>],
-) -> Result<HashMap<String, Tensor>, PolicyError> {
+) -> Result<(HashMap<String, Tensor>, Vec<f64>), PolicyError> {
     let shares = normalised_shares(ingredients)?;
     for i in ingredients {
         check_weights(cfg, i.weights, i.origin)?;
@@ -76,7 +77,7 @@ pub fn average_weights(
             out.insert(name, s);
         }
     }
-    Ok(out)
+    Ok((out, shares))
 }
 
 #[cfg(test)]
@@ -111,7 +112,7 @@ mod tests {
     fn every_parameter_is_the_weighted_mean() {
         let cfg = small(Variant::Full);
         let (a, b) = (weights(&cfg, 1), weights(&cfg, 2));
-        let soup = average_weights(
+        let (soup, _) = average_weights(
             &cfg,
             &[Ingredient { weights: &a, share: 3.0, origin: "a" }, Ingredient { weights: &b, share: 1.0, origin: "b" }],
         )
