@@ -1,4 +1,4 @@
-# Sourced, from the repository root, by pipeline6.sh to pipeline21.sh: the
+# Sourced, from the repository root, by pipeline6.sh to pipeline23.sh and table1.sh: the
 # program, the environment of a long run, the four tasks, the rotation
 # window's expert data (docs/RESULTS.md, "The rotation window" and "More
 # expert data"), the stage-4 and stage-5 models, and training and evaluation loops.
