@@ -14,7 +14,7 @@ pub enum PolicyError {
         source: candle_core::Error,
     },
     /// A configuration field is unusable.
-    #[error("invalid network configuration: {field} = {value}: {why}")]
+    #[error("invalid configuration: {field} = {value}: {why}")]
     Config {
         /// The field.
         field: &'static str,
