@@ -9,6 +9,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use foldsformer_policy::PolicyError;
+use foldsformer_policy::train::resample::resample_grid;
 use foldsformer_policy::train::{EpochRecord, Outcome, StepReport, TrainHooks, Trainer};
 use foldsformer_record::checkpoint::{STATE_FILE, read_checkpoint, read_moments, read_train_config, write_checkpoint};
 use foldsformer_record::training_data::load_training_set;
@@ -127,7 +128,24 @@ pub fn run(args: TrainArgs) -> Result<()> {
         let init = match &args.init {
             Some(p) => {
                 let c = read_checkpoint(p).with_context(|| format!("--init {}", p.display()))?;
-                Some((c.weights, p.display().to_string()))
+                let origin = p.display().to_string();
+                let from = &c.state.network;
+                let weights = if from.img_px != net.img_px {
+                    // Another input size, the same network otherwise: the
+                    // position embedding is resampled to the new grid.
+                    let moved = resample_grid(&c.weights, from, &net, &origin).context("--init")?;
+                    eprintln!(
+                        "--init {origin}: {} px there, {} px here: position embedding resampled from {g0} x {g0} to {g1} x {g1} patches",
+                        from.img_px,
+                        net.img_px,
+                        g0 = from.grid(),
+                        g1 = net.grid()
+                    );
+                    moved
+                } else {
+                    c.weights
+                };
+                Some((weights, origin))
             }
             None => None,
         };

@@ -309,3 +309,36 @@ fn train_resume_interrupt_and_evaluate() {
         "{err}"
     );
 }
+
+/// `train --init` from a run at another input size (the same network
+/// otherwise) resamples the position embedding to the new grid and says
+/// so; a run of another width is refused with one clear error.
+#[test]
+fn init_at_another_input_size_resamples_the_position_embedding() {
+    let dir = tmp("resize");
+    let data = dataset(&dir);
+    let small = dir.join("small");
+    let o = train(&config(&dir, "one.toml", 1), &data, &small, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    // 112 px with the same 8 px patches: 14 x 14 tokens.
+    let text = std::fs::read_to_string(config(&dir, "big.toml", 1)).unwrap().replace("img_px = 56", "img_px = 112");
+    let big_cfg = dir.join("big.toml");
+    std::fs::write(&big_cfg, &text).unwrap();
+    let big = dir.join("big");
+    let o = train(&big_cfg, &data, &big, &["--init", small.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("resampled from 7 x 7 to 14 x 14"), "{err}");
+    let s = state(&big);
+    assert_eq!((s["network"]["img_px"].as_u64(), s["complete"].as_bool()), (Some(112), Some(true)));
+    assert!(s["init"].as_str().unwrap().contains("small"), "{s}");
+
+    // Wider as well as larger: not the same network.
+    let wide_cfg = dir.join("wide.toml");
+    std::fs::write(&wide_cfg, text.replace("dim = 16", "dim = 32")).unwrap();
+    let o = train(&wide_cfg, &data, &dir.join("wide"), &["--init", small.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("more than its input size"), "{err}");
+    assert!(!dir.join("wide").join("checkpoint.json").exists(), "a refused run leaves no checkpoint");
+}

@@ -13,9 +13,17 @@ use crate::error::{Context, PolicyError};
 
 /// The `2n x n` interpolation matrix of one side.
 pub fn upsample_matrix(n: usize) -> Vec<f32> {
-    let mut a = vec![0.0f32; 2 * n * n];
-    for o in 0..2 * n {
-        let s = ((o as f32 + 0.5) / 2.0 - 0.5).max(0.0);
+    interpolation_matrix(n, 2 * n)
+}
+
+/// The `m x n` matrix (row-major) that resamples a side of `n` values to
+/// `m` with the same half-pixel rule at any ratio: output `o` samples
+/// `s = max(0, (o + 0.5) n / m - 0.5)`, the last value held past the end.
+pub fn interpolation_matrix(n: usize, m: usize) -> Vec<f32> {
+    let ratio = n as f32 / m as f32;
+    let mut a = vec![0.0f32; m * n];
+    for o in 0..m {
+        let s = ((o as f32 + 0.5) * ratio - 0.5).max(0.0);
         let i0 = (s.floor() as usize).min(n - 1);
         let i1 = (i0 + 1).min(n - 1);
         let t = s - i0 as f32;

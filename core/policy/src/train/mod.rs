@@ -7,6 +7,7 @@ pub mod augment;
 pub mod average;
 pub mod checkpoint;
 pub mod config;
+pub mod resample;
 pub mod rng;
 pub mod samples;
 pub mod trainer;
