@@ -87,7 +87,8 @@ fn candidate_paths(candidate: &str, tasks: &[Task]) -> Result<Vec<PathBuf>> {
         .collect())
 }
 
-fn candidates(list: &[String], tasks: &[Task]) -> Result<()> {
+/// Ranks the candidates, prints the table and returns the chosen one's index.
+pub(crate) fn candidates(list: &[String], tasks: &[Task]) -> Result<usize> {
     if list.len() < 2 {
         bail!("--candidate: give at least two, the reference first");
     }
@@ -142,7 +143,7 @@ fn candidates(list: &[String], tasks: &[Task]) -> Result<()> {
         say!("| {c} | {} | {:.3} |", cells.join(" | "), r.mean_fraction);
     }
     say!("Lowest mean fraction: {} ({:.3})", list[best], ranked[best].mean_fraction);
-    Ok(())
+    Ok(best)
 }
 
 fn reports(paths: &[PathBuf]) -> Result<()> {

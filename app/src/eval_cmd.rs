@@ -39,16 +39,16 @@ pub struct EvalArgs {
     out: PathBuf,
     /// Where a network's place may go: `anywhere` (the paper's: the place
     /// heatmap's maximum) or `on-cloth` (ours: its maximum over the cloth;
-    /// see docs/RESULTS.md, "Placing on the cloth"); `anywhere-subpixel` and
+    /// see docs/RESULTS.md#limit-place-edge); `anywhere-subpixel` and
     /// `on-cloth-subpixel` then read that peak to a fraction of a pixel
-    /// (ours; docs/RESULTS.md, "The place to a fraction of a pixel").
+    /// (ours; docs/RESULTS.md#limit-subpixel).
     #[arg(long, value_enum, default_value_t = Place::Anywhere)]
     place: Place,
     /// Which views of the observation a network reads, their heatmaps
     /// averaged: `one` (the paper's: the image as it is); ours: `tta` (nine,
     /// turned and shifted as in training), `wide` (nine, shifted 8 px at
     /// 224), `patch` (sixteen, shifted by quarters of a patch). See
-    /// docs/RESULTS.md, "Views of the observation".
+    /// docs/RESULTS.md#limit-views.
     #[arg(long, value_enum, default_value_t = Views::One)]
     views: Views,
     #[command(flatten)]

@@ -17,6 +17,7 @@ mod eval_cmd;
 mod inspect_cmd;
 mod plot_cmd;
 mod progress;
+mod recipe_cmd;
 mod recording;
 mod replay_cmd;
 mod run_cmd;
@@ -28,13 +29,13 @@ use clap::{Parser, Subcommand};
 /// Foldsformer workbench: cloth simulation, demonstrations, training and evaluation.
 #[derive(Debug, Parser)]
 #[command(name = "foldsformer", version, about)]
-struct Args {
+pub(crate) struct Args {
     #[command(subcommand)]
-    command: Command,
+    pub(crate) command: Command,
 }
 
 #[derive(Debug, Subcommand)]
-enum Command {
+pub(crate) enum Command {
     /// The main job: a trained Foldsformer folds a cloth, prompted by the task's demonstration.
     Run(run_cmd::RunArgs),
     /// The cloth simulator on its own.
@@ -83,6 +84,12 @@ enum Command {
         #[command(subcommand)]
         command: datagen_cmd::DatagenCommand,
     },
+    /// A model's whole lineage from one data file: data, training stages, seeds, averages, the
+    /// choice on held-out configurations and the final evaluation (docs/TRAINING.md#recipes).
+    Recipe {
+        #[command(subcommand)]
+        command: recipe_cmd::RecipeCommand,
+    },
 }
 
 /// Writes a line to standard output.
@@ -96,9 +103,9 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
     err.chain().any(|e| e.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe))
 }
 
-fn main() {
-    let args = Args::parse();
-    let result = match args.command {
+/// Runs one command (`main`, and the stages of `recipe run`).
+pub(crate) fn execute(command: Command) -> anyhow::Result<()> {
+    match command {
         Command::Run(args) => run_cmd::run(args),
         Command::Sim { command } => sim_cmd::run(command),
         Command::Demo { command } => demo_cmd::run(command),
@@ -115,8 +122,13 @@ fn main() {
             foldsformer_gui::run_native(paths).map_err(anyhow::Error::msg)
         }
         Command::Plot { command } => plot_cmd::run(command),
-    };
-    match result {
+        Command::Recipe { command } => recipe_cmd::run(command),
+    }
+}
+
+fn main() {
+    let args = Args::parse();
+    match execute(args.command) {
         Err(err) if is_broken_pipe(&err) => {}
         Err(err) => {
             eprintln!("error: {err:#}");

@@ -1,4 +1,5 @@
-//! `foldsformer plot ...`: the PNG plots of docs/RESULTS.md.
+//! `foldsformer plot ...`: the PNG plots in docs/img/ (drawn for the
+//! dated runs of docs/HISTORY.md; git history of docs/RESULTS.md shows them).
 
 use std::path::PathBuf;
 

@@ -42,13 +42,13 @@ pub struct RunArgs {
     seed: u64,
     /// Where the place may go: `anywhere` (the paper's: the place heatmap's
     /// maximum) or `on-cloth` (ours: its maximum over the cloth; see
-    /// docs/RESULTS.md, "Placing on the cloth"); `anywhere-subpixel` and
+    /// docs/RESULTS.md#limit-place-edge); `anywhere-subpixel` and
     /// `on-cloth-subpixel` then read that peak to a fraction of a pixel.
     #[arg(long, value_enum, default_value_t = crate::eval_cmd::Place::Anywhere)]
     place: crate::eval_cmd::Place,
     /// Which views of the observation the network reads, their heatmaps
     /// averaged: `one` (the paper's), or ours: `tta`, `wide` or `patch`
-    /// (as `eval --views`; docs/RESULTS.md, "Views of the observation").
+    /// (as `eval --views`; docs/RESULTS.md#limit-views).
     #[arg(long, value_enum, default_value_t = crate::eval_cmd::Views::One)]
     views: crate::eval_cmd::Views,
     #[command(flatten)]

@@ -107,13 +107,25 @@ pub fn run(args: TrainArgs) -> Result<()> {
     if args.resume && !has_run {
         bail!("--resume: {} holds no checkpoint ({STATE_FILE}); drop --resume to start a run", args.out.display());
     }
-    if cfg.threads > 0 {
-        // The matrix products run on rayon's global pool.
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(cfg.threads)
-            .build_global()
-            .context("cannot set the number of threads")?;
+    if cfg.threads == 0 {
+        return train(args, cfg, net, device);
     }
+    // The matrix products run on the rayon pool they are called from: a
+    // pool of the configuration's threads of its own, not the process's
+    // global one (`recipe run` trains several runs in one process).
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(cfg.threads)
+        .build()
+        .context("cannot start the training's threads")?;
+    pool.install(move || train(args, cfg, net, device))
+}
+
+fn train(
+    args: TrainArgs,
+    cfg: foldsformer_policy::train::TrainConfig,
+    net: foldsformer_policy::FoldsformerConfig,
+    device: candle_core::Device,
+) -> Result<()> {
     let dirs: Vec<&Path> = args.data.iter().map(PathBuf::as_path).collect();
     let reading = Progress::new("episodes read", 0);
     let set = load_training_set(&dirs, net.img_px, &|_, _| {})?;

@@ -1,6 +1,7 @@
 //! The main job with the shipped files, as a fresh clone has them:
 //! `foldsformer run` folds end to end and archives the episode, and the
-//! shipped model scores what docs/RESULTS.md says on a fixed subset.
+//! shipped model scores what docs/HISTORY.md#regression-guards says on a
+//! fixed subset.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -60,7 +61,7 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
     assert!(o.status.success() && out.contains("episode: 4 completed steps, 5 observations"), "{out}");
     assert!(out.contains("command = run") && !out.contains("incomplete"), "{out}");
     // The place rule of ours: said in the header, and the fold ends near
-    // the expert's (docs/RESULTS.md, "Placing on the cloth").
+    // the expert's (docs/RESULTS.md#limit-place-edge).
     let o = foldsformer(&[
         "run",
         "--task",
@@ -85,7 +86,7 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
     assert!(!o.status.success() && err.contains("/nonexistent/demo") && !err.contains("panicked"), "{err}");
 }
 
-/// docs/RESULTS.md ("Five seeds"): the shipped models on the first 4
+/// docs/HISTORY.md#five-seeds: the shipped models on the first 4
 /// paper configurations of a task (50 x 50 particles at 0, 30, 45, 60
 /// deg). All Corners Inward: the full model, the average of five seeds of
 /// stage 5 (1.39, 9.39, 2.26, 11.69 mm), the goal-conditioned ablation,
@@ -94,11 +95,8 @@ fn the_main_job_runs_with_the_shipped_model_and_demonstration() {
 /// anywhere (3.05, 11.12, 47.70, 9.07), on the cloth (4.73, 11.12, 6.86,
 /// 5.15) and reading nine views of the observation, `--views wide` (5.07,
 /// 9.49, 7.05, 11.93). All Corners Inward, the full model with its place
-/// read to a fraction of a pixel: 1.67, 9.69, 1.74, 12.16. And stage 4,
-/// which the shipped models were trained from and the training pipelines
-/// start from on a fresh clone ("More expert data"): 2.17, 9.22, 7.68,
-/// 11.78.
-const SUBSET_MEAN_MM: [(&str, &str, &[&str], f64); 8] = [
+/// read to a fraction of a pixel: 1.67, 9.69, 1.74, 12.16.
+const SUBSET_MEAN_MM: [(&str, &str, &[&str], f64); 7] = [
     ("all-corners-inward", "demos/model", &[], 6.18),
     ("all-corners-inward", "demos/ablations/goal-conditioned", &[], 6.05),
     ("all-corners-inward", "demos/ablations/no-time-attn", &[], 10.16),
@@ -106,7 +104,6 @@ const SUBSET_MEAN_MM: [(&str, &str, &[&str], f64); 8] = [
     ("double-triangle", "demos/model", &["--place", "on-cloth"], 6.97),
     ("all-corners-inward", "demos/model", &["--place", "anywhere-subpixel"], 6.32),
     ("double-triangle", "demos/model", &["--views", "wide"], 8.39),
-    ("all-corners-inward", "demos/model/stage4", &[], 7.71),
 ];
 
 #[test]

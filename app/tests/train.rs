@@ -342,3 +342,55 @@ fn init_at_another_input_size_resamples_the_position_embedding() {
     assert!(!o.status.success() && err.contains("more than its input size"), "{err}");
     assert!(!dir.join("wide").join("checkpoint.json").exists(), "a refused run leaves no checkpoint");
 }
+
+#[test]
+fn plot_loss_lays_chained_runs_end_to_end_and_refuses_what_is_not_a_run() {
+    let dir = tmp("plot-loss");
+    let data = dataset(&dir);
+    // Two epochs (6 steps), then one more from its weights (3 steps).
+    let (first, second) = (dir.join("first"), dir.join("second"));
+    assert!(train(&config(&dir, "two.toml", 2), &data, &first, &[]).status.success());
+    let o = train(&config(&dir, "one.toml", 1), &data, &second, &["--init", first.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.join("loss.png");
+    let o = foldsformer(&[
+        "plot",
+        "loss",
+        "--run",
+        first.to_str().unwrap(),
+        "--run",
+        second.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(said.contains("steps 1 to 6") && said.contains("steps 7 to 9"), "{said}");
+    let png = image::open(&out).unwrap();
+    assert!(png.width() > 100 && png.height() > 100);
+    // An average has no losses of its own, an evaluation summary is not a
+    // training record, a missing file is missing: one clear error each, no PNG.
+    let soup = dir.join("soup");
+    let o = foldsformer(&[
+        "average",
+        "--checkpoint",
+        first.to_str().unwrap(),
+        "--checkpoint",
+        second.to_str().unwrap(),
+        "--out",
+        soup.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = Path::new(env!("CARGO_MANIFEST_DIR")).join("../demos/model/evaluation.jsonl");
+    let bad = dir.join("bad.png");
+    for (run, want) in [
+        (soup, "plot the runs averaged"),
+        (summary, "not a training record"),
+        (dir.join("missing.json"), "missing.json: no such file"),
+    ] {
+        let o = foldsformer(&["plot", "loss", "--run", run.to_str().unwrap(), "--out", bad.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(want) && !err.contains("panicked"), "{err}");
+        assert!(!bad.exists());
+    }
+}

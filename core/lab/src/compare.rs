@@ -1,6 +1,6 @@
 //! Reading evaluation reports side by side: the mean by rotation, and the
 //! paired difference of two policies over the same configurations (the
-//! figures of docs/RESULTS.md's ablation sections).
+//! figures of docs/RESULTS.md#table-1 and docs/HISTORY.md).
 
 use crate::{LabError, Report};
 

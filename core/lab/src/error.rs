@@ -31,6 +31,9 @@ pub enum LabError {
         /// Steps completed.
         steps: usize,
     },
+    /// A recipe file is unusable (`recipe`).
+    #[error("{0}")]
+    Recipe(String),
     /// Two evaluation reports cannot be compared.
     #[error("{0}")]
     Compare(String),

@@ -26,6 +26,7 @@ pub mod eval;
 pub mod on_policy;
 pub mod policies;
 pub mod policy;
+pub mod recipe;
 pub mod select;
 pub mod steps;
 pub mod symmetry;

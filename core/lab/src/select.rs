@@ -1,10 +1,9 @@
 //! Choosing among candidates (checkpoints, decoding rules) on held-out
 //! configurations: each candidate's error on every (task, reading) as a
 //! fraction of a reference's on the same configurations, and their mean.
-//! The lowest mean is chosen (docs/RESULTS.md, "Choosing the shipped
-//! checkpoints"). A fraction, not a difference, so that a task with large
-//! errors (Double Straight) does not outvote one with small ones (All
-//! Corners Inward).
+//! The lowest mean is chosen (docs/RESULTS.md#choice). A fraction, not a
+//! difference, so that a task with large errors (Double Straight) does not
+//! outvote one with small ones (All Corners Inward).
 
 use crate::{LabError, Report, paired};
 

@@ -231,10 +231,10 @@ fn whole_px(px_at_224: f64, n: usize) -> f32 {
 /// moved the observation alike, so the network should read each view the
 /// same, and the mean keeps what they agree on. A view says nothing where
 /// it moved a pixel out of the frame, and counts as 0 there (so the mean
-/// is damped within a shift of the image's edge; docs/RESULTS.md, "Views
-/// of the observation", measures that this is not where the gain comes
-/// from). Attention, if captured, is the identity view's (none without
-/// one). One view, the identity, is `infer_cached` bit for bit.
+/// is damped within a shift of the image's edge; docs/HISTORY.md#views
+/// measures that this is not where the gain comes from). Attention, if
+/// captured, is the identity view's (none without one). One view, the
+/// identity, is `infer_cached` bit for bit.
 #[allow(clippy::too_many_arguments)]
 pub fn infer_views(
     model: &Foldsformer,

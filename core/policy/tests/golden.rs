@@ -1,6 +1,9 @@
-//! The network against reference outputs of an independent PyTorch
-//! implementation (`../shared/golden/`): the same weights and input must
-//! give the same features and logits, for the full model and NoTimeAttn;
+//! The network against reference outputs of PyTorch implementations
+//! (`tests/golden/`, README there): the same weights and input must give
+//! the same features and logits, for the full model, NoTimeAttn and
+//! goal-conditioned, against the repository's own reference
+//! (`tests/python/foldsformer_ref.py`, which regenerates them from a seed)
+//! and against an independent implementation's file (`tests/golden/independent/`);
 //! the bilinear upsampling must match PyTorch's; the paper preset has the
 //! published code's parameter count; every parameter gets a gradient.
 
@@ -13,19 +16,28 @@ use foldsformer_policy::init::param_count;
 use foldsformer_policy::upsample::upsample2x;
 use foldsformer_policy::{Foldsformer, FoldsformerConfig, Variant};
 
-fn golden_path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/golden/foldsformer_tiny.safetensors")
+/// The repository's reference file (full and NoTimeAttn).
+const OURS: &str = "foldsformer_tiny.safetensors";
+/// The repository's goal-conditioned reference file.
+const GOAL_CONDITIONED: &str = "foldsformer_tiny_goal_conditioned.safetensors";
+/// The independent implementation's file.
+const INDEPENDENT: &str = "independent/foldsformer_tiny.safetensors";
+
+fn load(file: &str) -> HashMap<String, Tensor> {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(file);
+    candle_core::safetensors::load(&path, &Device::Cpu)
+        .unwrap_or_else(|e| panic!("the golden file {} loads: {e}", path.display()))
 }
 
 fn golden() -> HashMap<String, Tensor> {
-    candle_core::safetensors::load(golden_path(), &Device::Cpu).expect("the golden file (../shared/golden) loads")
+    load(OURS)
 }
 
 fn tiny(variant: Variant) -> FoldsformerConfig {
     FoldsformerConfig {
         img_px: 64,
         patch_px: 16,
-        frames: 6,
+        frames: if variant == Variant::GoalConditioned { 2 } else { 6 },
         dim: 32,
         blocks: 2,
         heads: 4,
@@ -49,25 +61,61 @@ fn rel_err(got: &Tensor, want: &Tensor) -> f32 {
     g.iter().zip(&w).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max) / scale
 }
 
-fn run(variant: Variant) -> (foldsformer_policy::Output, HashMap<String, Tensor>) {
-    let g = golden();
+fn run_file(file: &str, variant: Variant) -> (foldsformer_policy::Output, HashMap<String, Tensor>) {
+    let g = load(file);
     let vb = VarBuilder::from_tensors(weights(&g), DType::F32, &Device::Cpu);
     let model = Foldsformer::new(&tiny(variant), vb).expect("the golden weights fit the tiny config");
     let input = g["input"].squeeze(1).unwrap();
     (model.forward(&input, true).unwrap(), g)
 }
 
-#[test]
-fn full_model_matches_the_reference() {
-    let (out, g) = run(Variant::Full);
+fn run(variant: Variant) -> (foldsformer_policy::Output, HashMap<String, Tensor>) {
+    run_file(OURS, variant)
+}
+
+/// Features and both logits of `file` within 1e-4 of the largest reference value.
+fn matches(file: &str, variant: Variant) {
+    let (out, g) = run_file(file, variant);
     for (name, got) in [
         ("output.features", &out.features),
         ("output.pick_logits", &out.pick_logits),
         ("output.place_logits", &out.place_logits),
     ] {
         let e = rel_err(got, &g[name]);
-        assert!(e < 1e-4, "{name}: relative error {e}");
+        assert!(e < 1e-4, "{file}, {name}: relative error {e}");
     }
+}
+
+#[test]
+fn full_model_matches_the_reference() {
+    matches(OURS, Variant::Full);
+}
+
+#[test]
+fn full_model_matches_the_independent_reference() {
+    matches(INDEPENDENT, Variant::Full);
+    let (out, g) = run_file(INDEPENDENT, Variant::NoTimeAttn);
+    let e = rel_err(&out.pick_logits, &g["output.no_time_attn.pick_logits"]);
+    assert!(e < 1e-4, "independent NoTimeAttn pick: relative error {e}");
+}
+
+#[test]
+fn goal_conditioned_matches_the_reference() {
+    // Two frames: the observation and one sub-goal.
+    let (out, g) = run_file(GOAL_CONDITIONED, Variant::GoalConditioned);
+    assert_eq!(g["input"].dims(), &[2, 1, 2, 64, 64]);
+    for (name, got) in [
+        ("output.features", &out.features),
+        ("output.pick_logits", &out.pick_logits),
+        ("output.place_logits", &out.place_logits),
+    ] {
+        let e = rel_err(got, &g[name]);
+        assert!(e < 1e-4, "goal-conditioned {name}: relative error {e}");
+    }
+    // The full model's weights would not fit: its time embedding has 6 rows.
+    let full = load(OURS);
+    let vb = VarBuilder::from_tensors(weights(&full), DType::F32, &Device::Cpu);
+    assert!(Foldsformer::new(&tiny(Variant::GoalConditioned), vb).is_err());
 }
 
 #[test]
@@ -151,6 +199,9 @@ fn upsampling_gradient_matches_finite_differences() {
 fn parameter_counts() {
     assert_eq!(param_count(&FoldsformerConfig::paper()), 11_656_194);
     assert_eq!(param_count(&tiny(Variant::Full)), 47_826, "the golden network's count");
+    assert_eq!(param_count(&tiny(Variant::GoalConditioned)), 47_698, "four fewer time-embedding rows of 32");
+    let gc: usize = weights(&load(GOAL_CONDITIONED)).values().map(|t| t.elem_count()).sum();
+    assert_eq!(gc, 47_698);
     let g = golden();
     let stored: usize = weights(&g).values().map(|t| t.elem_count()).sum();
     assert_eq!(stored, 47_826);

@@ -469,33 +469,16 @@ fn the_whole_networks_gradient_matches_finite_differences() {
     }
 }
 
-/// Every training configuration in the repository parses and validates,
-/// so that a researcher can rerun any of them: the pipelines' in
-/// `demos/training/` and those written beside the shipped models (their
-/// stages' and, in `stage4/`, the last stage-4 run's).
+/// The training configuration beside each shipped model (`train.toml`,
+/// the one it was run with) parses and validates, so that a researcher can
+/// rerun it; the recipes beside them are checked by `app/tests/recipe.rs`.
 #[test]
 fn every_shipped_training_configuration_parses() {
     let demos = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../demos");
-    let mut checked = Vec::new();
-    let mut folders = vec![demos.join("training"), demos.join("model"), demos.join("model/stage4")];
-    for v in ["goal-conditioned", "no-time-attn"] {
-        folders.push(demos.join("ablations").join(v));
-        folders.push(demos.join("ablations").join(v).join("stage4"));
+    for folder in ["model", "ablations/goal-conditioned", "ablations/no-time-attn"] {
+        let path = demos.join(folder).join("train.toml");
+        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let config = TrainConfig::from_toml(&text, &path.display().to_string()).unwrap_or_else(|e| panic!("{e}"));
+        config.network().expect("a network the configuration resolves to");
     }
-    for folder in folders {
-        let entries = std::fs::read_dir(&folder).unwrap_or_else(|e| panic!("{}: {e}", folder.display()));
-        for entry in entries {
-            let path = entry.expect("a directory entry").path();
-            if path.extension().is_some_and(|x| x == "toml") {
-                let text = std::fs::read_to_string(&path).expect("a readable configuration");
-                let config =
-                    TrainConfig::from_toml(&text, &path.display().to_string()).unwrap_or_else(|e| panic!("{e}"));
-                config.network().expect("a network the configuration resolves to");
-                checked.push(path);
-            }
-        }
-    }
-    // 47 in demos/training and 15 beside the models today: far fewer
-    // means a folder went missing.
-    assert!(checked.len() >= 50, "only {} configurations found under {}", checked.len(), demos.display());
 }
