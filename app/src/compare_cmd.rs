@@ -10,7 +10,6 @@ use foldsformer_lab::{OUT_OF_ORDER_MARGIN_MM, Report, by_rotation, by_step, pair
 use foldsformer_record::archive::{ArchivedEpisode, read_archive};
 use foldsformer_sim::{PickPlace, Task};
 
-use crate::eval_cmd::reading_of;
 
 /// Prints each report's Table I row and its mean distance by rotation, then
 /// each later report paired with the first over the same configurations.
@@ -116,8 +115,9 @@ pub(crate) fn candidates(list: &[String], tasks: &[Task]) -> Result<usize> {
         }
         // The same readings as the reference in another order would divide
         // one reading by another.
-        let mut mine: Vec<&str> = reports.iter().map(|r| reading_of(&r.policy)).collect();
-        let theirs: Vec<&str> = sets[0].iter().map(|r| reading_of(&r.policy)).collect();
+        let key = |r: &Report| r.reading.map(|x| (x.place.to_string(), x.views.to_string()));
+        let mut mine: Vec<_> = reports.iter().map(key).collect();
+        let theirs: Vec<_> = sets[0].iter().map(key).collect();
         if mine != theirs {
             let mut sorted = theirs.clone();
             sorted.sort_unstable();

@@ -10,7 +10,7 @@ use foldsformer_lab::on_policy::on_policy_trajectory;
 use foldsformer_record::dataset::{Manifest, ShardRun, parse_shard, run_shard};
 use foldsformer_sim::Task;
 
-use crate::eval_cmd::{Place, Views};
+use foldsformer_lab::{Place, Reading, Views};
 
 #[derive(Debug, Subcommand)]
 pub enum DatagenCommand {
@@ -51,10 +51,10 @@ pub enum DatagenCommand {
         #[arg(long)]
         policy: String,
         /// How the policy's place is decoded (as `eval --place`).
-        #[arg(long, value_enum, default_value_t = Place::Anywhere)]
+        #[arg(long, default_value = "anywhere")]
         place: Place,
         /// Which views of the observation it reads (as `eval --views`).
-        #[arg(long, value_enum, default_value_t = Views::One)]
+        #[arg(long, default_value = "one")]
         views: Views,
         /// The general demonstration that prompts it [default: demos/TASK].
         #[arg(long)]
@@ -142,7 +142,7 @@ pub fn run(command: DatagenCommand) -> Result<()> {
         }
         DatagenCommand::Expert { task, episodes, common } => ("expert", Some(task), episodes, cloths(&common), common),
         DatagenCommand::OnPolicy { task, policy, place, views, demo, episodes, common } => {
-            let factory = crate::eval_cmd::make_policy(&policy, place, views)?;
+            let factory = crate::eval_cmd::make_policy(&policy, Reading { place, views })?;
             let (demo, _) = crate::eval_cmd::read_task_demo(task, demo.as_deref())?;
             let name = factory().name();
             actor = Some((factory, demo, name));

@@ -3,10 +3,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, ValueEnum};
-use foldsformer_lab::policies::{Learned, Oracle, PlaceRule, RandomCorner, Replay};
+use clap::Args;
+use foldsformer_lab::policies::{Learned, Oracle, RandomCorner, Replay};
 use foldsformer_lab::{
-    EpisodeObserver, EvalCase, LabError, Observers, Policy, Report, Setup, evaluate_observed, paper_cases,
+    EpisodeObserver, Place, Reading, Views, EvalCase, LabError, Observers, Policy, Report, Setup, evaluate_observed, paper_cases,
     validation_cases,
 };
 use foldsformer_record::archive::{ArchiveObserver, RunInfo};
@@ -42,14 +42,14 @@ pub struct EvalArgs {
     /// see docs/RESULTS.md#limit-place-edge); `anywhere-subpixel` and
     /// `on-cloth-subpixel` then read that peak to a fraction of a pixel
     /// (ours; docs/RESULTS.md#limit-subpixel).
-    #[arg(long, value_enum, default_value_t = Place::Anywhere)]
+    #[arg(long, default_value = "anywhere")]
     place: Place,
     /// Which views of the observation a network reads, their heatmaps
     /// averaged: `one` (the paper's: the image as it is); ours: `tta` (nine,
     /// turned and shifted as in training), `wide` (nine, shifted 8 px at
     /// 224), `patch` (sixteen, shifted by quarters of a patch). See
     /// docs/RESULTS.md#limit-views.
-    #[arg(long, value_enum, default_value_t = Views::One)]
+    #[arg(long, default_value = "one")]
     views: Views,
     #[command(flatten)]
     archive: crate::recording::ArchiveArgs,
@@ -57,110 +57,10 @@ pub struct EvalArgs {
     rerun: crate::recording::RerunArgs,
 }
 
-/// `--place` of `eval`, `run` and `datagen on-policy`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Place {
-    Anywhere,
-    OnCloth,
-    AnywhereSubpixel,
-    OnClothSubpixel,
-}
-
-impl Place {
-    /// Where the place heatmap's maximum is taken.
-    pub fn rule(self) -> PlaceRule {
-        match self {
-            Place::Anywhere | Place::AnywhereSubpixel => PlaceRule::Anywhere,
-            Place::OnCloth | Place::OnClothSubpixel => PlaceRule::OnCloth,
-        }
-    }
-
-    /// Whether that maximum is then read to a fraction of a pixel.
-    pub fn subpixel(self) -> bool {
-        matches!(self, Place::AnywhereSubpixel | Place::OnClothSubpixel)
-    }
-
-    /// Sets `policy`'s place decoding to this one.
-    pub fn apply(self, policy: &mut Learned) {
-        policy.place = self.rule();
-        policy.subpixel_place = self.subpixel();
-    }
-
-    /// What a run's header line gets: nothing for the paper's rule.
-    pub fn described(self) -> &'static str {
-        match self {
-            Place::Anywhere => "",
-            Place::OnCloth => ", place on the cloth (--place on-cloth)",
-            Place::AnywhereSubpixel => ", place to a fraction of a pixel (--place anywhere-subpixel)",
-            Place::OnClothSubpixel => ", place on the cloth to a fraction of a pixel (--place on-cloth-subpixel)",
-        }
-    }
-
-    /// What a policy's name gets: nothing for the paper's rule.
-    pub fn suffix(self) -> &'static str {
-        match self {
-            Place::Anywhere => "",
-            Place::OnCloth => "+place-on-cloth",
-            Place::AnywhereSubpixel => "+place-subpixel",
-            Place::OnClothSubpixel => "+place-on-cloth-subpixel",
-        }
-    }
-}
-
-/// `--views` of `eval`, `run` and `datagen on-policy`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Views {
-    One,
-    Tta,
-    Wide,
-    Patch,
-}
-
-impl Views {
-    /// Sets `policy`'s views to these, for the network of `cfg`.
-    pub fn apply(self, policy: &mut Learned, cfg: &foldsformer_policy::FoldsformerConfig) {
-        policy.views = match self {
-            Views::One => vec![foldsformer_policy::Motion::IDENTITY],
-            Views::Tta => foldsformer_policy::tta_views(cfg.img_px),
-            Views::Wide => foldsformer_policy::wide_views(cfg.img_px),
-            Views::Patch => foldsformer_policy::patch_views(cfg.patch_px),
-        };
-    }
-
-    /// What a run's header line gets: nothing for the paper's one view.
-    pub fn described(self) -> &'static str {
-        match self {
-            Views::One => "",
-            Views::Tta => ", nine views of the observation averaged (--views tta)",
-            Views::Wide => ", nine views of the observation, shifted further, averaged (--views wide)",
-            Views::Patch => {
-                ", sixteen views of the observation, shifted by quarters of a patch, averaged (--views patch)"
-            }
-        }
-    }
-
-    /// What a policy's name gets: nothing for the paper's one view.
-    pub fn suffix(self) -> &'static str {
-        match self {
-            Views::One => "",
-            Views::Tta => "+views-tta",
-            Views::Wide => "+views-wide",
-            Views::Patch => "+views-patch",
-        }
-    }
-}
-
 /// A network policy's name in reports and archives: its checkpoint, the
 /// weights' digest, and how its heatmaps are read where that is not the paper's.
-pub(crate) fn learned_name(checkpoint: &str, digest: &str, place: Place, views: Views) -> String {
-    format!("foldsformer:{checkpoint}@{digest}{}{}", place.suffix(), views.suffix())
-}
-
-/// What a policy name of `learned_name` says of how the network was read:
-/// the suffixes after the digest (`+views-wide`, `+place-on-cloth`; empty
-/// for the paper's rule and for the scripted policies).
-pub(crate) fn reading_of(policy: &str) -> &str {
-    policy.rsplit_once('@').map_or("", |(_, rest)| rest.find('+').map_or("", |k| &rest[k..]))
+pub(crate) fn learned_name(checkpoint: &str, digest: &str, reading: Reading) -> String {
+    format!("foldsformer:{checkpoint}@{digest}{}", reading.suffix())
 }
 
 /// The general demonstration of `task` in `demo` (`--demo`), or the shipped
@@ -177,7 +77,7 @@ pub(crate) fn read_task_demo(task: Task, demo: Option<&Path>) -> Result<(foldsfo
 
 /// The policy `name` (oracle, random-corner, replay, or a checkpoint's run
 /// folder) as a factory of fresh instances, one per episode.
-pub(crate) fn make_policy(name: &str, place: Place, views: Views) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
+pub(crate) fn make_policy(name: &str, reading: Reading) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
     let scripted: Option<Box<dyn Fn() -> Box<dyn Policy> + Sync>> = match name {
         "oracle" => Some(Box::new(|| Box::new(Oracle::default()) as Box<dyn Policy>)),
         "random-corner" => Some(Box::new(|| Box::new(RandomCorner::default()) as Box<dyn Policy>)),
@@ -185,13 +85,13 @@ pub(crate) fn make_policy(name: &str, place: Place, views: Views) -> Result<Box<
         _ => None,
     };
     if let Some(factory) = scripted {
-        if place != Place::Anywhere {
+        if reading.place != Place::Anywhere {
             bail!(
                 "--place {}: only a network's place is decoded from a heatmap; give a checkpoint as --policy, or leave --place out",
-                place.to_possible_value().map_or_else(String::new, |v| v.get_name().to_string())
+                reading.place
             );
         }
-        if views != Views::One {
+        if reading.views != Views::One {
             bail!("--views: only a network reads the observation; give a checkpoint as --policy, or leave --views out");
         }
         return Ok(factory);
@@ -205,11 +105,10 @@ pub(crate) fn make_policy(name: &str, place: Place, views: Views) -> Result<Box<
     let (model, ckpt) =
         foldsformer_record::checkpoint::load_model(Path::new(path)).with_context(|| format!("--policy {path}"))?;
     let model = std::sync::Arc::new(model);
-    let name = learned_name(path, &ckpt.state.weights_digest, place, views);
+    let name = learned_name(path, &ckpt.state.weights_digest, reading);
     Ok(Box::new(move || {
         let mut p = Learned::new(model.clone(), name.clone());
-        place.apply(&mut p);
-        views.apply(&mut p, model.config());
+        p.set_reading(reading);
         Box::new(p) as Box<dyn Policy>
     }))
 }
@@ -229,7 +128,7 @@ fn read_cases(task: Task, configs: &str) -> Result<Vec<EvalCase>> {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
-    let factory = make_policy(&args.policy, args.place, args.views)?;
+    let factory = make_policy(&args.policy, Reading { place: args.place, views: args.views })?;
     let (demo, _) = read_task_demo(args.task, args.demo.as_deref())?;
     let cases = read_cases(args.task, &args.configs)?;
     foldsformer_lab::check_cases(args.task, &cases).with_context(|| format!("--configs {}", args.configs))?;

@@ -38,7 +38,13 @@ pub enum PlotCommand {
 pub fn run(command: PlotCommand) -> Result<()> {
     match command {
         PlotCommand::Loss { run, out } => {
-            let mut plot = Plot { log_y: true, ..Plot::default() };
+            let mut plot = Plot {
+                title: "Training loss".into(),
+                x_label: "optimiser step (the runs laid end to end)".into(),
+                y_label: "loss (BCE of both heatmaps; log scale)".into(),
+                log_y: true,
+                ..Plot::default()
+            };
             let mut offset = 0.0;
             for (k, dir) in run.iter().enumerate() {
                 let state = read_training_record(dir).with_context(|| format!("--run {}", dir.display()))?;
@@ -50,14 +56,21 @@ pub fn run(command: PlotCommand) -> Result<()> {
                     })
                     .collect();
                 let color = PALETTE[k % PALETTE.len()];
-                plot.series.push(Series { points: smooth, color, lines: true });
+                let name = dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
+                plot.series.push(Series {
+                    label: Some(format!("{name}: training, mean of 50 steps")),
+                    points: smooth,
+                    color,
+                    lines: true,
+                });
                 let per_epoch = losses.len() as f64 / state.epochs.len().max(1) as f64;
                 let val: Vec<(f64, f64)> = state
                     .epochs
                     .iter()
                     .filter_map(|e| e.val_loss.map(|v| (offset + (e.epoch + 1) as f64 * per_epoch, f64::from(v))))
                     .collect();
-                plot.series.push(Series { points: val, color, lines: false });
+                let label = (!val.is_empty()).then(|| format!("{name}: validation, each epoch"));
+                plot.series.push(Series { label, points: val, color, lines: false });
                 say!(
                     "{}: steps {} to {}, loss {:.4} -> {:.4} (smoothed), validation {:?}",
                     dir.display(),
@@ -84,11 +97,29 @@ pub fn run(command: PlotCommand) -> Result<()> {
                     configs.len()
                 );
             }
-            let mut plot = Plot::default();
-            for (j, _) in [0, 30, 45, 60].iter().enumerate() {
-                let points =
-                    (0..10).map(|i| (i as f64, configs[i * 4 + j]["mean_mm"].as_f64().unwrap_or(f64::NAN))).collect();
-                plot.series.push(Series { points, color: PALETTE[j], lines: true });
+            let mut plot = Plot {
+                title: format!(
+                    "{}: {}",
+                    r["task"].as_str().unwrap_or("?"),
+                    r["policy"].as_str().unwrap_or("?")
+                ),
+                x_label: "cloth side (particles; a rectangle's long side)".into(),
+                y_label: "mean particle distance to the demonstrator (mm)".into(),
+                ..Plot::default()
+            };
+            for (j, deg) in [0, 30, 45, 60].iter().enumerate() {
+                // The side of the configuration's cloth (garments: its index).
+                let side = |c: &serde_json::Value, i: usize| {
+                    let cloth = &c["case"]["cloth"];
+                    cloth["n"].as_f64().or_else(|| cloth["nx"].as_f64()).unwrap_or(i as f64)
+                };
+                let points = (0..10)
+                    .map(|i| {
+                        let c = &configs[i * 4 + j];
+                        (side(c, i), c["mean_mm"].as_f64().unwrap_or(f64::NAN))
+                    })
+                    .collect();
+                plot.series.push(Series { label: Some(format!("rotated {deg} deg")), points, color: PALETTE[j], lines: true });
             }
             write(&plot, &out)
         }

@@ -17,7 +17,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use foldsformer_lab::Report;
+use foldsformer_lab::{Place, Report, Views};
 use foldsformer_lab::recipe::{Recipe, Resolved, Stage, Wants, policy_ref};
 use foldsformer_policy::train::checkpoint::fnv1a;
 use foldsformer_sim::Task;
@@ -262,9 +262,9 @@ impl Runner {
 
     /// The `eval` of one policy, task and reading into `report`.
     #[allow(clippy::too_many_arguments)]
-    fn eval_args(&self, policy: &OsString, task: Task, configs: &str, views: &str, place: &str, report: &Path, archive: Option<&Path>) -> Argv {
+    fn eval_args(&self, policy: &OsString, task: Task, configs: &str, views: Views, place: Place, report: &Path, archive: Option<&Path>) -> Argv {
         let mut a = argv(&[&"eval", &"--task", &task.name(), &"--policy", policy, &"--configs", &self.configs_arg(configs)]);
-        a.extend(argv(&[&"--views", &views, &"--place", &place, &"--out", &report, &"--rerun", &"off", &"--archive"]));
+        a.extend(argv(&[&"--views", &views.to_string(), &"--place", &place.to_string(), &"--out", &report, &"--rerun", &"off", &"--archive"]));
         a.push(archive.map_or_else(|| "off".into(), |p| p.as_os_str().to_os_string()));
         a.extend(self.demo_args(task));
         a.extend(self.thread_args());
@@ -303,7 +303,7 @@ impl Runner {
                 let p = self.policy(i, policy)?;
                 for t in tasks {
                     let mut a = argv(&[&"datagen", &"on-policy", &"--task", &t.name(), &"--policy", &p]);
-                    a.extend(argv(&[&"--place", place, &"--views", views, &"--episodes", &episodes.to_string()]));
+                    a.extend(argv(&[&"--place", &place.to_string(), &"--views", &views.to_string(), &"--episodes", &episodes.to_string()]));
                     a.extend(argv(&[&"--seed", &seed.to_string(), &"--out", &dir.join(t.name())]));
                     a.extend(Self::draw_args(sides, rotate_deg));
                     a.extend(self.demo_args(*t));
@@ -311,7 +311,7 @@ impl Runner {
                     cmds.push(a);
                 }
             }
-            Stage::Train { data, init, seeds, .. } => {
+            Stage::Train { data, init, .. } => {
                 let mut data_args = Vec::new();
                 for d in data {
                     for p in self.paths(i, d, Wants::Data)? {
@@ -352,7 +352,7 @@ impl Runner {
                         for t in tasks {
                             let report = dir.join(format!("{}-{v}-{t}.json", label_of(c)));
                             if read_report(&report).is_none() {
-                                cmds.push(self.eval_args(&p, *t, configs, v, place, &report, None));
+                                cmds.push(self.eval_args(&p, *t, configs, *v, *place, &report, None));
                             }
                         }
                     }
@@ -368,7 +368,7 @@ impl Runner {
                             let report = dir.join(format!("{name}.json"));
                             if read_report(&report).is_none() {
                                 let arch = archive.then(|| dir.join(&name));
-                                cmds.push(self.eval_args(&p, *t, configs, v, place, &report, arch.as_deref()));
+                                cmds.push(self.eval_args(&p, *t, configs, *v, *place, &report, arch.as_deref()));
                             }
                         }
                     }
@@ -545,7 +545,7 @@ impl Runner {
                 record.chosen = Some(candidates[best].clone());
             }
             Stage::Eval { policies, tasks, configs, views, place, .. } => {
-                self.write_summary(&dir, policies, tasks, configs, views, place)?;
+                self.write_summary(&dir, policies, tasks, configs, views, *place)?;
             }
             _ => {}
         }
@@ -591,8 +591,8 @@ impl Runner {
         policies: &[String],
         tasks: &[Task],
         configs: &str,
-        views: &[String],
-        place: &str,
+        views: &[Views],
+        place: Place,
     ) -> Result<()> {
         let loads = read_loads(dir);
         let mut lines = String::new();

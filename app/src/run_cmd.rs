@@ -44,13 +44,13 @@ pub struct RunArgs {
     /// maximum) or `on-cloth` (ours: its maximum over the cloth; see
     /// docs/RESULTS.md#limit-place-edge); `anywhere-subpixel` and
     /// `on-cloth-subpixel` then read that peak to a fraction of a pixel.
-    #[arg(long, value_enum, default_value_t = crate::eval_cmd::Place::Anywhere)]
-    place: crate::eval_cmd::Place,
+    #[arg(long, default_value = "anywhere")]
+    place: foldsformer_lab::Place,
     /// Which views of the observation the network reads, their heatmaps
     /// averaged: `one` (the paper's), or ours: `tta`, `wide` or `patch`
     /// (as `eval --views`; docs/RESULTS.md#limit-views).
-    #[arg(long, value_enum, default_value_t = crate::eval_cmd::Views::One)]
-    views: crate::eval_cmd::Views,
+    #[arg(long, default_value = "one")]
+    views: foldsformer_lab::Views,
     #[command(flatten)]
     archive: crate::recording::ArchiveArgs,
     #[command(flatten)]
@@ -81,12 +81,12 @@ pub fn run(args: RunArgs) -> Result<()> {
     let cloth = ClothSpec::new(shape).rotated(args.rotate_deg);
     let setup = Setup::default();
     let run_id = crate::recording::run_id("run", args.task.name());
+    let reading = foldsformer_lab::Reading { place: args.place, views: args.views };
     let name =
-        crate::eval_cmd::learned_name(&ckpt.display().to_string(), &files.state.weights_digest, args.place, args.views);
+        crate::eval_cmd::learned_name(&ckpt.display().to_string(), &files.state.weights_digest, reading);
     let model = Arc::new(model);
     let mut policy = Learned::new(model.clone(), name.clone());
-    args.place.apply(&mut policy);
-    args.views.apply(&mut policy, model.config());
+    policy.set_reading(reading);
     let streamer = args.rerun.open(&run_id)?;
     // What the policy attends to is worth its cost when someone is looking.
     policy.capture_attention = streamer.is_on();
@@ -105,7 +105,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     let config = EpisodeConfig { cloth: cloth.clone(), seed: args.seed };
     say!(
-        "{}: {} on {} rotated {} deg, {:?} network ({} px) from {}{}{}",
+        "{}: {} on {} rotated {} deg, {:?} network ({} px) from {}{}",
         run_id,
         args.task,
         cloth.shape,
@@ -113,8 +113,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         files.state.network.variant,
         files.state.network.img_px,
         ckpt.display(),
-        args.place.described(),
-        args.views.described()
+        reading.described()
     );
     let (mut expert, expert_frame) = expert_states(args.task, &cloth, &setup)?;
     let mut observers = Observers::default();

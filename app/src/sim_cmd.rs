@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use foldsformer_sim::{
     Camera, ClothShape, ClothSpec, PickPlace, PickPlaceConfig, PixelAction, Renderer, Sim, SimConfig, keypoints,
-    pick_and_place, pick_and_place_with,
+    pick_and_place,
 };
 use serde::Serialize;
 
@@ -91,15 +91,13 @@ fn fold(
     let config = SimConfig::default();
     let spec = ClothSpec::new(shape).rotated(rotate_deg);
     let camera = Camera::new(resolution)?;
-    let mut sim = Sim::new(config.clone(), &spec)?;
-    let mut renderer = Renderer::new(camera);
+    let mut scene = foldsformer_lab::Scene::new(&config, &spec, camera)?;
     let pick_cfg = PickPlaceConfig::default();
-    let mut frame = renderer.render(sim.cloth());
     let run_id = crate::recording::run_id("sim-fold", &shape.to_string().replace(':', "-"));
     let streamer = rerun.open(&run_id)?;
     let mut log = match streamer.recording("", &format!("sim fold of {shape} rotated {rotate_deg} deg"))? {
         Some(rec) => {
-            let cloth = sim.cloth();
+            let cloth = scene.sim().cloth();
             let log = foldsformer_stream::EpisodeLog::new(
                 rec,
                 camera,
@@ -113,60 +111,60 @@ fn fold(
         None => None,
     };
     if let Some(l) = log.as_mut() {
-        l.observation(0, sim.time_s(), &frame.depth_m, &sim.cloth().positions)?;
+        l.observation(0, scene.sim().time_s(), &scene.frame().depth_m, &scene.sim().cloth().positions)?;
     }
     let mut done = Vec::new();
     for (k, a) in actions.iter().enumerate() {
-        let action = PickPlace::from_pixels(&camera, &frame.depth_m, a.pick(), a.place()).with_context(|| {
+        let act = scene.act_at_pixels(a.pick_px, a.place_px).with_context(|| {
             format!("action {} ({},{}:{},{})", k + 1, a.pick_px[0], a.pick_px[1], a.place_px[0], a.place_px[1])
         })?;
         let t = Instant::now();
-        let t_s = sim.time_s();
+        let t_s = scene.sim().time_s();
         let mut streamed = Ok(());
-        let report = pick_and_place_with(&mut sim, &action, &pick_cfg, |sim, picker| {
+        let record = scene.step(act, &pick_cfg, |sim, picker| {
             if let (Some(l), Ok(())) = (log.as_mut(), &streamed) {
                 streamed = l.motion(k, sim.time_s(), &sim.cloth().positions, picker.picker_m, picker.holding);
             }
         })?;
         streamed?;
         let wall_ms = t.elapsed().as_secs_f64() * 1000.0;
-        match report.grasped {
-            Some(p) => say!("action {}: grasped particle {p}, {} frames, {wall_ms:.1} ms", k + 1, report.frames),
+        match record.grasped {
+            Some(p) => say!("action {}: grasped particle {p}, {} frames, {wall_ms:.1} ms", k + 1, record.frames),
             None => say!("action {}: nothing within reach of the pick point; nothing moved", k + 1),
         }
         done.push(ActionSummary {
             pick_px: a.pick_px,
             place_px: a.place_px,
-            pick_m: action.pick_m,
-            place_m: action.place_m,
-            grasped: report.grasped,
-            frames: report.frames,
-            settled: report.settled,
+            pick_m: record.action.pick_m,
+            place_m: record.action.place_m,
+            grasped: record.grasped,
+            frames: record.frames,
+            settled: record.metrics.settled,
             wall_ms,
         });
-        let observed = std::mem::replace(&mut frame, renderer.render(sim.cloth()));
         if let Some(l) = log.as_mut() {
             let view = foldsformer_stream::ActionView {
                 pick_px: a.pick_px,
                 place_px: a.place_px,
-                pick_m: action.pick_m,
-                place_m: action.place_m,
-                grasped: report.grasped,
-                observation_depth_m: &observed.depth_m,
+                pick_m: record.action.pick_m,
+                place_m: record.action.place_m,
+                grasped: record.grasped,
+                observation_depth_m: &record.observation_depth_m,
                 heatmaps: [None, None],
                 attention: &[],
             };
             l.action(k, t_s, &view)?;
-            l.observation(k + 1, sim.time_s(), &frame.depth_m, &sim.cloth().positions)?;
+            l.observation(k + 1, scene.sim().time_s(), &scene.frame().depth_m, &scene.sim().cloth().positions)?;
         }
     }
     drop(log);
     fs::create_dir_all(out).with_context(|| format!("cannot create the output folder {}", out.display()))?;
-    foldsformer_record::images::write_frame_pngs(out, &frame)?;
+    let (frame, particles) = (scene.frame(), scene.sim().cloth().len());
+    foldsformer_record::images::write_frame_pngs(out, frame)?;
     let summary = FoldSummary {
         program_version: env!("CARGO_PKG_VERSION"),
         cloth: &spec,
-        particles: sim.cloth().len(),
+        particles,
         camera,
         sim_config: &config,
         pick_place_config: pick_cfg,

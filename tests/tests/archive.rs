@@ -133,7 +133,7 @@ fn a_five_step_episode_at_224_px_takes_less_than_a_megabyte() {
         let refs: Vec<&[f32]> = goals.iter().map(Vec::as_slice).collect();
         let inf = infer(&model, &frame.depth_m, &refs, &frame.mask, 224, false).unwrap();
         let up = |m: &[f32]| -> Vec<f32> { (0..224 * 224).map(|i| m[(i / 224 / 2) * 112 + (i % 224) / 2]).collect() };
-        let corner = foldsformer_tests::keypoint(&sim, step % 4);
+        let corner = foldsformer_sim::keypoints::grid_keypoints(sim.cloth()).expect("a grid cloth")[step % 4];
         let action = PickPlace::new(corner.xy(), corner.xy() * 0.3);
         let t = sim.time_s();
         let report = pick_and_place(&mut sim, &action, &setup.pick).unwrap();

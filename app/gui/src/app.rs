@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use egui::{Color32, ColorImage, Pos2, Sense, Stroke, TextureHandle, TextureOptions, pos2, vec2};
+use egui::{Color32, ColorImage, Pos2, Sense, Stroke, TextureHandle, TextureOptions, vec2};
 use foldsformer_sim::{Camera, ClothShape, ClothSpec, Garment, Task};
 
 use crate::attention::AttentionPanel;
@@ -561,36 +561,26 @@ impl Workbench {
             ui.label("Each particle's distance to the expert's (green 0, red 50 mm)");
             ui.add(egui::Image::new((tex.id(), size)).alt_text("particle errors"));
         }
-        // The error per step, as a small line plot.
-        let (rect, _) = ui.allocate_exact_size(vec2(224.0, 80.0), Sense::hover());
-        let painter = ui.painter_at(rect);
-        painter.rect_stroke(rect, 0.0, Stroke::new(1.0, Color32::GRAY), egui::StrokeKind::Inside);
-        let top = self.steps.iter().map(|s| s.mean_error_mm).fold(1.0, f64::max);
-        let n = self.steps.len().max(2) as f32;
-        let pts: Vec<Pos2> = self
-            .steps
-            .iter()
-            .enumerate()
-            .map(|(i, s)| {
-                pos2(
-                    rect.left() + (i as f32 + 0.5) / n * rect.width(),
-                    rect.bottom() - (s.mean_error_mm / top) as f32 * (rect.height() - 8.0) - 4.0,
-                )
-            })
-            .collect();
-        for p in &pts {
-            painter.circle_filled(*p, 3.0, Color32::from_rgb(220, 80, 40));
-        }
-        if pts.len() > 1 {
-            painter.line(pts, Stroke::new(1.5, Color32::from_rgb(220, 80, 40)));
-        }
-        painter.text(
-            rect.left_top() + vec2(4.0, 2.0),
-            egui::Align2::LEFT_TOP,
-            format!("error per step, up to {top:.0} mm"),
-            egui::FontId::proportional(11.0),
-            Color32::GRAY,
-        );
+        // The error per step, as a small plot.
+        let points: Vec<[f64; 2]> =
+            self.steps.iter().enumerate().map(|(i, s)| [(i + 1) as f64, s.mean_error_mm]).collect();
+        let colour = Color32::from_rgb(220, 80, 40);
+        egui_plot::Plot::new("error per step")
+            .width(224.0)
+            .height(110.0)
+            .x_axis_label("step")
+            .y_axis_label("mean error (mm)")
+            .include_x(0.0)
+            .include_y(0.0)
+            .allow_drag(false)
+            .allow_zoom(false)
+            .allow_scroll(false)
+            .allow_boxed_zoom(false)
+            .allow_double_click_reset(false)
+            .show(ui, |plot| {
+                plot.line(egui_plot::Line::new("mean error after the step", points.clone()).color(colour));
+                plot.points(egui_plot::Points::new("steps", points).color(colour).radius(3.0));
+            });
     }
 }
 

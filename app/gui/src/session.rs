@@ -13,12 +13,10 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::thread::JoinHandle;
 
 use foldsformer_lab::policies::Learned;
-use foldsformer_lab::{
-    Demonstration, Diagnostics, Observation, Policy, Setup, StepContext, StepMetrics, StepRecord, expert_states,
-};
+use foldsformer_lab::{Act, Demonstration, Diagnostics, Observation, Policy, Scene, Setup, StepContext, expert_states};
 use foldsformer_record::Authored;
-use foldsformer_sim::{ClothSpec, Frame, PickPlace, Renderer, Sim, Task, pick_and_place_with};
-use nalgebra::{Vector2, Vector3};
+use foldsformer_sim::{ClothSpec, Frame, PickPlace, Renderer, Task};
+use nalgebra::Vector3;
 
 use crate::recording::{Recorder, RecordingSettings};
 
@@ -339,9 +337,9 @@ enum RunStep {
 struct Worker {
     setup: Setup,
     cloth: ClothSpec,
-    sim: Sim,
-    renderer: Renderer,
-    frame: Frame,
+    scene: Scene,
+    /// Renders the frames of a pick-and-place's motion (the scene renders its end).
+    animation: (Renderer, Frame),
     actions: Vec<([f32; 2], [f32; 2], PickPlace)>,
     strip: Vec<Vec<f32>>,
     demo: Option<Demonstration>,
@@ -358,16 +356,14 @@ impl Worker {
     fn new(cloth: &ClothSpec, recording: RecordingSettings) -> Result<Self, String> {
         let setup = Setup::default();
         let recorder = Recorder::new(recording, &crate::recording::session_run_id(), setup.camera)?;
-        let sim = Sim::new(setup.sim.clone(), cloth).map_err(|e| format!("the cloth: {e}"))?;
-        let mut renderer = Renderer::new(setup.camera);
-        let frame = renderer.render(sim.cloth());
-        let strip = vec![frame.depth_m.clone()];
+        let scene = Scene::new(&setup.sim, cloth, setup.camera).map_err(|e| format!("the cloth: {e}"))?;
+        let strip = vec![scene.frame().depth_m.clone()];
+        let animation = (Renderer::new(setup.camera), scene.frame().clone());
         Ok(Self {
             setup,
             cloth: cloth.clone(),
-            sim,
-            renderer,
-            frame,
+            scene,
+            animation,
             actions: Vec::new(),
             strip,
             demo: None,
@@ -380,19 +376,20 @@ impl Worker {
     /// Starts recording a new episode from the current state.
     fn begin_recording(&mut self, send: &dyn Fn(Event)) {
         let policy = self.policy.as_ref().map_or("by hand".to_string(), |p| p.name());
-        if let Some(w) = self.recorder.begin(&self.sim, &self.frame, &self.cloth, &policy) {
+        if let Some(w) = self.recorder.begin(self.scene.sim(), self.scene.frame(), &self.cloth, &policy) {
             send(Event::Failed(w));
         }
         send(Event::Recording(self.recorder.describe()));
     }
 
     fn view(&self, picker: Option<(Vector3<f32>, bool)>) -> View {
+        let frame = self.scene.frame();
         View {
-            width_px: self.frame.width_px,
-            depth_m: self.frame.depth_m.clone(),
-            rgb: self.frame.rgb.clone(),
-            mask: self.frame.mask.clone(),
-            positions: self.sim.cloth().positions.clone(),
+            width_px: frame.width_px,
+            depth_m: frame.depth_m.clone(),
+            rgb: frame.rgb.clone(),
+            mask: frame.mask.clone(),
+            positions: self.scene.sim().cloth().positions.clone(),
             picker,
             steps: self.actions.len(),
         }
@@ -405,64 +402,47 @@ impl Worker {
 
     /// One pick-and-place, animated and recorded; it joins the actions
     /// made and the strip.
-    fn act(
-        &mut self,
-        (pick_px, place_px, action): ([f32; 2], [f32; 2], PickPlace),
-        diagnostics: Diagnostics,
-        send: &dyn Fn(Event),
-        animate: bool,
-    ) -> Result<(), String> {
+    fn act(&mut self, act: Act, send: &dyn Fn(Event), animate: bool) -> Result<(), String> {
         let mut n = 0u32;
         let step = self.actions.len();
         let mut warning = None;
-        let (renderer, cam_frame, recorder) = (&mut self.renderer, &mut self.frame, &mut self.recorder);
-        let observation_depth_m = cam_frame.depth_m.clone();
-        let report = pick_and_place_with(&mut self.sim, &action, &self.setup.pick, |sim, picker| {
-            n += 1;
-            if warning.is_none() {
-                warning = recorder.motion(step, sim, &picker);
-            }
-            if animate && n % ANIMATION_EVERY == 0 {
-                renderer.render_into(sim.cloth(), cam_frame);
-                send(Event::View(View {
-                    width_px: cam_frame.width_px,
-                    depth_m: cam_frame.depth_m.clone(),
-                    rgb: cam_frame.rgb.clone(),
-                    mask: cam_frame.mask.clone(),
-                    positions: sim.cloth().positions.clone(),
-                    picker: Some((picker.picker_m, picker.holding)),
-                    steps: step,
-                }));
-            }
-        })
-        .map_err(|e| e.to_string())?;
-        self.renderer.render_into(self.sim.cloth(), &mut self.frame);
-        let record = StepRecord {
-            observation_depth_m,
-            pick_px,
-            place_px,
-            action,
-            grasped: report.grasped,
-            frames: report.frames,
-            positions_after: self.sim.cloth().positions.clone(),
-            metrics: StepMetrics::measure(&self.sim, &self.frame, report.settled),
-            diagnostics,
-        };
-        if let Some(w) = warning.or_else(|| self.recorder.step(step, &record, &self.sim, &self.frame)) {
+        let made = (act.pick_px, act.place_px, act.action);
+        let (animation, recorder) = (&mut self.animation, &mut self.recorder);
+        let record = self
+            .scene
+            .step(act, &self.setup.pick, |sim, picker| {
+                n += 1;
+                if warning.is_none() {
+                    warning = recorder.motion(step, sim, &picker);
+                }
+                if animate && n % ANIMATION_EVERY == 0 {
+                    let (renderer, frame) = (&mut animation.0, &mut animation.1);
+                    renderer.render_into(sim.cloth(), frame);
+                    send(Event::View(View {
+                        width_px: frame.width_px,
+                        depth_m: frame.depth_m.clone(),
+                        rgb: frame.rgb.clone(),
+                        mask: frame.mask.clone(),
+                        positions: sim.cloth().positions.clone(),
+                        picker: Some((picker.picker_m, picker.holding)),
+                        steps: step,
+                    }));
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        if let Some(w) = warning.or_else(|| self.recorder.step(step, &record, self.scene.sim(), self.scene.frame())) {
             send(Event::Failed(w));
         }
-        self.actions.push((pick_px, place_px, action));
-        self.strip.push(self.frame.depth_m.clone());
+        self.actions.push(made);
+        self.strip.push(self.scene.frame().depth_m.clone());
         Ok(())
     }
 
     fn reset(&mut self, cloth: &ClothSpec) -> Result<(), String> {
-        let sim = Sim::new(self.setup.sim.clone(), cloth).map_err(|e| format!("the cloth: {e}"))?;
-        self.sim = sim;
+        self.scene = Scene::new(&self.setup.sim, cloth, self.setup.camera).map_err(|e| format!("the cloth: {e}"))?;
         self.cloth = cloth.clone();
-        self.renderer.render_into(self.sim.cloth(), &mut self.frame);
         self.actions.clear();
-        self.strip = vec![self.frame.depth_m.clone()];
+        self.strip = vec![self.scene.frame().depth_m.clone()];
         self.expert = None;
         Ok(())
     }
@@ -476,14 +456,8 @@ impl Worker {
                 Ok(format!("{} laid flat", cloth.shape))
             }
             Job::Act { pick_px, place_px } => {
-                let action = PickPlace::from_pixels(
-                    &self.setup.camera,
-                    &self.frame.depth_m,
-                    Vector2::new(pick_px[0], pick_px[1]),
-                    Vector2::new(place_px[0], place_px[1]),
-                )
-                .map_err(|e| e.to_string())?;
-                self.act((pick_px, place_px, action), Diagnostics::default(), send, true)?;
+                let act = self.scene.act_at_pixels(pick_px, place_px).map_err(|e| e.to_string())?;
+                self.act(act, send, true)?;
                 self.show(send);
                 Ok(format!("action {} done", self.actions.len()))
             }
@@ -493,8 +467,8 @@ impl Worker {
                 let cloth = self.cloth.clone();
                 self.reset(&cloth)?;
                 self.begin_recording(send);
-                for a in keep {
-                    self.act(a, Diagnostics::default(), send, false)?;
+                for (pick_px, place_px, action) in keep {
+                    self.act(Act { action, pick_px, place_px, diagnostics: Diagnostics::default() }, send, false)?;
                 }
                 self.show(send);
                 Ok(format!("back to {} actions", self.actions.len()))
@@ -599,25 +573,21 @@ impl Worker {
             let ctx = StepContext {
                 step,
                 observation: Observation {
-                    depth_m: &self.frame.depth_m,
-                    mask: &self.frame.mask,
-                    width_px: self.frame.width_px,
+                    depth_m: &self.scene.frame().depth_m,
+                    mask: &self.scene.frame().mask,
+                    width_px: self.scene.frame().width_px,
                 },
                 demonstration: demo,
                 camera: &self.setup.camera,
-                privileged: &self.sim,
+                privileged: self.scene.sim(),
             };
             policy.act(&ctx).map_err(|e| e.to_string())?
         };
-        let action = match decision.world {
-            Some(w) => w,
-            None => PickPlace::from_pixels(
-                &self.setup.camera,
-                &self.frame.depth_m,
-                Vector2::new(decision.pick_px[0], decision.pick_px[1]),
-                Vector2::new(decision.place_px[0], decision.place_px[1]),
-            )
-            .map_err(|e| e.to_string())?,
+        let act = match decision.world {
+            Some(action) => {
+                Act { action, pick_px: decision.pick_px, place_px: decision.place_px, diagnostics: Diagnostics::default() }
+            }
+            None => self.scene.act_at_pixels(decision.pick_px, decision.place_px).map_err(|e| e.to_string())?,
         };
         let d = decision.diagnostics;
         let shown = (d.pick_heatmap.clone(), d.place_heatmap.clone(), d.attention.clone(), d.weights.clone());
@@ -625,10 +595,10 @@ impl Worker {
             (Some(w), Some(demo)) => w.frames.iter().filter_map(|&k| demo.frames_m.get(k).cloned()).collect(),
             _ => Vec::new(),
         };
-        self.act((decision.pick_px, decision.place_px, action), d, send, true)?;
+        self.act(Act { diagnostics: d, ..act }, send, true)?;
         let expert = self.expert.as_ref().and_then(|(_, s)| s.get(step));
         let errors_m: Vec<f32> = match expert {
-            Some(e) => self.sim.cloth().positions.iter().zip(e).map(|(p, q)| (p - q).norm()).collect(),
+            Some(e) => self.scene.sim().cloth().positions.iter().zip(e).map(|(p, q)| (p - q).norm()).collect(),
             None => Vec::new(),
         };
         let mean_error_mm = errors_m.iter().map(|&e| f64::from(e)).sum::<f64>() / errors_m.len().max(1) as f64 * 1000.0;

@@ -126,6 +126,7 @@ mod tests {
         Report {
             task,
             policy: "test".into(),
+            reading: None,
             mean_mm: 0.0,
             std_mm: 0.0,
             symmetric_mean_mm: 0.0,

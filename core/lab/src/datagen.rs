@@ -21,16 +21,15 @@
 //! the task's demonstrator.
 
 use foldsformer_sim::{
-    Camera, ClothKind, ClothShape, ClothSpec, Demonstrator, PickPlace, PickPlaceConfig, Renderer, Sim, SimConfig, Task,
-    keypoints, pick_and_place,
+    Camera, ClothKind, ClothShape, ClothSpec, Demonstrator, PickPlace, PickPlaceConfig, SimConfig, Task, keypoints,
 };
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng as StdRng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::LabError;
-use crate::policy::pixel_of;
+use crate::scene::Scene;
 
 /// How random trajectories are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -145,44 +144,44 @@ pub(crate) fn random_cloth(rng: &mut StdRng, kind: ClothKind, plan: &RandomPlan)
     ClothSpec::new(shape).rotated(rotate)
 }
 
+/// A trajectory being made, one `Scene` step at a time.
 struct Recorder {
-    sim: Sim,
-    renderer: Renderer,
-    camera: Camera,
+    scene: Scene,
     traj: Trajectory,
 }
 
 impl Recorder {
     fn new(task: Option<Task>, cloth: ClothSpec, sim: &SimConfig, camera: Camera) -> Result<Self, LabError> {
-        let sim = Sim::new(sim.clone(), &cloth)?;
-        let mut renderer = Renderer::new(camera);
-        let frame = renderer.render(sim.cloth());
+        let scene = Scene::new(sim, &cloth, camera)?;
+        let frame = scene.frame();
         let traj = Trajectory {
             task,
             cloth,
             width_px: camera.width_px,
-            depth_m: vec![frame.depth_m],
-            masks: vec![frame.mask],
-            rgb: vec![frame.rgb],
-            positions: vec![sim.cloth().positions.clone()],
+            depth_m: vec![frame.depth_m.clone()],
+            masks: vec![frame.mask.clone()],
+            rgb: vec![frame.rgb.clone()],
+            positions: vec![scene.sim().cloth().positions.clone()],
             actions: Vec::new(),
             on_policy: None,
         };
-        Ok(Self { sim, renderer, camera, traj })
+        Ok(Self { scene, traj })
     }
 
     fn act(&mut self, action: PickPlace, pick: &PickPlaceConfig) -> Result<(), LabError> {
-        let depth = self.traj.depth_m.last().map(Vec::as_slice).unwrap_or(&[]);
-        let xy = |p: [f32; 2]| Vector2::new(p[0], p[1]);
-        let pick_px = pixel_of(&self.camera, depth, xy(action.pick_m));
-        let place_px = pixel_of(&self.camera, depth, xy(action.place_m));
-        let report = pick_and_place(&mut self.sim, &action, pick)?;
-        self.traj.actions.push(TrajectoryAction { pick_px, place_px, action, grasped: report.grasped });
-        let frame = self.renderer.render(self.sim.cloth());
-        self.traj.depth_m.push(frame.depth_m);
-        self.traj.masks.push(frame.mask);
-        self.traj.rgb.push(frame.rgb);
-        self.traj.positions.push(self.sim.cloth().positions.clone());
+        let act = self.scene.act_on_table(action);
+        let record = self.scene.step(act, pick, |_, _| {})?;
+        self.traj.actions.push(TrajectoryAction {
+            pick_px: record.pick_px,
+            place_px: record.place_px,
+            action: record.action,
+            grasped: record.grasped,
+        });
+        let frame = self.scene.frame();
+        self.traj.depth_m.push(frame.depth_m.clone());
+        self.traj.masks.push(frame.mask.clone());
+        self.traj.rgb.push(frame.rgb.clone());
+        self.traj.positions.push(record.positions_after);
         Ok(())
     }
 }
@@ -202,7 +201,7 @@ pub fn random_trajectory(
     let mut rec = Recorder::new(None, cloth, sim, camera)?;
     let half_view = camera.height_m * camera.center_px() / camera.focal_px() - 0.01;
     for _ in 0..plan.horizon {
-        let cloth = rec.sim.cloth();
+        let cloth = rec.scene.sim().cloth();
         let corners = keypoints::grid_keypoints(cloth).ok_or(LabError::Demonstration("a grid cloth".into()))?;
         let pick = if rng.random_bool(plan.corner_bias.clamp(0.0, 1.0)) {
             corners[rng.random_range(0..4)].xy()
@@ -235,7 +234,7 @@ pub fn expert_trajectory(
     let mut rec = Recorder::new(Some(task), cloth, sim, camera)?;
     let mut expert = Demonstrator::new(task);
     for step in 0..task.steps() {
-        let action = expert.action(step, &rec.sim)?;
+        let action = expert.action(step, rec.scene.sim())?;
         rec.act(action, pick)?;
     }
     Ok(rec.traj)
@@ -245,6 +244,7 @@ pub fn expert_trajectory(
 mod tests {
     use super::*;
     use crate::Setup;
+    use foldsformer_sim::{Renderer, Sim};
 
     fn first_frame(spec: &ClothSpec) -> (Vec<f32>, Vec<bool>, Vec<Vector3<f32>>) {
         let setup = Setup::default();

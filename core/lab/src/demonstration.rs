@@ -2,12 +2,12 @@
 //! task's demonstrator produced on the demonstration cloth, with its actions.
 
 use foldsformer_sim::task::SUBGOAL_FRAMES;
-use foldsformer_sim::{Camera, ClothSpec, Demonstrator, PickPlaceConfig, Renderer, Sim, SimConfig, Task};
+use foldsformer_sim::{Camera, ClothSpec, Demonstrator, PickPlaceConfig, SimConfig, Task};
 use serde::{Deserialize, Serialize};
 
-use crate::episode::{EpisodeObserver, NoObserver, StepMetrics, StepRecord};
+use crate::episode::{EpisodeObserver, NoObserver};
 use crate::error::LabError;
-use crate::policy::{Diagnostics, pixel_of};
+use crate::scene::Scene;
 
 /// One action of a demonstration, in pixels and on the table.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -66,41 +66,22 @@ impl Demonstration {
                 cloth.shape
             )));
         }
-        let mut sim = Sim::new(sim_config.clone(), cloth)?;
-        let mut renderer = Renderer::new(camera);
+        let mut scene = Scene::new(sim_config, cloth, camera)?;
         let mut expert = Demonstrator::new(task);
-        let mut frame = renderer.render(sim.cloth());
-        let mut frames_m = vec![frame.depth_m.clone()];
+        let mut frames_m = vec![scene.frame().depth_m.clone()];
         let mut actions = Vec::new();
-        observer.start(&sim, &frame).map_err(LabError::Observer)?;
+        scene.start_observed(observer)?;
         let result = (|| -> Result<(), LabError> {
             for step in 0..task.steps() {
-                let action = expert.action(step, &sim)?;
-                let pick = nalgebra::Vector2::new(action.pick_m[0], action.pick_m[1]);
-                let place = nalgebra::Vector2::new(action.place_m[0], action.place_m[1]);
+                let act = scene.act_on_table(expert.action(step, scene.sim())?);
                 actions.push(DemoAction {
-                    pick_px: pixel_of(&camera, &frame.depth_m, pick),
-                    place_px: pixel_of(&camera, &frame.depth_m, place),
-                    pick_m: action.pick_m,
-                    place_m: action.place_m,
+                    pick_px: act.pick_px,
+                    place_px: act.place_px,
+                    pick_m: act.action.pick_m,
+                    place_m: act.action.place_m,
                 });
-                let report = crate::episode::act_observed(&mut sim, &action, pick_config, step, observer)?;
-                let observation_depth_m = std::mem::take(&mut frame.depth_m);
-                renderer.render_into(sim.cloth(), &mut frame);
-                frames_m.push(frame.depth_m.clone());
-                let a = &actions[step];
-                let record = StepRecord {
-                    observation_depth_m,
-                    pick_px: a.pick_px,
-                    place_px: a.place_px,
-                    action,
-                    grasped: report.grasped,
-                    frames: report.frames,
-                    positions_after: sim.cloth().positions.clone(),
-                    metrics: StepMetrics::measure(&sim, &frame, report.settled),
-                    diagnostics: Diagnostics::default(),
-                };
-                observer.step(step, &record, &sim, &frame).map_err(LabError::Observer)?;
+                scene.step_observed(step, act, pick_config, observer)?;
+                frames_m.push(scene.frame().depth_m.clone());
             }
             Ok(())
         })();

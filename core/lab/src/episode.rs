@@ -2,15 +2,16 @@
 //! count, with everything that happened recorded.
 
 use foldsformer_sim::{
-    Camera, ClothSpec, Demonstrator, Frame, PickPlace, PickPlaceConfig, PickPlaceReport, PickerFrame, Renderer, Sim,
-    SimConfig, Task, pick_and_place, pick_and_place_with,
+    Camera, ClothSpec, Demonstrator, Frame, PickPlace, PickPlaceConfig, PickerFrame, Renderer, Sim, SimConfig, Task,
+    pick_and_place,
 };
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::demonstration::Demonstration;
-use crate::error::LabError;
+use crate::error::{LabError, ObserverError};
 use crate::policy::{Diagnostics, Observation, Policy, StepContext};
+use crate::scene::{Act, Scene};
 
 /// The simulator, picker and camera every episode of a run shares.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -104,16 +105,16 @@ impl Episode {
 /// Watches an episode as it runs: an archive, a live stream.
 pub trait EpisodeObserver {
     /// Before the first step: the start state and its view.
-    fn start(&mut self, _sim: &Sim, _frame: &Frame) -> Result<(), String> {
+    fn start(&mut self, _sim: &Sim, _frame: &Frame) -> Result<(), ObserverError> {
         Ok(())
     }
     /// After each step: what happened, the state and the new view.
-    fn step(&mut self, _step: usize, _record: &StepRecord, _sim: &Sim, _frame: &Frame) -> Result<(), String> {
+    fn step(&mut self, _step: usize, _record: &StepRecord, _sim: &Sim, _frame: &Frame) -> Result<(), ObserverError> {
         Ok(())
     }
     /// During each step's pick-and-place, after every simulated frame: the
     /// cloth in motion and where the picker is (for watching the fold).
-    fn motion(&mut self, _step: usize, _sim: &Sim, _picker: &PickerFrame) -> Result<(), String> {
+    fn motion(&mut self, _step: usize, _sim: &Sim, _picker: &PickerFrame) -> Result<(), ObserverError> {
         Ok(())
     }
     /// Before `start`, when known (evaluation, `run`): the scripted expert's
@@ -125,19 +126,19 @@ pub trait EpisodeObserver {
     }
     /// After the episode ends, however it ends (once `start` has run):
     /// close what was opened.
-    fn end(&mut self) -> Result<(), String> {
+    fn end(&mut self) -> Result<(), ObserverError> {
         Ok(())
     }
 }
 
 impl<T: EpisodeObserver + ?Sized> EpisodeObserver for &mut T {
-    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), String> {
+    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
         (**self).start(sim, frame)
     }
-    fn step(&mut self, step: usize, record: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), String> {
+    fn step(&mut self, step: usize, record: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
         (**self).step(step, record, sim, frame)
     }
-    fn motion(&mut self, step: usize, sim: &Sim, picker: &PickerFrame) -> Result<(), String> {
+    fn motion(&mut self, step: usize, sim: &Sim, picker: &PickerFrame) -> Result<(), ObserverError> {
         (**self).motion(step, sim, picker)
     }
     fn expert(&mut self, states: &[Vec<Vector3<f32>>]) {
@@ -146,7 +147,7 @@ impl<T: EpisodeObserver + ?Sized> EpisodeObserver for &mut T {
     fn stop(&mut self) -> bool {
         (**self).stop()
     }
-    fn end(&mut self) -> Result<(), String> {
+    fn end(&mut self) -> Result<(), ObserverError> {
         (**self).end()
     }
 }
@@ -169,13 +170,13 @@ impl std::fmt::Debug for Observers<'_> {
 }
 
 impl EpisodeObserver for Observers<'_> {
-    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), String> {
+    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
         self.0.iter_mut().try_for_each(|o| o.start(sim, frame))
     }
-    fn step(&mut self, step: usize, record: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), String> {
+    fn step(&mut self, step: usize, record: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
         self.0.iter_mut().try_for_each(|o| o.step(step, record, sim, frame))
     }
-    fn motion(&mut self, step: usize, sim: &Sim, picker: &PickerFrame) -> Result<(), String> {
+    fn motion(&mut self, step: usize, sim: &Sim, picker: &PickerFrame) -> Result<(), ObserverError> {
         self.0.iter_mut().try_for_each(|o| o.motion(step, sim, picker))
     }
     fn expert(&mut self, states: &[Vec<Vector3<f32>>]) {
@@ -186,7 +187,7 @@ impl EpisodeObserver for Observers<'_> {
         #[allow(clippy::unnecessary_fold)]
         self.0.iter_mut().fold(false, |any, o| o.stop() || any)
     }
-    fn end(&mut self) -> Result<(), String> {
+    fn end(&mut self) -> Result<(), ObserverError> {
         // Every observer closes, even after one fails; the first error stands.
         let mut first = Ok(());
         for o in &mut self.0 {
@@ -196,27 +197,6 @@ impl EpisodeObserver for Observers<'_> {
             }
         }
         first
-    }
-}
-
-/// One pick-and-place of `step`, telling `observer` of every frame; the
-/// observer's first error ends it.
-pub(crate) fn act_observed(
-    sim: &mut Sim,
-    action: &PickPlace,
-    cfg: &PickPlaceConfig,
-    step: usize,
-    observer: &mut dyn EpisodeObserver,
-) -> Result<PickPlaceReport, LabError> {
-    let mut failed = None;
-    let report = pick_and_place_with(sim, action, cfg, |sim, picker| {
-        if failed.is_none() {
-            failed = observer.motion(step, sim, &picker).err();
-        }
-    })?;
-    match failed {
-        Some(e) => Err(LabError::Observer(e)),
-        None => Ok(report),
     }
 }
 
@@ -271,11 +251,9 @@ fn run_steps(
             demonstration.width_px, setup.camera.width_px
         )));
     }
-    let mut sim = Sim::new(setup.sim.clone(), &config.cloth)?;
-    let mut renderer = Renderer::new(setup.camera);
-    let mut frame = renderer.render(sim.cloth());
+    let mut scene = Scene::new(&setup.sim, &config.cloth, setup.camera)?;
     *started = true;
-    observer.start(&sim, &frame).map_err(LabError::Observer)?;
+    scene.start_observed(observer)?;
     policy.begin_episode(task, config.seed);
     let mut steps = Vec::with_capacity(task.steps());
     for step in 0..task.steps() {
@@ -283,45 +261,26 @@ fn run_steps(
             return Err(LabError::Interrupted { steps: step });
         }
         let decision = {
+            let frame = scene.frame();
             let ctx = StepContext {
                 step,
                 observation: Observation { depth_m: &frame.depth_m, mask: &frame.mask, width_px: frame.width_px },
                 demonstration,
                 camera: &setup.camera,
-                privileged: &sim,
+                privileged: scene.sim(),
             };
             policy.act(&ctx)?
         };
-        let action = match decision.world {
-            Some(world) => world,
-            None => PickPlace::from_pixels(
-                &setup.camera,
-                &frame.depth_m,
-                Vector2::new(decision.pick_px[0], decision.pick_px[1]),
-                Vector2::new(decision.place_px[0], decision.place_px[1]),
-            )
-            .map_err(|e| LabError::Policy { policy: policy.name(), step, why: e.to_string() })?,
+        let act = match decision.world {
+            Some(action) => Act { action, pick_px: decision.pick_px, place_px: decision.place_px, diagnostics: Diagnostics::default() },
+            None => scene
+                .act_at_pixels(decision.pick_px, decision.place_px)
+                .map_err(|e| LabError::Policy { policy: policy.name(), step, why: e.to_string() })?,
         };
-        let report = act_observed(&mut sim, &action, &setup.pick, step, observer)?;
-        let observation_depth_m = std::mem::take(&mut frame.depth_m);
-        renderer.render_into(sim.cloth(), &mut frame);
-        let metrics = StepMetrics::measure(&sim, &frame, report.settled);
-        steps.push(StepRecord {
-            observation_depth_m,
-            metrics,
-            pick_px: decision.pick_px,
-            place_px: decision.place_px,
-            action,
-            grasped: report.grasped,
-            frames: report.frames,
-            positions_after: sim.cloth().positions.clone(),
-            diagnostics: decision.diagnostics,
-        });
-        if let Some(last) = steps.last() {
-            observer.step(step, last, &sim, &frame).map_err(LabError::Observer)?;
-        }
+        let act = Act { diagnostics: decision.diagnostics, ..act };
+        steps.push(scene.step_observed(step, act, &setup.pick, observer)?);
     }
-    Ok(Episode { task, config: config.clone(), policy: policy.name(), steps, final_frame: frame })
+    Ok(Episode { task, config: config.clone(), policy: policy.name(), steps, final_frame: scene.into_frame() })
 }
 
 /// The final state the task's demonstrator reaches on `cloth`: particle

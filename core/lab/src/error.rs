@@ -23,8 +23,8 @@ pub enum LabError {
     #[error("demonstration: {0}")]
     Demonstration(String),
     /// Whoever watched an episode (an archive, a stream) failed.
-    #[error("{0}")]
-    Observer(String),
+    #[error(transparent)]
+    Observer(#[from] ObserverError),
     /// The run was interrupted (Ctrl-C) after the completed steps.
     #[error("interrupted after {steps} steps")]
     Interrupted {
@@ -45,4 +45,23 @@ pub enum LabError {
         /// What is wrong.
         why: String,
     },
+}
+
+/// Why an episode's observer (its archive, its Rerun stream, the
+/// demonstrator relabelling its states) failed; the episode ends with it.
+#[derive(Debug, Error)]
+#[error("{observer}: {source}")]
+pub struct ObserverError {
+    /// Which observer: `archive`, `rerun`, `relabel`, ...
+    pub observer: &'static str,
+    /// What went wrong.
+    #[source]
+    pub source: Box<dyn std::error::Error + Send + Sync>,
+}
+
+impl ObserverError {
+    /// `observer` failed because of `source` (an error, or a message).
+    pub fn new(observer: &'static str, source: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {
+        Self { observer, source: source.into() }
+    }
 }

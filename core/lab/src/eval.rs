@@ -4,8 +4,9 @@
 //! on the thread count (each configuration is simulated on its own, in
 //! order, and results are gathered by index).
 
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use rayon::prelude::*;
 
 use foldsformer_sim::metrics::{WrinkleConfig, iou, mean_particle_distance_mm, wrinkle_ratio};
 use foldsformer_sim::{ClothKind, ClothShape, ClothSpec, Task};
@@ -15,6 +16,7 @@ use crate::demonstration::Demonstration;
 use crate::episode::{EpisodeConfig, EpisodeObserver, NoObserver, Setup, expert_states, run_episode_observed};
 use crate::error::LabError;
 use crate::policy::Policy;
+use crate::reading::Reading;
 use crate::symmetry::{cloth_symmetries, mapped_state};
 
 /// One test configuration, as a configs file lists it:
@@ -142,6 +144,10 @@ pub struct Report {
     pub task: Task,
     /// The policy's name.
     pub policy: String,
+    /// How a network's heatmaps were read (absent for a policy without
+    /// one, and in reports written before the field existed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reading: Option<Reading>,
     /// Mean over configurations of `CaseResult::mean_mm`.
     pub mean_mm: f64,
     /// Its standard deviation (population).
@@ -249,36 +255,35 @@ pub fn evaluate_observed(
 ) -> Result<Report, LabError> {
     demonstration.validate()?;
     check_cases(task, cases)?;
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<CaseResult, LabError>>>> =
-        Mutex::new((0..cases.len()).map(|_| None).collect());
-    let policy_name = make_policy().name();
-    std::thread::scope(|scope| {
-        for _ in 0..threads.max(1).min(cases.len()) {
-            scope.spawn(|| {
-                let mut policy = make_policy();
-                loop {
-                    let k = next.fetch_add(1, Ordering::SeqCst);
-                    if k >= cases.len() {
-                        break;
-                    }
-                    let mut observer = observe(k);
-                    let result =
-                        evaluate_case(task, &cases[k], policy.as_mut(), demonstration, setup, observer.as_mut());
-                    let interrupted = matches!(result, Err(LabError::Interrupted { .. }));
-                    if let Ok(mut r) = results.lock() {
-                        r[k] = Some(result);
-                    }
-                    on_done(k);
-                    if interrupted {
-                        next.store(cases.len(), Ordering::SeqCst);
-                        break;
-                    }
+    // One episode a task on a pool of `threads` workers; each worker's
+    // policy is made once and kept across its episodes (its cache of the
+    // demonstration's encoding; the output does not depend on it).
+    let stop = AtomicBool::new(false);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+        .map_err(|e| LabError::Config { index: 0, why: format!("cannot start {threads} worker threads: {e}") })?;
+    let (policy_name, reading) = {
+        let p = make_policy();
+        (p.name(), p.reading())
+    };
+    let results: Vec<Option<Result<CaseResult, LabError>>> = pool.install(|| {
+        (0..cases.len())
+            .into_par_iter()
+            .map_init(make_policy, |policy, k| {
+                if stop.load(Ordering::SeqCst) {
+                    return None;
                 }
-            });
-        }
+                let mut observer = observe(k);
+                let result = evaluate_case(task, &cases[k], policy.as_mut(), demonstration, setup, observer.as_mut());
+                if matches!(result, Err(LabError::Interrupted { .. })) {
+                    stop.store(true, Ordering::SeqCst);
+                }
+                on_done(k);
+                Some(result)
+            })
+            .collect()
     });
-    let results = results.into_inner().map_err(|_| LabError::Config { index: 0, why: "a worker panicked".into() })?;
     let done = results.iter().filter(|r| matches!(r, Some(Ok(_)))).count();
     if results.iter().any(|r| matches!(r, Some(Err(LabError::Interrupted { .. })))) {
         return Err(LabError::Interrupted { steps: done });
@@ -298,6 +303,7 @@ pub fn evaluate_observed(
     Ok(Report {
         task,
         policy: policy_name,
+        reading,
         mean_mm,
         std_mm,
         symmetric_mean_mm: mean(&|c| c.symmetric_mm),

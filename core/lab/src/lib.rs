@@ -26,7 +26,9 @@ pub mod eval;
 pub mod on_policy;
 pub mod policies;
 pub mod policy;
+pub mod reading;
 pub mod recipe;
+pub mod scene;
 pub mod select;
 pub mod steps;
 pub mod symmetry;
@@ -38,8 +40,10 @@ pub use episode::{
     Episode, EpisodeConfig, EpisodeObserver, NoObserver, Observers, Setup, StepMetrics, StepRecord, expert_final,
     expert_states, run_episode, run_episode_observed,
 };
-pub use error::LabError;
+pub use error::{LabError, ObserverError};
 pub use eval::{CaseResult, EvalCase, Report, check_cases, evaluate, evaluate_observed, paper_cases, validation_cases};
 pub use policy::{Decision, Diagnostics, NamedMap, Observation, Policy, StepContext};
+pub use reading::{Place, Reading, Views};
+pub use scene::{Act, Scene};
 pub use select::{Ranked, rank};
 pub use steps::{OUT_OF_ORDER_MARGIN_MM, OutOfOrder, StepComparison, StepRow, by_step};

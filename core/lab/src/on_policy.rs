@@ -21,7 +21,7 @@ use nalgebra::Vector2;
 use crate::datagen::{OnPolicyRun, RandomPlan, Trajectory, TrajectoryAction, random_cloth, trajectory_rng};
 use crate::demonstration::Demonstration;
 use crate::episode::{EpisodeConfig, EpisodeObserver, Setup, StepRecord, run_episode_observed};
-use crate::error::LabError;
+use crate::error::{LabError, ObserverError};
 use crate::policy::{Policy, pixel_of};
 
 /// On-policy trajectory `index` of task `task` in a run seeded `seed`:
@@ -70,13 +70,13 @@ struct Relabel<'a> {
 impl Relabel<'_> {
     /// Keeps the view and state `sim` / `frame`, and labels it as step `step`
     /// if the task has one.
-    fn observe(&mut self, step: usize, sim: &Sim, frame: &Frame) -> Result<(), String> {
+    fn observe(&mut self, step: usize, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
         self.traj.depth_m.push(frame.depth_m.clone());
         self.traj.masks.push(frame.mask.clone());
         self.traj.rgb.push(frame.rgb.clone());
         self.traj.positions.push(sim.cloth().positions.clone());
         if step < self.task.steps() {
-            let action = self.expert.action(step, sim).map_err(|e| format!("the demonstrator at step {step}: {e}"))?;
+            let action = self.expert.action(step, sim).map_err(|e| ObserverError::new("relabel", format!("the demonstrator at step {step}: {e}")))?;
             let px = |p: [f32; 2]| pixel_of(&self.setup.camera, &frame.depth_m, Vector2::new(p[0], p[1]));
             let label =
                 TrajectoryAction { pick_px: px(action.pick_m), place_px: px(action.place_m), action, grasped: None };
@@ -87,11 +87,11 @@ impl Relabel<'_> {
 }
 
 impl EpisodeObserver for Relabel<'_> {
-    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), String> {
+    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
         self.observe(0, sim, frame)
     }
 
-    fn step(&mut self, step: usize, record: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), String> {
+    fn step(&mut self, step: usize, record: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
         if let Some(run) = &mut self.traj.on_policy {
             run.executed.push(TrajectoryAction {
                 pick_px: record.pick_px,

@@ -91,6 +91,11 @@ pub trait Policy {
 
     /// The next pick-and-place.
     fn act(&mut self, ctx: &StepContext<'_>) -> Result<Decision, LabError>;
+
+    /// How a network's heatmaps are read; `None` for a policy without one.
+    fn reading(&self) -> Option<crate::Reading> {
+        None
+    }
 }
 
 /// The pixel that sees the table-frame point (x, y), found by following

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use foldsformer_policy::train::TrainConfig;
 use foldsformer_sim::Task;
 
-use crate::LabError;
+use crate::{LabError, Place, Views};
 
 /// The policies that need no checkpoint, by the names `eval` takes.
 pub const BUILTIN_POLICIES: [&str; 3] = ["oracle", "random-corner", "replay"];
@@ -50,11 +50,8 @@ fn default_horizon() -> usize {
 fn default_corner_bias() -> f64 {
     0.8
 }
-fn default_one() -> Vec<String> {
-    vec!["one".into()]
-}
-fn default_place() -> String {
-    "anywhere".into()
+fn default_one() -> Vec<Views> {
+    vec![Views::One]
 }
 fn default_paper() -> String {
     "paper".into()
@@ -133,11 +130,11 @@ pub enum Stage {
         #[serde(default = "default_rotate")]
         rotate_deg: [f64; 2],
         /// How its place is read (as `eval --place`) [default: anywhere].
-        #[serde(default = "default_place")]
-        place: String,
+        #[serde(default)]
+        place: Place,
         /// Which views it reads (as `eval --views`) [default: one].
-        #[serde(default = "default_one_view")]
-        views: String,
+        #[serde(default)]
+        views: Views,
     },
     /// `train`: trains the configuration on the data, from `init` or from
     /// the seed. Output: the run folder `OUT/NAME`, or with `seeds` one a
@@ -196,10 +193,10 @@ pub enum Stage {
         configs: String,
         /// The readings of each candidate, in order (as `eval --views`) [default: one].
         #[serde(default = "default_one")]
-        views: Vec<String>,
+        views: Vec<Views>,
         /// How places are read (as `eval --place`) [default: anywhere].
-        #[serde(default = "default_place")]
-        place: String,
+        #[serde(default)]
+        place: Place,
     },
     /// `eval`: the paper's protocol for each policy, task and reading.
     /// Outputs: `OUT/NAME/LABEL-VIEWS-TASK.json` and `OUT/NAME/summary.jsonl`.
@@ -217,10 +214,10 @@ pub enum Stage {
         configs: String,
         /// The readings, each a report (as `eval --views`) [default: one].
         #[serde(default = "default_one")]
-        views: Vec<String>,
+        views: Vec<Views>,
         /// How places are read (as `eval --place`) [default: anywhere].
-        #[serde(default = "default_place")]
-        place: String,
+        #[serde(default)]
+        place: Place,
         /// Keep every episode's MCAP archive in `OUT/NAME/LABEL-VIEWS-TASK/`.
         #[serde(default)]
         archive: bool,
@@ -229,10 +226,6 @@ pub enum Stage {
         #[serde(default)]
         pair: bool,
     },
-}
-
-fn default_one_view() -> String {
-    "one".into()
 }
 
 impl Stage {

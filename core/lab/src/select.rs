@@ -83,6 +83,7 @@ mod tests {
         Report {
             task,
             policy: "test".into(),
+            reading: None,
             mean_mm,
             std_mm: 0.0,
             symmetric_mean_mm: mean_mm,

@@ -20,7 +20,9 @@ use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use rayon::prelude::*;
 
 use foldsformer_lab::datagen::{Trajectory, TrajectoryAction};
 use foldsformer_sim::{Camera, ClothSpec, Frame, Task};
@@ -354,33 +356,34 @@ pub fn run_shard(
             ));
         }
     }
-    let next = AtomicUsize::new(0);
+    // The episodes on a pool of `threads` workers; the first failure stops
+    // the rest (the episodes written stay: a rerun keeps them).
     let done = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
     let failure: Mutex<Option<RecordError>> = Mutex::new(None);
-    std::thread::scope(|scope| {
-        for _ in 0..run.threads.max(1).min(todo.len().max(1)) {
-            scope.spawn(|| {
-                loop {
-                    let k = next.fetch_add(1, Ordering::SeqCst);
-                    if k >= todo.len() || failure.lock().map(|f| f.is_some()).unwrap_or(true) {
-                        break;
-                    }
-                    let index = todo[k];
-                    let path = dir.join(episode_name(index));
-                    let result = make(index)
-                        .map_err(|why| RecordError::invalid(&path, why))
-                        .and_then(|traj| write_episode(&path, index, manifest.seed, &manifest.plan, &traj));
-                    match result {
-                        Ok(()) => on_done(index, done.fetch_add(1, Ordering::SeqCst) + 1, todo.len()),
-                        Err(e) => {
-                            if let Ok(mut f) = failure.lock() {
-                                f.get_or_insert(e);
-                            }
-                        }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(run.threads.max(1))
+        .build()
+        .map_err(|e| RecordError::invalid(dir, format!("cannot start {} worker threads: {e}", run.threads)))?;
+    pool.install(|| {
+        todo.par_iter().for_each(|&index| {
+            if failed.load(Ordering::SeqCst) {
+                return;
+            }
+            let path = dir.join(episode_name(index));
+            let result = make(index)
+                .map_err(|why| RecordError::invalid(&path, why))
+                .and_then(|traj| write_episode(&path, index, manifest.seed, &manifest.plan, &traj));
+            match result {
+                Ok(()) => on_done(index, done.fetch_add(1, Ordering::SeqCst) + 1, todo.len()),
+                Err(e) => {
+                    failed.store(true, Ordering::SeqCst);
+                    if let Ok(mut f) = failure.lock() {
+                        f.get_or_insert(e);
                     }
                 }
-            });
-        }
+            }
+        });
     });
     if let Some(e) = failure.into_inner().ok().flatten() {
         return Err(e);

@@ -7,10 +7,8 @@
 
 use std::path::{Path, PathBuf};
 
-use foldsformer_lab::{
-    DemoAction, Demonstration, EpisodeObserver, NoObserver, Observers, Setup, StepMetrics, StepRecord,
-};
-use foldsformer_sim::{ClothSpec, PickPlace, Renderer, Sim, Task, pick_and_place};
+use foldsformer_lab::{Act, DemoAction, Demonstration, EpisodeObserver, NoObserver, Observers, Scene, Setup};
+use foldsformer_sim::{ClothSpec, PickPlace, Task};
 
 use crate::archive::{ArchiveObserver, ArchivedEpisode, RunInfo, read_archive, read_archive_bytes};
 use crate::error::RecordError;
@@ -141,26 +139,11 @@ fn record_authored(
         ));
     }
     let bad = |e: String| RecordError::invalid(file, e);
-    let mut sim = Sim::new(setup.sim.clone(), &authored.cloth).map_err(|e| bad(e.to_string()))?;
-    let mut renderer = Renderer::new(setup.camera);
-    let mut frame = renderer.render(sim.cloth());
-    archive.start(&sim, &frame).map_err(bad)?;
+    let mut scene = Scene::new(&setup.sim, &authored.cloth, setup.camera).map_err(|e| bad(e.to_string()))?;
+    scene.start_observed(archive).map_err(|e| bad(e.to_string()))?;
     for (step, (pick_px, place_px, action)) in authored.actions.iter().enumerate() {
-        let report = pick_and_place(&mut sim, action, &setup.pick).map_err(|e| bad(e.to_string()))?;
-        let observation_depth_m = std::mem::take(&mut frame.depth_m);
-        renderer.render_into(sim.cloth(), &mut frame);
-        let record = StepRecord {
-            observation_depth_m,
-            pick_px: *pick_px,
-            place_px: *place_px,
-            action: *action,
-            grasped: report.grasped,
-            frames: report.frames,
-            positions_after: sim.cloth().positions.clone(),
-            metrics: StepMetrics::measure(&sim, &frame, report.settled),
-            diagnostics: Default::default(),
-        };
-        archive.step(step, &record, &sim, &frame).map_err(bad)?;
+        let act = Act { action: *action, pick_px: *pick_px, place_px: *place_px, diagnostics: Default::default() };
+        scene.step_observed(step, act, &setup.pick, archive).map_err(|e| bad(e.to_string()))?;
     }
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! `RerunObserver`: streams an episode to Rerun as it runs.
 
-use foldsformer_lab::{EpisodeObserver, StepRecord};
+use foldsformer_lab::{EpisodeObserver, ObserverError, StepRecord};
 use foldsformer_sim::{Camera, Frame, PickerFrame, Sim};
 use nalgebra::Vector3;
 
@@ -31,27 +31,27 @@ impl EpisodeObserver for RerunObserver {
         self.expert = states.to_vec();
     }
 
-    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), String> {
-        let Some(rec) = self.rec.take() else { return Err("the Rerun stream was already used".into()) };
+    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
+        let Some(rec) = self.rec.take() else { return Err(ObserverError::new("rerun", "the Rerun stream was already used")) };
         let cloth = sim.cloth();
         let mut log =
             EpisodeLog::new(rec, self.camera, cloth.triangles().to_vec(), cloth.spec().spacing_m, self.config.clone());
         log.set_expert(&self.expert);
-        log.begin(&self.title).map_err(|e| e.to_string())?;
+        log.begin(&self.title).map_err(|e| ObserverError::new("rerun", e.to_string()))?;
         self.last_t = sim.time_s();
-        log.observation(0, self.last_t, &frame.depth_m, &cloth.positions).map_err(|e| e.to_string())?;
+        log.observation(0, self.last_t, &frame.depth_m, &cloth.positions).map_err(|e| ObserverError::new("rerun", e.to_string()))?;
         self.log = Some(log);
         Ok(())
     }
 
-    fn motion(&mut self, step: usize, sim: &Sim, picker: &PickerFrame) -> Result<(), String> {
+    fn motion(&mut self, step: usize, sim: &Sim, picker: &PickerFrame) -> Result<(), ObserverError> {
         let Some(log) = self.log.as_mut() else { return Ok(()) };
         log.motion(step, sim.time_s(), &sim.cloth().positions, picker.picker_m, picker.holding)
-            .map_err(|e| e.to_string())
+            .map_err(|e| ObserverError::new("rerun", e.to_string()))
     }
 
-    fn step(&mut self, step: usize, r: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), String> {
-        let Some(log) = self.log.as_mut() else { return Err("the Rerun stream was not started".into()) };
+    fn step(&mut self, step: usize, r: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
+        let Some(log) = self.log.as_mut() else { return Err(ObserverError::new("rerun", "the Rerun stream was not started")) };
         let d = &r.diagnostics;
         let maps: Vec<Map<'_>> = d
             .attention
@@ -70,9 +70,9 @@ impl EpisodeObserver for RerunObserver {
         };
         // The action happened at the time of the observation it answered;
         // the motion is already logged, so the action goes in first.
-        log.action(step, self.last_t, &view).map_err(|e| e.to_string())?;
+        log.action(step, self.last_t, &view).map_err(|e| ObserverError::new("rerun", e.to_string()))?;
         self.last_t = sim.time_s();
-        log.observation(step + 1, self.last_t, &frame.depth_m, &sim.cloth().positions).map_err(|e| e.to_string())?;
+        log.observation(step + 1, self.last_t, &frame.depth_m, &sim.cloth().positions).map_err(|e| ObserverError::new("rerun", e.to_string()))?;
         let m = &r.metrics;
         for (name, v) in [
             ("mask_area_px", m.mask_area_px as f64),
@@ -80,14 +80,14 @@ impl EpisodeObserver for RerunObserver {
             ("frames", f64::from(r.frames)),
             ("policy_ms", d.policy_ms),
         ] {
-            log.metric(step + 1, self.last_t, name, v).map_err(|e| e.to_string())?;
+            log.metric(step + 1, self.last_t, name, v).map_err(|e| ObserverError::new("rerun", e.to_string()))?;
         }
         Ok(())
     }
 
-    fn end(&mut self) -> Result<(), String> {
+    fn end(&mut self) -> Result<(), ObserverError> {
         if let Some(log) = self.log.take() {
-            log.recording().flush_blocking().map_err(|e| format!("Rerun: {e}"))?;
+            log.recording().flush_blocking().map_err(|e| ObserverError::new("rerun", e.to_string()))?;
         }
         Ok(())
     }

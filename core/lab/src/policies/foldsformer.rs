@@ -13,6 +13,7 @@ use foldsformer_sim::Task;
 use crate::attention::{AttentionWeights, BlockWeights, Head};
 use crate::error::LabError;
 use crate::policy::{Decision, Diagnostics, NamedMap, Policy, StepContext};
+use crate::reading::Reading;
 
 /// Where a learned policy's place may go.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -33,15 +34,16 @@ pub struct Learned {
     name: String,
     /// Also report the attention maps (slower).
     pub capture_attention: bool,
-    /// Where the place may go.
-    pub place: PlaceRule,
+    /// How the heatmaps are read (`set_reading`); the paper's by default.
+    reading: Reading,
+    /// Where the place may go (of `reading`).
+    place: PlaceRule,
     /// Read the place heatmap's peak to a fraction of a network pixel
     /// (`foldsformer_policy::refine_peak`; ours, not the paper's).
-    pub subpixel_place: bool,
+    subpixel_place: bool,
     /// The views of the observation whose heatmaps are averaged
-    /// (`foldsformer_policy::infer_views`): the identity alone is the
-    /// paper's; `tta_views`, `wide_views` and `patch_views` are ours.
-    pub views: Vec<Motion>,
+    /// (`foldsformer_policy::infer_views`; of `reading`).
+    views: Vec<Motion>,
     /// The demonstration's encoding, kept between steps and episodes (it
     /// does not change; the output is the same as without it).
     cache: GoalCache,
@@ -54,11 +56,20 @@ impl Learned {
             model,
             name: name.into(),
             capture_attention: false,
+            reading: Reading::default(),
             place: PlaceRule::Anywhere,
             subpixel_place: false,
             views: vec![Motion::IDENTITY],
             cache: GoalCache::new(),
         }
+    }
+
+    /// Reads the heatmaps as `reading` says from now on.
+    pub fn set_reading(&mut self, reading: Reading) {
+        self.reading = reading;
+        self.place = reading.place.rule();
+        self.subpixel_place = reading.place.subpixel();
+        self.views = reading.views.motions(self.model.config());
     }
 }
 
@@ -78,6 +89,10 @@ impl Policy for Learned {
     }
 
     fn begin_episode(&mut self, _task: Task, _seed: u64) {}
+
+    fn reading(&self) -> Option<Reading> {
+        Some(self.reading)
+    }
 
     fn act(&mut self, ctx: &StepContext<'_>) -> Result<Decision, LabError> {
         let started = Instant::now();

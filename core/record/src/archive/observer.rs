@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use foldsformer_lab::{EpisodeObserver, StepRecord};
+use foldsformer_lab::{EpisodeObserver, ObserverError, StepRecord};
 use foldsformer_sim::{Camera, Frame, Sim};
 
 use super::write::{ActionRecord, EpisodeArchive, RunInfo};
@@ -78,43 +78,43 @@ impl ArchiveObserver {
 }
 
 impl EpisodeObserver for ArchiveObserver {
-    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), String> {
+    fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
         let a = if self.memory {
             EpisodeArchive::in_memory(&self.path, &self.run, &self.camera)
         } else {
             EpisodeArchive::create(&self.path, &self.run, &self.camera)
         };
-        let mut a = a.map_err(|e| e.to_string())?;
+        let mut a = a.map_err(|e| ObserverError::new("archive", e))?;
         self.last_t = sim.time_s();
-        a.observation(0, self.last_t, frame, &sim.cloth().positions).map_err(|e| e.to_string())?;
+        a.observation(0, self.last_t, frame, &sim.cloth().positions).map_err(|e| ObserverError::new("archive", e))?;
         self.archive = Some(a);
         Ok(())
     }
 
-    fn step(&mut self, step: usize, r: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), String> {
-        let Some(a) = self.archive.as_mut() else { return Err("the archive was not started".into()) };
+    fn step(&mut self, step: usize, r: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
+        let Some(a) = self.archive.as_mut() else { return Err(ObserverError::new("archive", "the archive was not started")) };
         let action =
             ActionRecord { step, pick_px: r.pick_px, place_px: r.place_px, action: r.action, grasped: r.grasped };
         let d = &r.diagnostics;
         let attention: Vec<(String, u32, Vec<f32>)> =
             d.attention.iter().map(|m| (m.name.clone(), m.width, m.values.clone())).collect();
         a.action(self.last_t, &action, [d.pick_heatmap.as_deref(), d.place_heatmap.as_deref()], &attention)
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| ObserverError::new("archive", e))?;
         self.last_t = sim.time_s();
-        a.observation(step + 1, self.last_t, frame, &sim.cloth().positions).map_err(|e| e.to_string())?;
-        let mut metrics = serde_json::to_value(r.metrics).map_err(|e| e.to_string())?;
+        a.observation(step + 1, self.last_t, frame, &sim.cloth().positions).map_err(|e| ObserverError::new("archive", e))?;
+        let mut metrics = serde_json::to_value(r.metrics).map_err(|e| ObserverError::new("archive", e))?;
         if let Some(m) = metrics.as_object_mut() {
             m.insert("frames".into(), r.frames.into());
             m.insert("policy_ms".into(), d.policy_ms.into());
         }
-        a.end_step(step, self.last_t, metrics).map_err(|e| e.to_string())
+        a.end_step(step, self.last_t, metrics).map_err(|e| ObserverError::new("archive", e))
     }
 
     fn stop(&mut self) -> bool {
         self.interrupt.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
     }
 
-    fn end(&mut self) -> Result<(), String> {
-        self.finish().map(|_| ()).map_err(|e| e.to_string())
+    fn end(&mut self) -> Result<(), ObserverError> {
+        self.finish().map(|_| ()).map_err(|e| ObserverError::new("archive", e))
     }
 }

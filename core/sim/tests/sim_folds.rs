@@ -3,7 +3,8 @@
 //! stretch edge is left more than 10 % longer than at rest.
 
 use foldsformer_sim::ClothSpec;
-use foldsformer_tests::{fold_to, keypoint, layer_violations, max_stretch_ratio, sim};
+mod common;
+use common::{fold_to, keypoint, layer_violations, max_stretch_ratio, sim};
 
 const N: usize = 55;
 

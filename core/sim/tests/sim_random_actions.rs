@@ -4,7 +4,8 @@
 //! than 1 m, and picks off the cloth reported as misses that move nothing.
 
 use foldsformer_sim::{ClothSpec, PickPlace, PickPlaceConfig, pick_and_place};
-use foldsformer_tests::sim;
+mod common;
+use common::sim;
 use nalgebra::Vector2;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};

@@ -2,7 +2,8 @@
 //! the area the geometry says.
 
 use foldsformer_sim::{Camera, ClothSpec, Renderer};
-use foldsformer_tests::sim;
+mod common;
+use common::sim;
 use nalgebra::{Vector2, Vector3};
 
 #[test]

@@ -1,7 +1,8 @@
 //! A flat cloth left alone stays put, and the same run twice is bit-identical.
 
 use foldsformer_sim::{ClothSpec, Grasp, PickPlace, PickPlaceConfig, pick_and_place};
-use foldsformer_tests::{fold_to, keypoint, sim};
+mod common;
+use common::{fold_to, keypoint, sim};
 
 #[test]
 fn flat_cloth_left_alone_for_ten_seconds_moves_less_than_half_a_millimetre() {

@@ -14,7 +14,8 @@
 //!   (measured 0.48 to 0.51).
 
 use foldsformer_sim::{ClothSpec, Demonstrator, PickPlace, PickPlaceConfig, Sim, Task, pick_and_place};
-use foldsformer_tests::{area_ratio, flat_area_px, keypoint, max_height_m, sim};
+mod common;
+use common::{area_ratio, flat_area_px, keypoint, max_height_m, sim};
 use nalgebra::Vector2;
 
 /// Two layers of cloth on the table: rest height plus one contact distance.
