@@ -10,7 +10,6 @@ use foldsformer_lab::{OUT_OF_ORDER_MARGIN_MM, Report, by_rotation, by_step, pair
 use foldsformer_record::archive::{ArchivedEpisode, read_archive};
 use foldsformer_sim::{PickPlace, Task};
 
-
 /// Prints each report's Table I row and its mean distance by rotation, then
 /// each later report paired with the first over the same configurations.
 /// With `--archive` and `--expert`: each step's pick and place against the

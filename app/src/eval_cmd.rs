@@ -6,8 +6,8 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use foldsformer_lab::policies::{Learned, Oracle, RandomCorner, Replay};
 use foldsformer_lab::{
-    EpisodeObserver, Place, Reading, Views, EvalCase, LabError, Observers, Policy, Report, Setup, evaluate_observed, paper_cases,
-    validation_cases,
+    EpisodeObserver, EvalCase, LabError, Observers, Place, Policy, Reading, Report, Setup, Views, evaluate_observed,
+    paper_cases, validation_cases,
 };
 use foldsformer_record::archive::{ArchiveObserver, RunInfo};
 use foldsformer_sim::Task;

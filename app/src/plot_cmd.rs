@@ -56,7 +56,8 @@ pub fn run(command: PlotCommand) -> Result<()> {
                     })
                     .collect();
                 let color = PALETTE[k % PALETTE.len()];
-                let name = dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
+                let name =
+                    dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
                 plot.series.push(Series {
                     label: Some(format!("{name}: training, mean of 50 steps")),
                     points: smooth,
@@ -98,11 +99,7 @@ pub fn run(command: PlotCommand) -> Result<()> {
                 );
             }
             let mut plot = Plot {
-                title: format!(
-                    "{}: {}",
-                    r["task"].as_str().unwrap_or("?"),
-                    r["policy"].as_str().unwrap_or("?")
-                ),
+                title: format!("{}: {}", r["task"].as_str().unwrap_or("?"), r["policy"].as_str().unwrap_or("?")),
                 x_label: "cloth side (particles; a rectangle's long side)".into(),
                 y_label: "mean particle distance to the demonstrator (mm)".into(),
                 ..Plot::default()
@@ -119,7 +116,12 @@ pub fn run(command: PlotCommand) -> Result<()> {
                         (side(c, i), c["mean_mm"].as_f64().unwrap_or(f64::NAN))
                     })
                     .collect();
-                plot.series.push(Series { label: Some(format!("rotated {deg} deg")), points, color: PALETTE[j], lines: true });
+                plot.series.push(Series {
+                    label: Some(format!("rotated {deg} deg")),
+                    points,
+                    color: PALETTE[j],
+                    lines: true,
+                });
             }
             write(&plot, &out)
         }

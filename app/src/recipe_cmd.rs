@@ -17,8 +17,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use foldsformer_lab::{Place, Report, Views};
 use foldsformer_lab::recipe::{Recipe, Resolved, Stage, Wants, policy_ref};
+use foldsformer_lab::{Place, Report, Views};
 use foldsformer_policy::train::checkpoint::fnv1a;
 use foldsformer_sim::Task;
 use serde::{Deserialize, Serialize};
@@ -111,8 +111,9 @@ fn shell(args: &Argv) -> String {
 
 /// Runs one of the program's commands in this process.
 fn execute(args: &Argv) -> Result<()> {
-    let parsed = crate::Args::try_parse_from(std::iter::once(OsString::from("foldsformer")).chain(args.iter().cloned()))
-        .map_err(|e| anyhow::anyhow!("{}", e.render().to_string().trim_end()))?;
+    let parsed =
+        crate::Args::try_parse_from(std::iter::once(OsString::from("foldsformer")).chain(args.iter().cloned()))
+            .map_err(|e| anyhow::anyhow!("{}", e.render().to_string().trim_end()))?;
     if matches!(parsed.command, crate::Command::Recipe { .. }) {
         bail!("a recipe stage cannot run another recipe");
     }
@@ -204,14 +205,16 @@ impl Runner {
     /// checkpoint states, configuration files).
     fn fingerprint(&self, i: usize, done: &[String]) -> Result<String> {
         let stage = &self.recipe.stages[i];
-        let mut parts: Vec<Vec<u8>> = vec![serde_json::to_vec(stage)?, self.recipe.demos.clone().unwrap_or_default().into_bytes()];
+        let mut parts: Vec<Vec<u8>> =
+            vec![serde_json::to_vec(stage)?, self.recipe.demos.clone().unwrap_or_default().into_bytes()];
         for (_, r, wants) in stage.references() {
             match self.recipe.resolve(i, r, wants).map_err(anyhow::Error::msg)? {
                 Resolved::Stage { index, .. } => parts.push(done[index].clone().into_bytes()),
                 Resolved::Builtin(b) => parts.push(b.into_bytes()),
-                Resolved::Folder(f) => {
-                    parts.push(std::fs::read(self.base.join(f).join(foldsformer_record::checkpoint::STATE_FILE)).unwrap_or_default())
-                }
+                Resolved::Folder(f) => parts.push(
+                    std::fs::read(self.base.join(f).join(foldsformer_record::checkpoint::STATE_FILE))
+                        .unwrap_or_default(),
+                ),
             }
         }
         for c in stage_configs(stage) {
@@ -231,7 +234,8 @@ impl Runner {
                     let rec = self.record(index).with_context(|| {
                         format!("stage {:?} has not chosen yet: run the recipe", self.recipe.stages[index].name())
                     })?;
-                    let chosen = rec.chosen.context("a selection's stage.json names no choice: delete its folder and rerun")?;
+                    let chosen =
+                        rec.chosen.context("a selection's stage.json names no choice: delete its folder and rerun")?;
                     return self.paths(index, &chosen, Wants::Checkpoint);
                 }
                 let dir = self.stage_dir(index);
@@ -257,14 +261,38 @@ impl Runner {
     }
 
     fn configs_arg(&self, configs: &str) -> OsString {
-        if ["paper", "validation"].contains(&configs) { configs.into() } else { self.base.join(configs).into_os_string() }
+        if ["paper", "validation"].contains(&configs) {
+            configs.into()
+        } else {
+            self.base.join(configs).into_os_string()
+        }
     }
 
     /// The `eval` of one policy, task and reading into `report`.
     #[allow(clippy::too_many_arguments)]
-    fn eval_args(&self, policy: &OsString, task: Task, configs: &str, views: Views, place: Place, report: &Path, archive: Option<&Path>) -> Argv {
-        let mut a = argv(&[&"eval", &"--task", &task.name(), &"--policy", policy, &"--configs", &self.configs_arg(configs)]);
-        a.extend(argv(&[&"--views", &views.to_string(), &"--place", &place.to_string(), &"--out", &report, &"--rerun", &"off", &"--archive"]));
+    fn eval_args(
+        &self,
+        policy: &OsString,
+        task: Task,
+        configs: &str,
+        views: Views,
+        place: Place,
+        report: &Path,
+        archive: Option<&Path>,
+    ) -> Argv {
+        let mut a =
+            argv(&[&"eval", &"--task", &task.name(), &"--policy", policy, &"--configs", &self.configs_arg(configs)]);
+        a.extend(argv(&[
+            &"--views",
+            &views.to_string(),
+            &"--place",
+            &place.to_string(),
+            &"--out",
+            &report,
+            &"--rerun",
+            &"off",
+            &"--archive",
+        ]));
         a.push(archive.map_or_else(|| "off".into(), |p| p.as_os_str().to_os_string()));
         a.extend(self.demo_args(task));
         a.extend(self.thread_args());
@@ -284,15 +312,30 @@ impl Runner {
         let mut cmds = Vec::new();
         match stage {
             Stage::DatagenRandom { configs, horizon, corner_bias, seed, sides, rotate_deg, .. } => {
-                let mut a = argv(&[&"datagen", &"random", &"--configs", &configs.to_string(), &"--horizon", &horizon.to_string()]);
-                a.extend(argv(&[&"--corner-bias", &corner_bias.to_string(), &"--seed", &seed.to_string(), &"--out", &dir]));
+                let mut a = argv(&[
+                    &"datagen",
+                    &"random",
+                    &"--configs",
+                    &configs.to_string(),
+                    &"--horizon",
+                    &horizon.to_string(),
+                ]);
+                a.extend(argv(&[
+                    &"--corner-bias",
+                    &corner_bias.to_string(),
+                    &"--seed",
+                    &seed.to_string(),
+                    &"--out",
+                    &dir,
+                ]));
                 a.extend(Self::draw_args(sides, rotate_deg));
                 a.extend(self.thread_args());
                 cmds.push(a);
             }
             Stage::DatagenExpert { tasks, episodes, seed, sides, rotate_deg, .. } => {
                 for t in tasks {
-                    let mut a = argv(&[&"datagen", &"expert", &"--task", &t.name(), &"--episodes", &episodes.to_string()]);
+                    let mut a =
+                        argv(&[&"datagen", &"expert", &"--task", &t.name(), &"--episodes", &episodes.to_string()]);
                     a.extend(argv(&[&"--seed", &seed.to_string(), &"--out", &dir.join(t.name())]));
                     a.extend(Self::draw_args(sides, rotate_deg));
                     a.extend(self.thread_args());
@@ -303,7 +346,14 @@ impl Runner {
                 let p = self.policy(i, policy)?;
                 for t in tasks {
                     let mut a = argv(&[&"datagen", &"on-policy", &"--task", &t.name(), &"--policy", &p]);
-                    a.extend(argv(&[&"--place", &place.to_string(), &"--views", &views.to_string(), &"--episodes", &episodes.to_string()]));
+                    a.extend(argv(&[
+                        &"--place",
+                        &place.to_string(),
+                        &"--views",
+                        &views.to_string(),
+                        &"--episodes",
+                        &episodes.to_string(),
+                    ]));
                     a.extend(argv(&[&"--seed", &seed.to_string(), &"--out", &dir.join(t.name())]));
                     a.extend(Self::draw_args(sides, rotate_deg));
                     a.extend(self.demo_args(*t));
@@ -457,7 +507,8 @@ impl Runner {
     }
 
     fn run_all(&self) -> Result<()> {
-        std::fs::create_dir_all(&self.out).with_context(|| format!("--out {}: cannot create it", self.out.display()))?;
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("--out {}: cannot create it", self.out.display()))?;
         write_atomic(&self.out.join("recipe.toml"), self.text.as_bytes())?;
         let started = Instant::now();
         let mut fingerprints = Vec::new();
@@ -538,7 +589,13 @@ impl Runner {
             Stage::Select { candidates, tasks, views, .. } => {
                 let list: Vec<String> = candidates
                     .iter()
-                    .map(|c| views.iter().map(|v| dir.join(format!("{}-{v}", label_of(c))).display().to_string()).collect::<Vec<_>>().join(","))
+                    .map(|c| {
+                        views
+                            .iter()
+                            .map(|v| dir.join(format!("{}-{v}", label_of(c))).display().to_string())
+                            .collect::<Vec<_>>()
+                            .join(",")
+                    })
                     .collect();
                 let best = crate::compare_cmd::candidates(&list, tasks).with_context(at)?;
                 say!("[{}] chose {:?}", stage.name(), candidates[best]);
@@ -574,7 +631,9 @@ impl Runner {
                 if d == e {
                     say!("[{run}] weights {d}: the same as the shipped lineage's");
                 } else {
-                    say!("[{run}] weights {d}: the shipped lineage's were {e} (another machine or build may differ in the last bits)");
+                    say!(
+                        "[{run}] weights {d}: the shipped lineage's were {e} (another machine or build may differ in the last bits)"
+                    );
                 }
             }
             record.same_as_shipped = Some(same);
@@ -601,7 +660,8 @@ impl Runner {
             for v in views {
                 for t in tasks {
                     let path = dir.join(format!("{label}-{v}-{t}.json"));
-                    let r = read_report(&path).with_context(|| format!("{} is missing after its stage ran", path.display()))?;
+                    let r = read_report(&path)
+                        .with_context(|| format!("{} is missing after its stage ran", path.display()))?;
                     let load = loads.get(&format!("{label}-{v}-{t}.json")).copied().flatten();
                     let line = serde_json::json!({
                         "label": label, "task": r.task, "policy": r.policy, "views": v, "place": place,

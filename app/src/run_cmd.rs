@@ -82,8 +82,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     let setup = Setup::default();
     let run_id = crate::recording::run_id("run", args.task.name());
     let reading = foldsformer_lab::Reading { place: args.place, views: args.views };
-    let name =
-        crate::eval_cmd::learned_name(&ckpt.display().to_string(), &files.state.weights_digest, reading);
+    let name = crate::eval_cmd::learned_name(&ckpt.display().to_string(), &files.state.weights_digest, reading);
     let model = Arc::new(model);
     let mut policy = Learned::new(model.clone(), name.clone());
     policy.set_reading(reading);

@@ -199,9 +199,15 @@ fn demo_make_then_eval_writes_a_report_and_a_table_row() {
     // `compare --candidate` ranks sets of reports by their error as a
     // fraction of the first's: the report above with its distances set to
     // 4 mm (the reference) and to 3 mm (the candidate, 0.75 of it).
+    // A network's reading is the report's `reading` field (the name's suffix only shows it).
     let with_reading = |name: &str, mm: f64, policy: &str| {
         let mut x = r.clone();
         x["policy"] = serde_json::json!(policy);
+        if policy.contains("+place-on-cloth") {
+            x["reading"] = serde_json::json!({"place": "on-cloth", "views": "one"});
+        } else if policy.contains("+views-wide") {
+            x["reading"] = serde_json::json!({"place": "anywhere", "views": "wide"});
+        }
         x["mean_mm"] = serde_json::json!(mm);
         for c in x["configs"].as_array_mut().unwrap() {
             c["mean_mm"] = serde_json::json!(mm);
@@ -354,4 +360,3 @@ fn bench_model_prints_one_json_line_per_figure() {
     let bad = foldsformer(&["bench", "model", "--device", "gpu"]);
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("use cpu, cuda or cuda:N"));
 }
-

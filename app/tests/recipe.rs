@@ -127,7 +127,10 @@ fn json(path: &Path) -> serde_json::Value {
 
 /// What a finished run made: every training stage's digests, the choice, the final reports' figures.
 fn results(out: &Path) -> (Vec<serde_json::Value>, serde_json::Value, Vec<f64>) {
-    let digests = ["pretrain", "finetune", "dagger", "soup"].iter().map(|s| json(&out.join(s).join("stage.json"))["digests"].clone()).collect();
+    let digests = ["pretrain", "finetune", "dagger", "soup"]
+        .iter()
+        .map(|s| json(&out.join(s).join("stage.json"))["digests"].clone())
+        .collect();
     let chosen = json(&out.join("choice/stage.json"))["chosen"].clone();
     let finals = ["chosen-one-double-triangle.json", "oracle-one-double-triangle.json"]
         .iter()
@@ -151,7 +154,9 @@ fn a_tiny_recipe_runs_resumes_after_a_kill_and_skips_what_is_finished() {
     for stage in ["random", "pretrain", "expert", "finetune", "own", "dagger", "soup", "choice", "final"] {
         assert!(whole.join(stage).join("stage.json").is_file(), "{stage} finished");
     }
-    assert!(whole.join("dagger/seed-0/checkpoint.json").is_file() && whole.join("dagger/seed-1/checkpoint.json").is_file());
+    assert!(
+        whole.join("dagger/seed-0/checkpoint.json").is_file() && whole.join("dagger/seed-1/checkpoint.json").is_file()
+    );
     let soup = json(&whole.join("soup/checkpoint.json"));
     assert_eq!(soup["averaged_from"].as_array().map(Vec::len), Some(2), "the average of both seeds");
     let summary = std::fs::read_to_string(whole.join("final/summary.jsonl")).unwrap();
@@ -198,7 +203,8 @@ fn a_tiny_recipe_runs_resumes_after_a_kill_and_skips_what_is_finished() {
 
     // A changed stage is refused, naming it, and nothing is overwritten.
     let changed = dir.join("changed.toml");
-    std::fs::write(&changed, std::fs::read_to_string(&recipe).unwrap().replace("episodes = 2", "episodes = 3")).unwrap();
+    std::fs::write(&changed, std::fs::read_to_string(&recipe).unwrap().replace("episodes = 2", "episodes = 3"))
+        .unwrap();
     let before = std::fs::read(whole.join("final/summary.jsonl")).unwrap();
     let o = foldsformer(&["recipe", "run", changed.to_str().unwrap(), "--out", whole.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&o.stderr);
@@ -218,7 +224,10 @@ fn bad_recipes_get_one_clear_error() {
     let recipe = tiny_recipe(&dir);
     let text = std::fs::read_to_string(&recipe).unwrap();
     for (edit, want) in [
-        (text.replace("init = \"pretrain\"", "init = \"final\""), "stage \"finetune\" (train): init \"final\": that stage runs later"),
+        (
+            text.replace("init = \"pretrain\"", "init = \"final\""),
+            "stage \"finetune\" (train): init \"final\": that stage runs later",
+        ),
         (text.replace("policy = \"finetune\"", "policy = \"no/such/run\""), "holds no checkpoint"),
         (text.replace("configs = \"configs.json\"\npair", "configs = \"none.json\"\npair"), "configs \"none.json\""),
         (text.replace("kind = \"average\"", "kind = \"soup\""), "unknown variant `soup`"),
@@ -230,13 +239,24 @@ fn bad_recipes_get_one_clear_error() {
         assert!(!o.status.success() && err.contains("bad.toml") && err.contains(want), "want {want:?}: {err}");
         assert!(!dir.join("out").exists(), "nothing written");
     }
-    let o = foldsformer(&["recipe", "run", dir.join("missing.toml").to_str().unwrap(), "--out", dir.join("out").to_str().unwrap()]);
+    let o = foldsformer(&[
+        "recipe",
+        "run",
+        dir.join("missing.toml").to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("cannot read the recipe"));
 }
 
 #[test]
 fn the_shipped_recipes_parse_and_plan() {
-    for file in ["demos/model/recipe.toml", "demos/ablations/goal-conditioned/recipe.toml", "demos/ablations/no-time-attn/recipe.toml", "demos/table1.toml"] {
+    for file in [
+        "demos/model/recipe.toml",
+        "demos/ablations/goal-conditioned/recipe.toml",
+        "demos/ablations/no-time-attn/recipe.toml",
+        "demos/table1.toml",
+    ] {
         let path = repo().join(file);
         let out = tmp("plan").join("run");
         let o = foldsformer(&["recipe", "plan", path.to_str().unwrap(), "--out", out.to_str().unwrap()]);

@@ -565,6 +565,7 @@ impl Workbench {
         let points: Vec<[f64; 2]> =
             self.steps.iter().enumerate().map(|(i, s)| [(i + 1) as f64, s.mean_error_mm]).collect();
         let colour = Color32::from_rgb(220, 80, 40);
+        ui.label("Mean particle distance to the expert's after each step");
         egui_plot::Plot::new("error per step")
             .width(224.0)
             .height(110.0)

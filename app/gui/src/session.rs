@@ -584,9 +584,12 @@ impl Worker {
             policy.act(&ctx).map_err(|e| e.to_string())?
         };
         let act = match decision.world {
-            Some(action) => {
-                Act { action, pick_px: decision.pick_px, place_px: decision.place_px, diagnostics: Diagnostics::default() }
-            }
+            Some(action) => Act {
+                action,
+                pick_px: decision.pick_px,
+                place_px: decision.place_px,
+                diagnostics: Diagnostics::default(),
+            },
             None => self.scene.act_at_pixels(decision.pick_px, decision.place_px).map_err(|e| e.to_string())?,
         };
         let d = decision.diagnostics;

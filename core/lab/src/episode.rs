@@ -272,10 +272,17 @@ fn run_steps(
             policy.act(&ctx)?
         };
         let act = match decision.world {
-            Some(action) => Act { action, pick_px: decision.pick_px, place_px: decision.place_px, diagnostics: Diagnostics::default() },
-            None => scene
-                .act_at_pixels(decision.pick_px, decision.place_px)
-                .map_err(|e| LabError::Policy { policy: policy.name(), step, why: e.to_string() })?,
+            Some(action) => Act {
+                action,
+                pick_px: decision.pick_px,
+                place_px: decision.place_px,
+                diagnostics: Diagnostics::default(),
+            },
+            None => scene.act_at_pixels(decision.pick_px, decision.place_px).map_err(|e| LabError::Policy {
+                policy: policy.name(),
+                step,
+                why: e.to_string(),
+            })?,
         };
         let act = Act { diagnostics: decision.diagnostics, ..act };
         steps.push(scene.step_observed(step, act, &setup.pick, observer)?);

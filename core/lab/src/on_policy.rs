@@ -76,7 +76,10 @@ impl Relabel<'_> {
         self.traj.rgb.push(frame.rgb.clone());
         self.traj.positions.push(sim.cloth().positions.clone());
         if step < self.task.steps() {
-            let action = self.expert.action(step, sim).map_err(|e| ObserverError::new("relabel", format!("the demonstrator at step {step}: {e}")))?;
+            let action = self
+                .expert
+                .action(step, sim)
+                .map_err(|e| ObserverError::new("relabel", format!("the demonstrator at step {step}: {e}")))?;
             let px = |p: [f32; 2]| pixel_of(&self.setup.camera, &frame.depth_m, Vector2::new(p[0], p[1]));
             let label =
                 TrajectoryAction { pick_px: px(action.pick_m), place_px: px(action.place_m), action, grasped: None };

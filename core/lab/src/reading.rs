@@ -118,7 +118,9 @@ impl Views {
             Views::One => "",
             Views::Tta => ", nine views of the observation averaged (--views tta)",
             Views::Wide => ", nine views of the observation, shifted further, averaged (--views wide)",
-            Views::Patch => ", sixteen views of the observation, shifted by quarters of a patch, averaged (--views patch)",
+            Views::Patch => {
+                ", sixteen views of the observation, shifted by quarters of a patch, averaged (--views patch)"
+            }
         }
     }
 

@@ -8,9 +8,9 @@
 //! fingerprint that tells a finished stage from one whose definition
 //! changed. Running the stages (files, commands) is the binary's.
 
-use serde::{Deserialize, Serialize};
 use foldsformer_policy::train::TrainConfig;
 use foldsformer_sim::Task;
+use serde::{Deserialize, Serialize};
 
 use crate::{LabError, Place, Views};
 
@@ -395,7 +395,9 @@ impl Recipe {
             }
             let [lo, hi] = *rotate_deg;
             if !(lo.is_finite() && hi.is_finite() && lo <= hi && hi - lo <= 360.0) {
-                return Err(format!("rotate_deg = {rotate_deg:?}: give [MIN, MAX] degrees, MIN <= MAX, at most 360 apart"));
+                return Err(format!(
+                    "rotate_deg = {rotate_deg:?}: give [MIN, MAX] degrees, MIN <= MAX, at most 360 apart"
+                ));
             }
             Ok(())
         };
@@ -470,13 +472,16 @@ impl Recipe {
                 }
                 let labels: Vec<String> = policies.iter().map(|p| policy_ref(p).0).collect();
                 for (k, l) in labels.iter().enumerate() {
-                    if l.is_empty() || !l.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.') {
+                    if l.is_empty() || !l.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.')
+                    {
                         return Err(format!(
                             "policies: the label {l:?} is not a file name: write LABEL=REF with letters, digits, -, _ and ."
                         ));
                     }
                     if labels[..k].contains(l) {
-                        return Err(format!("policies: two policies are labelled {l:?}: write LABEL=REF to tell them apart"));
+                        return Err(format!(
+                            "policies: two policies are labelled {l:?}: write LABEL=REF to tell them apart"
+                        ));
                     }
                 }
                 tasks_ok(tasks)
@@ -524,7 +529,11 @@ impl Recipe {
             Some(o) => {
                 return Err(format!(
                     "stage {head:?} has no output {o:?}; its outputs: {}",
-                    if all.iter().all(String::is_empty) { "only the folder itself".to_string() } else { all.join(", ") }
+                    if all.iter().all(String::is_empty) {
+                        "only the folder itself".to_string()
+                    } else {
+                        all.join(", ")
+                    }
                 ));
             }
         };
@@ -613,11 +622,20 @@ policies = ["chosen=pick", "oracle", "../model"]
     #[test]
     fn bad_recipes_are_refused_naming_the_stage_and_field() {
         let cases = [
-            (TINY.replace("init = \"soup\"", "init = \"final\""), "stage \"fine\" (train): init \"final\": that stage runs later"),
-            (TINY.replace("init = \"soup\"", "init = \"random\""), "init \"random\": stage \"random\" (datagen-random) makes no checkpoints"),
+            (
+                TINY.replace("init = \"soup\"", "init = \"final\""),
+                "stage \"fine\" (train): init \"final\": that stage runs later",
+            ),
+            (
+                TINY.replace("init = \"soup\"", "init = \"random\""),
+                "init \"random\": stage \"random\" (datagen-random) makes no checkpoints",
+            ),
             (TINY.replace("\"expert/double-triangle\"", "\"expert/shorts-fold\""), "has no output \"shorts-fold\""),
             (TINY.replace("\"expert/double-triangle\"", "\"nowhere\""), "data \"nowhere\": no stage of this name"),
-            (TINY.replace("candidates = [\"soup\", \"fine\"]", "candidates = [\"pre\", \"fine\"]"), "name one, as pre/seed-0"),
+            (
+                TINY.replace("candidates = [\"soup\", \"fine\"]", "candidates = [\"pre\", \"fine\"]"),
+                "name one, as pre/seed-0",
+            ),
             (TINY.replace("name = \"soup\"", "name = \"pre\""), "another stage has this name"),
             (TINY.replace("configs = 4", "configs = 4\nconfig = 3"), "unknown field `config`"),
             (TINY.replace("epochs = 1\n[stage.config.model]", "epochs = 0\n[stage.config.model]"), "config:"),

@@ -129,13 +129,15 @@ impl Plot {
             if let Some(label) = &s.label {
                 legend = true;
                 let lines = s.lines;
-                drawn.label(label.as_str()).legend(move |(x, y)| -> DynElement<'static, BitMapBackend<'_>, (i32, i32)> {
-                    if lines {
-                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)).into_dyn()
-                    } else {
-                        Circle::new((x + 9, y), 4, color.filled()).into_dyn()
-                    }
-                });
+                drawn.label(label.as_str()).legend(
+                    move |(x, y)| -> DynElement<'static, BitMapBackend<'_>, (i32, i32)> {
+                        if lines {
+                            PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)).into_dyn()
+                        } else {
+                            Circle::new((x + 9, y), 4, color.filled()).into_dyn()
+                        }
+                    },
+                );
             }
         }
         if legend {
@@ -185,7 +187,8 @@ mod tests {
         assert!(red > 100, "the series is drawn ({red} red pixels)");
         assert!(dark > 500, "axes, ticks, labels, title and legend are drawn ({dark} dark pixels)");
         // The title is set in the top band, above the chart.
-        let top_dark = (0..480).flat_map(|x| (0..30).map(move |y| (x, y))).filter(|&(x, y)| img.get_pixel(x, y).0[0] < 90).count();
+        let top_dark =
+            (0..480).flat_map(|x| (0..30).map(move |y| (x, y))).filter(|&(x, y)| img.get_pixel(x, y).0[0] < 90).count();
         assert!(top_dark > 20, "a title ({top_dark} dark pixels at the top)");
     }
 }

@@ -32,14 +32,17 @@ impl EpisodeObserver for RerunObserver {
     }
 
     fn start(&mut self, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
-        let Some(rec) = self.rec.take() else { return Err(ObserverError::new("rerun", "the Rerun stream was already used")) };
+        let Some(rec) = self.rec.take() else {
+            return Err(ObserverError::new("rerun", "the Rerun stream was already used"));
+        };
         let cloth = sim.cloth();
         let mut log =
             EpisodeLog::new(rec, self.camera, cloth.triangles().to_vec(), cloth.spec().spacing_m, self.config.clone());
         log.set_expert(&self.expert);
         log.begin(&self.title).map_err(|e| ObserverError::new("rerun", e.to_string()))?;
         self.last_t = sim.time_s();
-        log.observation(0, self.last_t, &frame.depth_m, &cloth.positions).map_err(|e| ObserverError::new("rerun", e.to_string()))?;
+        log.observation(0, self.last_t, &frame.depth_m, &cloth.positions)
+            .map_err(|e| ObserverError::new("rerun", e.to_string()))?;
         self.log = Some(log);
         Ok(())
     }
@@ -51,7 +54,9 @@ impl EpisodeObserver for RerunObserver {
     }
 
     fn step(&mut self, step: usize, r: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
-        let Some(log) = self.log.as_mut() else { return Err(ObserverError::new("rerun", "the Rerun stream was not started")) };
+        let Some(log) = self.log.as_mut() else {
+            return Err(ObserverError::new("rerun", "the Rerun stream was not started"));
+        };
         let d = &r.diagnostics;
         let maps: Vec<Map<'_>> = d
             .attention
@@ -72,7 +77,8 @@ impl EpisodeObserver for RerunObserver {
         // the motion is already logged, so the action goes in first.
         log.action(step, self.last_t, &view).map_err(|e| ObserverError::new("rerun", e.to_string()))?;
         self.last_t = sim.time_s();
-        log.observation(step + 1, self.last_t, &frame.depth_m, &sim.cloth().positions).map_err(|e| ObserverError::new("rerun", e.to_string()))?;
+        log.observation(step + 1, self.last_t, &frame.depth_m, &sim.cloth().positions)
+            .map_err(|e| ObserverError::new("rerun", e.to_string()))?;
         let m = &r.metrics;
         for (name, v) in [
             ("mask_area_px", m.mask_area_px as f64),

@@ -92,7 +92,9 @@ impl EpisodeObserver for ArchiveObserver {
     }
 
     fn step(&mut self, step: usize, r: &StepRecord, sim: &Sim, frame: &Frame) -> Result<(), ObserverError> {
-        let Some(a) = self.archive.as_mut() else { return Err(ObserverError::new("archive", "the archive was not started")) };
+        let Some(a) = self.archive.as_mut() else {
+            return Err(ObserverError::new("archive", "the archive was not started"));
+        };
         let action =
             ActionRecord { step, pick_px: r.pick_px, place_px: r.place_px, action: r.action, grasped: r.grasped };
         let d = &r.diagnostics;
@@ -101,7 +103,8 @@ impl EpisodeObserver for ArchiveObserver {
         a.action(self.last_t, &action, [d.pick_heatmap.as_deref(), d.place_heatmap.as_deref()], &attention)
             .map_err(|e| ObserverError::new("archive", e))?;
         self.last_t = sim.time_s();
-        a.observation(step + 1, self.last_t, frame, &sim.cloth().positions).map_err(|e| ObserverError::new("archive", e))?;
+        a.observation(step + 1, self.last_t, frame, &sim.cloth().positions)
+            .map_err(|e| ObserverError::new("archive", e))?;
         let mut metrics = serde_json::to_value(r.metrics).map_err(|e| ObserverError::new("archive", e))?;
         if let Some(m) = metrics.as_object_mut() {
             m.insert("frames".into(), r.frames.into());
