@@ -166,7 +166,7 @@ impl Runner {
         for (i, stage) in runner.recipe.stages.iter().enumerate() {
             for (field, r, wants) in stage.references() {
                 if let Ok(Resolved::Folder(f)) = runner.recipe.resolve(i, r, wants) {
-                    let path = runner.base.join(&f);
+                    let path = runner.at_base(&f);
                     if !path.join(foldsformer_record::checkpoint::STATE_FILE).is_file() {
                         bail!(
                             "{}: stage {:?}, {field} {r:?}: {} holds no checkpoint (paths are relative to the recipe's folder); \
@@ -179,7 +179,7 @@ impl Runner {
                 }
             }
             for configs in stage_configs(stage) {
-                if !["paper", "validation"].contains(&configs) && !runner.base.join(configs).is_file() {
+                if !["paper", "validation"].contains(&configs) && !runner.at_base(configs).is_file() {
                     bail!(
                         "{}: stage {:?}: configs {configs:?} is neither paper, validation nor a file beside the recipe",
                         file.display(),
@@ -189,6 +189,11 @@ impl Runner {
             }
         }
         Ok(runner)
+    }
+
+    /// A path the recipe gives, from the recipe's folder (`a/./b` as `a/b`).
+    fn at_base(&self, rel: &str) -> PathBuf {
+        self.base.join(rel).components().filter(|c| !matches!(c, std::path::Component::CurDir)).collect()
     }
 
     fn stage_dir(&self, i: usize) -> PathBuf {
@@ -212,13 +217,13 @@ impl Runner {
                 Resolved::Stage { index, .. } => parts.push(done[index].clone().into_bytes()),
                 Resolved::Builtin(b) => parts.push(b.into_bytes()),
                 Resolved::Folder(f) => parts.push(
-                    std::fs::read(self.base.join(f).join(foldsformer_record::checkpoint::STATE_FILE))
+                    std::fs::read(self.at_base(&f).join(foldsformer_record::checkpoint::STATE_FILE))
                         .unwrap_or_default(),
                 ),
             }
         }
         for c in stage_configs(stage) {
-            parts.push(std::fs::read(self.base.join(c)).unwrap_or_else(|_| c.as_bytes().to_vec()));
+            parts.push(std::fs::read(self.at_base(c)).unwrap_or_else(|_| c.as_bytes().to_vec()));
         }
         let refs: Vec<&[u8]> = parts.iter().map(Vec::as_slice).collect();
         Ok(fnv1a(&refs))
@@ -228,7 +233,7 @@ impl Runner {
     fn paths(&self, i: usize, r: &str, wants: Wants) -> Result<Vec<PathBuf>> {
         Ok(match self.recipe.resolve(i, r, wants).map_err(anyhow::Error::msg)? {
             Resolved::Builtin(b) => vec![PathBuf::from(b)],
-            Resolved::Folder(f) => vec![self.base.join(f)],
+            Resolved::Folder(f) => vec![self.at_base(&f)],
             Resolved::Stage { index, outputs } => {
                 if let Stage::Select { .. } = &self.recipe.stages[index] {
                     let rec = self.record(index).with_context(|| {
@@ -251,7 +256,7 @@ impl Runner {
 
     fn demo_args(&self, task: Task) -> Argv {
         match &self.recipe.demos {
-            Some(d) => argv(&[&"--demo", &self.base.join(d).join(task.name())]),
+            Some(d) => argv(&[&"--demo", &self.at_base(d).join(task.name())]),
             None => Vec::new(),
         }
     }
@@ -261,11 +266,7 @@ impl Runner {
     }
 
     fn configs_arg(&self, configs: &str) -> OsString {
-        if ["paper", "validation"].contains(&configs) {
-            configs.into()
-        } else {
-            self.base.join(configs).into_os_string()
-        }
+        if ["paper", "validation"].contains(&configs) { configs.into() } else { self.at_base(configs).into_os_string() }
     }
 
     /// The `eval` of one policy, task and reading into `report`.

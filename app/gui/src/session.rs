@@ -13,7 +13,7 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::thread::JoinHandle;
 
 use foldsformer_lab::policies::Learned;
-use foldsformer_lab::{Act, Demonstration, Diagnostics, Observation, Policy, Scene, Setup, StepContext, expert_states};
+use foldsformer_lab::{Act, Demonstration, Diagnostics, Policy, Scene, Setup, expert_states};
 use foldsformer_record::Authored;
 use foldsformer_sim::{ClothSpec, Frame, PickPlace, Renderer, Task};
 use nalgebra::Vector3;
@@ -569,36 +569,16 @@ impl Worker {
         if step == 0 {
             policy.begin_episode(task, 0);
         }
-        let decision = {
-            let ctx = StepContext {
-                step,
-                observation: Observation {
-                    depth_m: &self.scene.frame().depth_m,
-                    mask: &self.scene.frame().mask,
-                    width_px: self.scene.frame().width_px,
-                },
-                demonstration: demo,
-                camera: &self.setup.camera,
-                privileged: self.scene.sim(),
-            };
-            policy.act(&ctx).map_err(|e| e.to_string())?
-        };
-        let act = match decision.world {
-            Some(action) => Act {
-                action,
-                pick_px: decision.pick_px,
-                place_px: decision.place_px,
-                diagnostics: Diagnostics::default(),
-            },
-            None => self.scene.act_at_pixels(decision.pick_px, decision.place_px).map_err(|e| e.to_string())?,
-        };
-        let d = decision.diagnostics;
+        let decision = self.scene.decide(policy, step, demo).map_err(|e| e.to_string())?;
+        let (pick_px, place_px) = (decision.pick_px, decision.place_px);
+        let d = &decision.diagnostics;
         let shown = (d.pick_heatmap.clone(), d.place_heatmap.clone(), d.attention.clone(), d.weights.clone());
         let subgoals: Vec<Vec<f32>> = match (&d.weights, &self.demo) {
             (Some(w), Some(demo)) => w.frames.iter().filter_map(|&k| demo.frames_m.get(k).cloned()).collect(),
             _ => Vec::new(),
         };
-        self.act(Act { diagnostics: d, ..act }, send, true)?;
+        let act = self.scene.act_of(decision).map_err(|e| e.to_string())?;
+        self.act(act, send, true)?;
         let expert = self.expert.as_ref().and_then(|(_, s)| s.get(step));
         let errors_m: Vec<f32> = match expert {
             Some(e) => self.scene.sim().cloth().positions.iter().zip(e).map(|(p, q)| (p - q).norm()).collect(),
@@ -609,8 +589,8 @@ impl Worker {
             step,
             observation,
             heatmaps: [shown.0, shown.1],
-            pick_px: decision.pick_px,
-            place_px: decision.place_px,
+            pick_px,
+            place_px,
             attention: shown.2,
             weights: shown.3,
             subgoals,

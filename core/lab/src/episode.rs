@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::demonstration::Demonstration;
 use crate::error::{LabError, ObserverError};
-use crate::policy::{Diagnostics, Observation, Policy, StepContext};
-use crate::scene::{Act, Scene};
+use crate::policy::{Diagnostics, Policy};
+use crate::scene::Scene;
 
 /// The simulator, picker and camera every episode of a run shares.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -260,31 +260,9 @@ fn run_steps(
         if observer.stop() {
             return Err(LabError::Interrupted { steps: step });
         }
-        let decision = {
-            let frame = scene.frame();
-            let ctx = StepContext {
-                step,
-                observation: Observation { depth_m: &frame.depth_m, mask: &frame.mask, width_px: frame.width_px },
-                demonstration,
-                camera: &setup.camera,
-                privileged: scene.sim(),
-            };
-            policy.act(&ctx)?
-        };
-        let act = match decision.world {
-            Some(action) => Act {
-                action,
-                pick_px: decision.pick_px,
-                place_px: decision.place_px,
-                diagnostics: Diagnostics::default(),
-            },
-            None => scene.act_at_pixels(decision.pick_px, decision.place_px).map_err(|e| LabError::Policy {
-                policy: policy.name(),
-                step,
-                why: e.to_string(),
-            })?,
-        };
-        let act = Act { diagnostics: decision.diagnostics, ..act };
+        let decision = scene.decide(policy, step, demonstration)?;
+        let act =
+            scene.act_of(decision).map_err(|e| LabError::Policy { policy: policy.name(), step, why: e.to_string() })?;
         steps.push(scene.step_observed(step, act, &setup.pick, observer)?);
     }
     Ok(Episode { task, config: config.clone(), policy: policy.name(), steps, final_frame: scene.into_frame() })

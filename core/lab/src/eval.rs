@@ -4,9 +4,8 @@
 //! on the thread count (each configuration is simulated on its own, in
 //! order, and results are gathered by index).
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
-use rayon::prelude::*;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use foldsformer_sim::metrics::{WrinkleConfig, iou, mean_particle_distance_mm, wrinkle_ratio};
 use foldsformer_sim::{ClothKind, ClothShape, ClothSpec, Task};
@@ -255,35 +254,44 @@ pub fn evaluate_observed(
 ) -> Result<Report, LabError> {
     demonstration.validate()?;
     check_cases(task, cases)?;
-    // One episode a task on a pool of `threads` workers; each worker's
-    // policy is made once and kept across its episodes (its cache of the
-    // demonstration's encoding; the output does not depend on it).
-    let stop = AtomicBool::new(false);
+    // The episodes on a pool of `threads` workers, each taking the next
+    // configuration until none is left (a worker's policy is made once and
+    // kept across its episodes: its cache of the demonstration's encoding;
+    // the output does not depend on it). Every worker runs one loop
+    // (`broadcast`), so a worker waiting inside the network's parallel
+    // products never starts another episode on top of its own.
+    let next = AtomicUsize::new(0);
     let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.max(1))
+        .num_threads(threads.max(1).min(cases.len().max(1)))
         .build()
         .map_err(|e| LabError::Config { index: 0, why: format!("cannot start {threads} worker threads: {e}") })?;
     let (policy_name, reading) = {
         let p = make_policy();
         (p.name(), p.reading())
     };
-    let results: Vec<Option<Result<CaseResult, LabError>>> = pool.install(|| {
-        (0..cases.len())
-            .into_par_iter()
-            .map_init(make_policy, |policy, k| {
-                if stop.load(Ordering::SeqCst) {
-                    return None;
-                }
-                let mut observer = observe(k);
-                let result = evaluate_case(task, &cases[k], policy.as_mut(), demonstration, setup, observer.as_mut());
-                if matches!(result, Err(LabError::Interrupted { .. })) {
-                    stop.store(true, Ordering::SeqCst);
-                }
-                on_done(k);
-                Some(result)
-            })
-            .collect()
+    let results: Mutex<Vec<Option<Result<CaseResult, LabError>>>> =
+        Mutex::new((0..cases.len()).map(|_| None).collect());
+    pool.broadcast(|_| {
+        let mut policy = make_policy();
+        loop {
+            let k = next.fetch_add(1, Ordering::SeqCst);
+            if k >= cases.len() {
+                break;
+            }
+            let mut observer = observe(k);
+            let result = evaluate_case(task, &cases[k], policy.as_mut(), demonstration, setup, observer.as_mut());
+            let interrupted = matches!(result, Err(LabError::Interrupted { .. }));
+            if let Ok(mut r) = results.lock() {
+                r[k] = Some(result);
+            }
+            on_done(k);
+            if interrupted {
+                next.store(cases.len(), Ordering::SeqCst);
+                break;
+            }
+        }
     });
+    let results = results.into_inner().map_err(|_| LabError::Config { index: 0, why: "a worker panicked".into() })?;
     let done = results.iter().filter(|r| matches!(r, Some(Ok(_)))).count();
     if results.iter().any(|r| matches!(r, Some(Err(LabError::Interrupted { .. })))) {
         return Err(LabError::Interrupted { steps: done });

@@ -8,9 +8,10 @@ use foldsformer_sim::{
 };
 use nalgebra::Vector2;
 
+use crate::demonstration::Demonstration;
 use crate::episode::{EpisodeObserver, StepMetrics, StepRecord};
 use crate::error::LabError;
-use crate::policy::{Diagnostics, pixel_of};
+use crate::policy::{Decision, Diagnostics, Observation, Policy, StepContext, pixel_of};
 
 /// One step's action: on the table, and the pixels it was chosen at.
 #[derive(Debug, Clone, PartialEq)]
@@ -77,6 +78,38 @@ impl Scene {
             Vector2::new(place_px[0], place_px[1]),
         )?;
         Ok(Act { action, pick_px, place_px, diagnostics: Diagnostics::default() })
+    }
+
+    /// Asks `policy` for step `step` on the current view, prompted by `demonstration`.
+    pub fn decide(
+        &self,
+        policy: &mut dyn Policy,
+        step: usize,
+        demonstration: &Demonstration,
+    ) -> Result<Decision, LabError> {
+        let frame = &self.frame;
+        policy.act(&StepContext {
+            step,
+            observation: Observation { depth_m: &frame.depth_m, mask: &frame.mask, width_px: frame.width_px },
+            demonstration,
+            camera: self.camera(),
+            privileged: &self.sim,
+        })
+    }
+
+    /// The act a decision asks for: its action on the table where it gave
+    /// one, else its pixels read on the current view; with its diagnostics.
+    pub fn act_of(&self, decision: Decision) -> Result<Act, LabError> {
+        let act = match decision.world {
+            Some(action) => Act {
+                action,
+                pick_px: decision.pick_px,
+                place_px: decision.place_px,
+                diagnostics: Diagnostics::default(),
+            },
+            None => self.act_at_pixels(decision.pick_px, decision.place_px)?,
+        };
+        Ok(Act { diagnostics: decision.diagnostics, ..act })
     }
 
     /// One step: the pick-and-place (`on_frame` after every simulated
