@@ -661,23 +661,41 @@ impl Runner {
             for v in views {
                 for t in tasks {
                     let path = dir.join(format!("{label}-{v}-{t}.json"));
-                    let r = read_report(&path)
-                        .with_context(|| format!("{} is missing after its stage ran", path.display()))?;
+                    let text =
+                        std::fs::read_to_string(&path).ok().filter(|t| serde_json::from_str::<Report>(t).is_ok());
+                    let text = text.with_context(|| format!("{} is missing after its stage ran", path.display()))?;
                     let load = loads.get(&format!("{label}-{v}-{t}.json")).copied().flatten();
-                    let line = serde_json::json!({
-                        "label": label, "task": r.task, "policy": r.policy, "views": v, "place": place,
-                        "configs": configs, "mean_mm": r.mean_mm, "std_mm": r.std_mm,
-                        "symmetric_mean_mm": r.symmetric_mean_mm, "miou": r.miou, "wrinkle_ratio": r.wrinkle_ratio,
-                        "policy_ms_per_step": r.policy_ms_per_step, "threads": self.recipe.threads,
-                        "load_average_at_start": load,
-                    });
-                    lines.push_str(&line.to_string());
-                    lines.push('\n');
+                    let mut line = serde_json::json!({
+                        "label": label, "task": t, "views": v, "place": place, "configs": configs,
+                        "threads": self.recipe.threads, "load_average_at_start": load,
+                    })
+                    .to_string();
+                    // The report's own figures, copied as written: parsing them
+                    // into f64 and printing them again may move the last digit.
+                    line.pop();
+                    for key in FIGURES {
+                        let literal =
+                            top_level_literal(&text, key).with_context(|| format!("{}: no {key}", path.display()))?;
+                        line.push_str(&format!(",\"{key}\":{literal}"));
+                    }
+                    line.push_str("}\n");
+                    lines.push_str(&line);
                 }
             }
         }
         write_atomic(&dir.join("summary.jsonl"), lines.as_bytes())
     }
+}
+
+/// The fields of a report an eval stage's summary copies.
+const FIGURES: [&str; 7] =
+    ["policy", "mean_mm", "std_mm", "symmetric_mean_mm", "miou", "wrinkle_ratio", "policy_ms_per_step"];
+
+/// The JSON literal of `key` in a report as `eval` writes it (pretty, the
+/// top-level fields two spaces in, one a line), without its comma.
+fn top_level_literal<'a>(text: &'a str, key: &str) -> Option<&'a str> {
+    let prefix = format!("  \"{key}\": ");
+    text.lines().find_map(|l| l.strip_prefix(prefix.as_str())).map(|v| v.trim_end_matches(','))
 }
 
 /// The file in an eval stage's folder that keeps each report's load at its start.

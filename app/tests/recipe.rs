@@ -164,6 +164,10 @@ fn a_tiny_recipe_runs_resumes_after_a_kill_and_skips_what_is_finished() {
     let oracle: serde_json::Value = serde_json::from_str(summary.lines().nth(1).unwrap()).unwrap();
     assert_eq!((oracle["label"].as_str(), oracle["mean_mm"].as_f64()), (Some("oracle"), Some(0.0)), "{oracle}");
     assert!(oracle.get("load_average_at_start").is_some(), "the load is recorded");
+    // The summary copies the report's figures digit for digit.
+    let report = std::fs::read_to_string(whole.join("final/chosen-one-double-triangle.json")).unwrap();
+    let literal = report.lines().find_map(|l| l.strip_prefix("  \"mean_mm\": ")).unwrap().trim_end_matches(',');
+    assert!(summary.lines().next().unwrap().contains(&format!("\"mean_mm\":{literal},")), "{summary}\n{report}");
     assert!(text.contains("Lowest mean fraction"), "the selection's table is printed: {text}");
     let (digests, chosen, finals) = results(&whole);
     assert!(chosen.is_string(), "{chosen}");
