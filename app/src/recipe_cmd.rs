@@ -401,7 +401,7 @@ impl Runner {
                     let p = self.policy(i, c)?;
                     for v in views {
                         for t in tasks {
-                            let report = dir.join(format!("{}-{v}-{t}.json", label_of(c)));
+                            let report = dir.join(format!("{}-{v}-{t}.json", policy_ref(c).0));
                             if read_report(&report).is_none() {
                                 cmds.push(self.eval_args(&p, *t, configs, *v, *place, &report, None));
                             }
@@ -508,31 +508,35 @@ impl Runner {
     }
 
     fn run_all(&self) -> Result<()> {
-        std::fs::create_dir_all(&self.out)
-            .with_context(|| format!("--out {}: cannot create it", self.out.display()))?;
-        write_atomic(&self.out.join("recipe.toml"), self.text.as_bytes())?;
-        let started = Instant::now();
+        // Every fingerprint first, so that a stage finished by another
+        // definition is refused before anything is written.
         let mut fingerprints = Vec::new();
-        let mut ran = Vec::new();
+        for i in 0..self.recipe.stages.len() {
+            fingerprints.push(self.fingerprint(i, &fingerprints)?);
+        }
         for (i, stage) in self.recipe.stages.iter().enumerate() {
-            let fp = self.fingerprint(i, &fingerprints)?;
-            match self.record(i) {
-                Some(r) if r.fingerprint == fp => {
-                    say!("stage {} {:?} ({}): finished earlier, skipped", i + 1, stage.name(), stage.kind());
-                    ran.push((stage.name(), "skipped (finished earlier)".to_string()));
-                }
-                Some(_) => bail!(
+            if self.record(i).is_some_and(|r| r.fingerprint != fingerprints[i]) {
+                bail!(
                     "stage {:?}: {} was made by another definition of it (the recipe, or a stage or file it reads, changed); \
                      run the recipe into another --out, or delete that folder and those of the stages after it",
                     stage.name(),
                     self.stage_dir(i).display()
-                ),
-                None => {
-                    let seconds = self.run_stage(i, &fp)?;
-                    ran.push((stage.name(), format!("ran in {seconds:.0} s")));
-                }
+                );
             }
-            fingerprints.push(fp);
+        }
+        std::fs::create_dir_all(&self.out)
+            .with_context(|| format!("--out {}: cannot create it", self.out.display()))?;
+        write_atomic(&self.out.join("recipe.toml"), self.text.as_bytes())?;
+        let started = Instant::now();
+        let mut ran = Vec::new();
+        for (i, stage) in self.recipe.stages.iter().enumerate() {
+            if self.record(i).is_some() {
+                say!("stage {} {:?} ({}): finished earlier, skipped", i + 1, stage.name(), stage.kind());
+                ran.push((stage.name(), "skipped (finished earlier)".to_string()));
+            } else {
+                let seconds = self.run_stage(i, &fingerprints[i])?;
+                ran.push((stage.name(), format!("ran in {seconds:.0} s")));
+            }
         }
         say!("recipe finished in {:.0} s: {}", started.elapsed().as_secs_f64(), self.out.display());
         say!("| stage | this run |");
@@ -593,7 +597,7 @@ impl Runner {
                     .map(|c| {
                         views
                             .iter()
-                            .map(|v| dir.join(format!("{}-{v}", label_of(c))).display().to_string())
+                            .map(|v| dir.join(format!("{}-{v}", policy_ref(c).0)).display().to_string())
                             .collect::<Vec<_>>()
                             .join(",")
                     })
@@ -712,11 +716,6 @@ fn note_load(dir: &Path, c: &Argv) -> Result<()> {
     let mut loads = read_loads(dir);
     loads.insert(name.to_string_lossy().into_owned(), load_average());
     write_atomic(&dir.join(LOADS_FILE), &serde_json::to_vec_pretty(&loads)?)
-}
-
-/// A candidate's file label: its reference with `/` as `-`.
-fn label_of(r: &str) -> String {
-    r.replace(['/', '.'], "-").trim_matches('-').to_string()
 }
 
 /// The `configs` an evaluating stage names.

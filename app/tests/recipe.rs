@@ -214,6 +214,7 @@ fn a_tiny_recipe_runs_resumes_after_a_kill_and_skips_what_is_finished() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("stage \"expert\"") && err.contains("another definition"), "{err}");
     assert_eq!(std::fs::read(whole.join("final/summary.jsonl")).unwrap(), before);
+    assert_eq!(std::fs::read_to_string(whole.join("recipe.toml")).unwrap(), std::fs::read_to_string(&recipe).unwrap());
 
     // `plan` prints the commands of what is left.
     let o = foldsformer(&["recipe", "plan", changed.to_str().unwrap(), "--out", dir.join("fresh").to_str().unwrap()]);

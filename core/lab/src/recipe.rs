@@ -317,12 +317,14 @@ pub enum Wants {
     Policy,
 }
 
-/// `LABEL=REF` or `REF` of an eval stage's `policies`: the label and the
-/// reference (the label is the reference with `/` as `-` when not given).
+/// `LABEL=REF` or `REF` of an eval stage's `policies` (and a select
+/// stage's `candidates`): the label its reports are named by, and the
+/// reference. Without a label it is the reference with `/` and `.` as `-`
+/// (`../model` is `model`, `dagger/seed-1` is `dagger-seed-1`).
 pub fn policy_ref(entry: &str) -> (String, &str) {
     match entry.split_once('=') {
         Some((label, r)) => (label.trim().to_string(), r.trim()),
-        None => (entry.trim().replace('/', "-"), entry.trim()),
+        None => (entry.trim().replace(['/', '.'], "-").trim_matches('-').to_string(), entry.trim()),
     }
 }
 

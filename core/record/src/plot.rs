@@ -107,10 +107,22 @@ impl Plot {
             .y_label_area_size(64)
             .build_cartesian_2d(x0..x1, y0..y1)?;
         let log_y = self.log_y;
-        let y_ticks = |v: &f64| if log_y { format!("{:.3}", 10f64.powf(*v)) } else { format!("{v:.2}") };
-        chart
-            .configure_mesh()
-            .x_desc(self.x_label.as_str())
+        let y_ticks = |v: &f64| {
+            if log_y {
+                // 0.1, 1, 10: three significant digits, no trailing zeros.
+                let t = 10f64.powf(*v);
+                let scale = 10f64.powi(2 - t.log10().floor() as i32);
+                format!("{}", (t * scale).round() / scale)
+            } else {
+                format!("{v:.2}")
+            }
+        };
+        let mut mesh = chart.configure_mesh();
+        if log_y {
+            // One tick a decade (the axis spans whole decades).
+            mesh.y_labels((y1 - y0).round() as usize + 1);
+        }
+        mesh.x_desc(self.x_label.as_str())
             .y_desc(self.y_label.as_str())
             .y_label_formatter(&y_ticks)
             .label_style((FONT, 13))
