@@ -9,6 +9,7 @@ pub mod demo;
 pub mod error;
 pub mod files;
 pub mod images;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod plot;
 pub mod training_data;
 
