@@ -102,16 +102,8 @@ fn full_model_matches_the_independent_reference() {
 #[test]
 fn goal_conditioned_matches_the_reference() {
     // Two frames: the observation and one sub-goal.
-    let (out, g) = run_file(GOAL_CONDITIONED, Variant::GoalConditioned);
-    assert_eq!(g["input"].dims(), &[2, 1, 2, 64, 64]);
-    for (name, got) in [
-        ("output.features", &out.features),
-        ("output.pick_logits", &out.pick_logits),
-        ("output.place_logits", &out.place_logits),
-    ] {
-        let e = rel_err(got, &g[name]);
-        assert!(e < 1e-4, "goal-conditioned {name}: relative error {e}");
-    }
+    assert_eq!(load(GOAL_CONDITIONED)["input"].dims(), &[2, 1, 2, 64, 64]);
+    matches(GOAL_CONDITIONED, Variant::GoalConditioned);
     // The full model's weights would not fit: its time embedding has 6 rows.
     let full = load(OURS);
     let vb = VarBuilder::from_tensors(weights(&full), DType::F32, &Device::Cpu);
