@@ -50,7 +50,8 @@ fn read(path: &Path) -> Result<Report> {
     read_as("--report", path)
 }
 
-fn read_as(flag: &str, path: &Path) -> Result<Report> {
+/// Reads the report at `path`; `flag` names where it was given in errors.
+pub(crate) fn read_as(flag: &str, path: &Path) -> Result<Report> {
     let text = std::fs::read_to_string(path).with_context(|| format!("{flag} {}: cannot read it", path.display()))?;
     serde_json::from_str(&text)
         .with_context(|| format!("{flag} {}: not a report of `foldsformer eval`", path.display()))

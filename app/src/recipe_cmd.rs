@@ -20,6 +20,7 @@ use clap::{Parser, Subcommand};
 use foldsformer_lab::recipe::{Recipe, Resolved, Stage, Wants, policy_ref};
 use foldsformer_lab::{Place, Report, Views};
 use foldsformer_policy::train::checkpoint::fnv1a;
+use foldsformer_record::dataset::write_atomically;
 use foldsformer_sim::Task;
 use serde::{Deserialize, Serialize};
 
@@ -129,17 +130,6 @@ fn load_average() -> Option<[f64; 3]> {
     let text = std::fs::read_to_string("/proc/loadavg").ok()?;
     let v: Vec<f64> = text.split_whitespace().take(3).filter_map(|x| x.parse().ok()).collect();
     (v.len() == 3).then(|| [v[0], v[1], v[2]])
-}
-
-/// Writes `bytes` to `path` whole or not at all.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))
-}
-
-fn read_report(path: &Path) -> Option<Report> {
-    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
 }
 
 /// A run folder's weights digest and whether its training is complete.
@@ -402,7 +392,7 @@ impl Runner {
                     for v in views {
                         for t in tasks {
                             let report = dir.join(format!("{}-{v}-{t}.json", policy_ref(c).0));
-                            if read_report(&report).is_none() {
+                            if crate::compare_cmd::read_as("a recipe stage's report", &report).is_err() {
                                 cmds.push(self.eval_args(&p, *t, configs, *v, *place, &report, None));
                             }
                         }
@@ -417,7 +407,7 @@ impl Runner {
                         for t in tasks {
                             let name = format!("{label}-{v}-{t}");
                             let report = dir.join(format!("{name}.json"));
-                            if read_report(&report).is_none() {
+                            if crate::compare_cmd::read_as("a recipe stage's report", &report).is_err() {
                                 let arch = archive.then(|| dir.join(&name));
                                 cmds.push(self.eval_args(&p, *t, configs, *v, *place, &report, arch.as_deref()));
                             }
@@ -474,7 +464,7 @@ impl Runner {
                 toml::to_string(&c)?
             );
             if std::fs::read_to_string(&path).ok().as_deref() != Some(text.as_str()) {
-                write_atomic(&path, text.as_bytes())?;
+                write_atomically(&path, text.as_bytes())?;
             }
         }
         Ok(())
@@ -526,7 +516,7 @@ impl Runner {
         }
         std::fs::create_dir_all(&self.out)
             .with_context(|| format!("--out {}: cannot create it", self.out.display()))?;
-        write_atomic(&self.out.join("recipe.toml"), self.text.as_bytes())?;
+        write_atomically(&self.out.join("recipe.toml"), self.text.as_bytes())?;
         let started = Instant::now();
         let mut ran = Vec::new();
         for (i, stage) in self.recipe.stages.iter().enumerate() {
@@ -611,7 +601,7 @@ impl Runner {
             }
             _ => {}
         }
-        write_atomic(&dir.join(STAGE_FILE), &serde_json::to_vec_pretty(&record)?)?;
+        write_atomically(&dir.join(STAGE_FILE), &serde_json::to_vec_pretty(&record)?)?;
         Ok(record.seconds)
     }
 
@@ -687,7 +677,7 @@ impl Runner {
                 }
             }
         }
-        write_atomic(&dir.join("summary.jsonl"), lines.as_bytes())
+        Ok(write_atomically(&dir.join("summary.jsonl"), lines.as_bytes())?)
     }
 }
 
@@ -715,7 +705,7 @@ fn note_load(dir: &Path, c: &Argv) -> Result<()> {
     let Some(name) = Path::new(out).file_name() else { return Ok(()) };
     let mut loads = read_loads(dir);
     loads.insert(name.to_string_lossy().into_owned(), load_average());
-    write_atomic(&dir.join(LOADS_FILE), &serde_json::to_vec_pretty(&loads)?)
+    Ok(write_atomically(&dir.join(LOADS_FILE), &serde_json::to_vec_pretty(&loads)?)?)
 }
 
 /// The `configs` an evaluating stage names.
