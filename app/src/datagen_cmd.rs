@@ -92,6 +92,13 @@ pub struct Common {
     /// keeps "which corner is corner 0" visible in the image.
     #[arg(long, value_name = "MIN,MAX", default_value = "-45,45", allow_hyphen_values = true)]
     rotate_deg: String,
+    /// Whose corners the demonstrator acts on (expert and on-policy data): pose-canonical relabels
+    /// a square by quarter turns, a rectangle by half turns, into the window around 30 deg, so that
+    /// one picture always gets one label and any window, the full circle included, can be trained
+    /// on; particles is the label-based demonstrator of the shipped lineage. Random data names no
+    /// corners and ignores it.
+    #[arg(long, default_value = "pose-canonical")]
+    labels: foldsformer_sim::Labelling,
     /// Where a Rerun recording of the episodes made goes: off, save[:PATH.rrd], spawn, connect[:URL] or
     /// serve [default: off: a thousand episodes make gigabytes; the FOLDSFORMER_RERUN variable sets another].
     #[arg(long, default_value = "off", env = "FOLDSFORMER_RERUN")]
@@ -124,6 +131,7 @@ pub fn run(command: DatagenCommand) -> Result<()> {
         min_side: common.min_side,
         max_side: common.max_side,
         rotate_deg,
+        labels: common.labels,
         ..RandomPlan::default()
     };
     // The acting policy of an on-policy run, its demonstration, and its name.
@@ -136,8 +144,15 @@ pub fn run(command: DatagenCommand) -> Result<()> {
             if horizon == 0 {
                 bail!("--horizon must be at least 1");
             }
-            let plan =
-                RandomPlan { horizon, corner_bias, min_side: common.min_side, max_side: common.max_side, rotate_deg };
+            // Random picks name no corners: the plan says particles, as every random dataset's has.
+            let plan = RandomPlan {
+                horizon,
+                corner_bias,
+                min_side: common.min_side,
+                max_side: common.max_side,
+                rotate_deg,
+                labels: foldsformer_sim::Labelling::Particles,
+            };
             ("random", None, configs, plan, common)
         }
         DatagenCommand::Expert { task, episodes, common } => ("expert", Some(task), episodes, cloths(&common), common),

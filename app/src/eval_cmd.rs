@@ -7,7 +7,6 @@ use clap::Args;
 use foldsformer_lab::policies::{Learned, Oracle, RandomCorner, Replay};
 use foldsformer_lab::{
     EpisodeObserver, EvalCase, LabError, Observers, Place, Policy, Reading, Report, Setup, Views, evaluate_observed,
-    paper_cases, validation_cases,
 };
 use foldsformer_record::archive::{ArchiveObserver, RunInfo};
 use foldsformer_sim::Task;
@@ -27,7 +26,9 @@ pub struct EvalArgs {
     #[arg(long)]
     demo: Option<PathBuf>,
     /// `paper` (the 40 configurations of SPEC section 10), `validation` (40
-    /// others, held out for choosing options; ours) or a JSON file listing
+    /// others, held out for choosing options; ours), `pose` (ours: the full
+    /// circle every 15 deg, sizes 44 to 64 wherever the cloth lies in view),
+    /// `pose-validation` (held out from `pose`) or a JSON file listing
     /// configurations (see docs/EVALUATION.md).
     #[arg(long, default_value = "paper")]
     configs: String,
@@ -114,11 +115,8 @@ pub(crate) fn make_policy(name: &str, reading: Reading) -> Result<Box<dyn Fn() -
 }
 
 fn read_cases(task: Task, configs: &str) -> Result<Vec<EvalCase>> {
-    if configs == "paper" {
-        return Ok(paper_cases(task));
-    }
-    if configs == "validation" {
-        return Ok(validation_cases(task));
+    if let Some(cases) = foldsformer_lab::named_cases(task, configs) {
+        return Ok(cases);
     }
     let text =
         std::fs::read_to_string(configs).with_context(|| format!("--configs {configs}: cannot read the file"))?;
@@ -131,7 +129,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let factory = make_policy(&args.policy, Reading { place: args.place, views: args.views })?;
     let (demo, _) = read_task_demo(args.task, args.demo.as_deref())?;
     let cases = read_cases(args.task, &args.configs)?;
-    foldsformer_lab::check_cases(args.task, &cases).with_context(|| format!("--configs {}", args.configs))?;
+    foldsformer_lab::check_cases(args.task, &cases, &foldsformer_lab::Setup::default())
+        .with_context(|| format!("--configs {}", args.configs))?;
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
     if threads == 0 {
         bail!("--threads must be at least 1");

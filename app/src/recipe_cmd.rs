@@ -169,9 +169,9 @@ impl Runner {
                 }
             }
             for configs in stage_configs(stage) {
-                if !["paper", "validation"].contains(&configs) && !runner.at_base(configs).is_file() {
+                if !foldsformer_lab::CASE_SETS.contains(&configs) && !runner.at_base(configs).is_file() {
                     bail!(
-                        "{}: stage {:?}: configs {configs:?} is neither paper, validation nor a file beside the recipe",
+                        "{}: stage {:?}: configs {configs:?} is neither paper, validation, pose, pose-validation nor a file beside the recipe",
                         file.display(),
                         stage.name()
                     );
@@ -256,7 +256,11 @@ impl Runner {
     }
 
     fn configs_arg(&self, configs: &str) -> OsString {
-        if ["paper", "validation"].contains(&configs) { configs.into() } else { self.at_base(configs).into_os_string() }
+        if foldsformer_lab::CASE_SETS.contains(&configs) {
+            configs.into()
+        } else {
+            self.at_base(configs).into_os_string()
+        }
     }
 
     /// The `eval` of one policy, task and reading into `report`.
@@ -295,6 +299,10 @@ impl Runner {
         argv(&[&"--min-side", &a, &"--max-side", &b, &"--rotate-deg", &r, &"--rerun", &"off"])
     }
 
+    fn label_args(labels: &foldsformer_sim::Labelling) -> Argv {
+        argv(&[&"--labels", &labels.name()])
+    }
+
     /// The commands of stage `i`, for printing (`plan`) and, with `run`, running.
     /// A command whose result is already there is left out.
     fn commands(&self, i: usize) -> Result<Vec<Argv>> {
@@ -323,17 +331,20 @@ impl Runner {
                 a.extend(self.thread_args());
                 cmds.push(a);
             }
-            Stage::DatagenExpert { tasks, episodes, seed, sides, rotate_deg, .. } => {
+            Stage::DatagenExpert { tasks, episodes, seed, sides, rotate_deg, labels, .. } => {
                 for t in tasks {
                     let mut a =
                         argv(&[&"datagen", &"expert", &"--task", &t.name(), &"--episodes", &episodes.to_string()]);
                     a.extend(argv(&[&"--seed", &seed.to_string(), &"--out", &dir.join(t.name())]));
                     a.extend(Self::draw_args(sides, rotate_deg));
+                    a.extend(Self::label_args(labels));
                     a.extend(self.thread_args());
                     cmds.push(a);
                 }
             }
-            Stage::DatagenOnPolicy { tasks, policy, episodes, seed, sides, rotate_deg, place, views, .. } => {
+            Stage::DatagenOnPolicy {
+                tasks, policy, episodes, seed, sides, rotate_deg, labels, place, views, ..
+            } => {
                 let p = self.policy(i, policy)?;
                 for t in tasks {
                     let mut a = argv(&[&"datagen", &"on-policy", &"--task", &t.name(), &"--policy", &p]);
@@ -347,6 +358,7 @@ impl Runner {
                     ]));
                     a.extend(argv(&[&"--seed", &seed.to_string(), &"--out", &dir.join(t.name())]));
                     a.extend(Self::draw_args(sides, rotate_deg));
+                    a.extend(Self::label_args(labels));
                     a.extend(self.demo_args(*t));
                     a.extend(self.thread_args());
                     cmds.push(a);

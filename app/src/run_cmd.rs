@@ -58,6 +58,22 @@ pub struct RunArgs {
 }
 
 pub fn run(args: RunArgs) -> Result<()> {
+    if !args.rotate_deg.is_finite() {
+        bail!("--rotate-deg {}: the rotation must be a finite number of degrees", args.rotate_deg);
+    }
+    let shape = args.cloth.unwrap_or_else(|| args.task.demo_cloth().shape);
+    if !args.task.accepts(&shape) {
+        bail!("--cloth {shape}: {} folds {:?} cloths", args.task, args.task.cloth_kind());
+    }
+    let cloth = ClothSpec::new(shape).rotated(args.rotate_deg);
+    let setup = Setup::default();
+    if !setup.sees_whole(&cloth)? {
+        bail!(
+            "--cloth {shape} --rotate-deg {}: the flat cloth does not lie wholly in the camera's view; give a smaller \
+             cloth or another rotation (a square of 60 particles fits at any rotation)",
+            args.rotate_deg
+        );
+    }
     let ckpt = args.checkpoint.clone().unwrap_or_else(|| PathBuf::from(SHIPPED_MODEL));
     let (model, files) = foldsformer_record::checkpoint::load_model(&ckpt).with_context(|| {
         format!(
@@ -71,15 +87,6 @@ pub fn run(args: RunArgs) -> Result<()> {
         )
     })?;
     let (demo, demo_dir) = crate::eval_cmd::read_task_demo(args.task, args.demo.as_deref())?;
-    if !args.rotate_deg.is_finite() {
-        bail!("--rotate-deg {}: the rotation must be a finite number of degrees", args.rotate_deg);
-    }
-    let shape = args.cloth.unwrap_or_else(|| args.task.demo_cloth().shape);
-    if !args.task.accepts(&shape) {
-        bail!("--cloth {shape}: {} folds {:?} cloths", args.task, args.task.cloth_kind());
-    }
-    let cloth = ClothSpec::new(shape).rotated(args.rotate_deg);
-    let setup = Setup::default();
     let run_id = crate::recording::run_id("run", args.task.name());
     let reading = foldsformer_lab::Reading { place: args.place, views: args.views };
     let name = crate::eval_cmd::learned_name(&ckpt.display().to_string(), &files.state.weights_digest, reading);

@@ -269,6 +269,12 @@ fn eval_and_demo_refuse_bad_input_with_one_clear_line() {
     std::fs::write(broken.join("demo.mcap"), "not an archive").unwrap();
     let bad_configs = dir.join("bad.json");
     std::fs::write(&bad_configs, r#"[{"cloth": {"kind": "rect", "nx": 30, "ny": 20}, "rotate_deg": 0}]"#).unwrap();
+    let outside = dir.join("outside.json");
+    std::fs::write(
+        &outside,
+        r#"[{"cloth": {"kind": "square", "n": 50}, "rotate_deg": 10}, {"cloth": {"kind": "square", "n": 64}, "rotate_deg": 45}]"#,
+    )
+    .unwrap();
     let not_a_list = dir.join("not-a-list.json");
     std::fs::write(&not_a_list, r#"{"cloth": 3}"#).unwrap();
     let report = dir.join("report.json");
@@ -299,6 +305,14 @@ fn eval_and_demo_refuse_bad_input_with_one_clear_line() {
         ),
         (with(with(with(acw(&[]), "--demo", &demo), "--configs", &bad_configs), "--out", &report), "configuration 0"),
         (with(with(with(acw(&[]), "--demo", &demo), "--configs", &not_a_list), "--out", &report), "not a JSON list"),
+        (
+            with(with(with(acw(&[]), "--demo", &demo), "--configs", &outside), "--out", &report),
+            "configuration 1: square:64 rotated by 45 deg does not lie wholly in the camera's view",
+        ),
+        (
+            owned(&["run", "--task", "all-corners-inward", "--cloth", "square:64", "--rotate-deg", "45"]),
+            "does not lie wholly in the camera's view",
+        ),
         (
             with(with(with(acw(&[]), "--demo", &demo), "--configs", Path::new("/nonexistent.json")), "--out", &report),
             "cannot read",

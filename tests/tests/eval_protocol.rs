@@ -4,7 +4,7 @@
 //! depend on the thread count.
 
 use foldsformer_lab::policies::{Oracle, RandomCorner, Replay};
-use foldsformer_lab::{Demonstration, EvalCase, Policy, Setup, evaluate, paper_cases, validation_cases};
+use foldsformer_lab::{Demonstration, EvalCase, Policy, Setup, evaluate, paper_cases, pose_cases, validation_cases};
 use foldsformer_sim::{ClothShape, Task};
 
 fn demo(task: Task, setup: &Setup) -> Demonstration {
@@ -40,6 +40,24 @@ fn oracle_scores_zero_on_every_paper_configuration_of_every_task() {
             assert_eq!(c.mean_mm, 0.0, "{task} {:?}", c.case);
             assert!(c.symmetric_mm <= c.mean_mm);
             assert_eq!(c.iou, 1.0);
+        }
+    }
+}
+
+/// On `pose` the reference is the pose-canonical demonstrator, which the
+/// oracle is: 0 mm by construction at every rotation and size, a quarter
+/// of the set a task (every sixth configuration) to keep the suite short.
+#[test]
+fn oracle_scores_zero_on_the_pose_set() {
+    let setup = Setup::default();
+    for task in Task::ALL {
+        let cases: Vec<EvalCase> = pose_cases(task).into_iter().step_by(6).collect();
+        assert!(cases.iter().any(|c| c.rotate_deg > 180.0), "{task}: the subset turns past 180 deg");
+        let report =
+            evaluate(task, &|| Box::new(Oracle::default()), &demo(task, &setup), &cases, &setup, 2, &|_| {}).unwrap();
+        for c in &report.configs {
+            assert_eq!(c.mean_mm, 0.0, "{task} {:?}", c.case);
+            assert_eq!(c.iou, 1.0, "{task} {:?}", c.case);
         }
     }
 }

@@ -334,7 +334,20 @@ impl Workbench {
         if self.kind == Kind::Rect {
             ui.add(egui::Slider::new(&mut self.other_side, 20..=64).text("particles down"));
         }
-        ui.add(egui::Slider::new(&mut self.rotate_deg, -90.0..=90.0).text("rotation (deg)"));
+        ui.add(egui::Slider::new(&mut self.rotate_deg, -180.0..=180.0).text("rotation (deg)"));
+        // Where the demonstrator (and a policy trained on its labels) reads
+        // this pose, and whether the flat cloth lies wholly in view.
+        let cloth = self.cloth();
+        let pose = foldsformer_sim::pose::CanonicalPose::of(&cloth.shape, cloth.rotate_deg);
+        if pose.turns != 0 {
+            ui.label(format!("read as {:.1} deg (pose-canonical labels)", pose.canonical_deg));
+        }
+        if !foldsformer_lab::Setup::default().sees_whole(&cloth).unwrap_or(true) {
+            ui.colored_label(
+                egui::Color32::from_rgb(200, 120, 0),
+                "the flat cloth does not lie wholly in view: pick a smaller side or another rotation",
+            );
+        }
         if ui.add_enabled(!busy, egui::Button::new("Reset")).clicked() {
             self.pending_pick = None;
             let cloth = self.cloth();

@@ -18,10 +18,13 @@
 //!
 //! Expert trajectories (`expert_trajectory`): the task's cloth kind with a
 //! random size as above (garments at their size) and rotation, folded by
-//! the task's demonstrator.
+//! the task's demonstrator, pose-canonical unless the plan says otherwise
+//! (`RandomPlan::labels`; `foldsformer_sim::pose`): any window of rotations,
+//! the full circle included, gives labels consistent with the pictures.
 
 use foldsformer_sim::{
-    Camera, ClothKind, ClothShape, ClothSpec, Demonstrator, PickPlace, PickPlaceConfig, SimConfig, Task, keypoints,
+    Camera, ClothKind, ClothShape, ClothSpec, Demonstrator, Labelling, PickPlace, PickPlaceConfig, SimConfig, Task,
+    keypoints,
 };
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
@@ -50,6 +53,20 @@ pub struct RandomPlan {
     /// always was.
     #[serde(default = "paper_rotate_deg", skip_serializing_if = "is_paper_rotate_deg")]
     pub rotate_deg: [f64; 2],
+    /// Whose corners the demonstrator acts on (expert and on-policy data;
+    /// random picks do not name corners). Default pose-canonical: the same
+    /// picture always gets the same label, whatever the window. A manifest
+    /// without the field was labelled by particles, and reads back so.
+    #[serde(default = "particle_labels", skip_serializing_if = "is_particle_labels")]
+    pub labels: Labelling,
+}
+
+fn particle_labels() -> Labelling {
+    Labelling::Particles
+}
+
+fn is_particle_labels(l: &Labelling) -> bool {
+    *l == Labelling::Particles
 }
 
 /// The paper's window of initial rotations (deg), SPEC section 6.
@@ -65,7 +82,14 @@ fn is_paper_rotate_deg(r: &[f64; 2]) -> bool {
 
 impl Default for RandomPlan {
     fn default() -> Self {
-        Self { horizon: 8, corner_bias: 0.8, min_side: 50, max_side: 59, rotate_deg: PAPER_ROTATE_DEG }
+        Self {
+            horizon: 8,
+            corner_bias: 0.8,
+            min_side: 50,
+            max_side: 59,
+            rotate_deg: PAPER_ROTATE_DEG,
+            labels: Labelling::PoseCanonical,
+        }
     }
 }
 
@@ -125,10 +149,34 @@ pub fn trajectory_rng(seed: u64, index: u64) -> StdRng {
     StdRng::seed_from_u64(z ^ (z >> 31))
 }
 
+/// Draws a cloth (`draw_cloth`) until one lies wholly in the camera's view
+/// (`episode::sees_whole`). Every cloth of 60 particles a side or fewer
+/// does at any rotation, so the paper's sizes draw what they always drew;
+/// a larger one at a rotation that puts its corners outside is drawn again.
+pub(crate) fn random_cloth(
+    rng: &mut StdRng,
+    kind: ClothKind,
+    plan: &RandomPlan,
+    sim: &SimConfig,
+    camera: Camera,
+) -> Result<ClothSpec, LabError> {
+    const TRIES: usize = 100;
+    for _ in 0..TRIES {
+        let spec = draw_cloth(rng, kind, plan);
+        if crate::episode::sees_whole(sim, camera, &spec)? {
+            return Ok(spec);
+        }
+    }
+    Err(LabError::Demonstration(format!(
+        "{TRIES} cloths of {} to {} particles a side in a row did not fit in the camera's view: lower the largest side",
+        plan.min_side, plan.max_side
+    )))
+}
+
 /// A random cloth of `kind`, flat, centred, rotated by U(plan.rotate_deg) deg: grids
 /// get a side of `min_side..=max_side` particles (a rectangle's other side
 /// `int(side x U(0.7, 0.9))`), garments their one size.
-pub(crate) fn random_cloth(rng: &mut StdRng, kind: ClothKind, plan: &RandomPlan) -> ClothSpec {
+pub(crate) fn draw_cloth(rng: &mut StdRng, kind: ClothKind, plan: &RandomPlan) -> ClothSpec {
     let side = |rng: &mut StdRng| rng.random_range(plan.min_side..=plan.max_side.max(plan.min_side));
     let shape = match kind {
         ClothKind::Square => ClothShape::Square { n: side(rng) },
@@ -197,7 +245,7 @@ pub fn random_trajectory(
 ) -> Result<Trajectory, LabError> {
     let mut rng = trajectory_rng(seed, index);
     let square = rng.random_bool(0.5);
-    let cloth = random_cloth(&mut rng, if square { ClothKind::Square } else { ClothKind::Rect }, plan);
+    let cloth = random_cloth(&mut rng, if square { ClothKind::Square } else { ClothKind::Rect }, plan, sim, camera)?;
     let mut rec = Recorder::new(None, cloth, sim, camera)?;
     let half_view = camera.height_m * camera.center_px() / camera.focal_px() - 0.01;
     for _ in 0..plan.horizon {
@@ -230,9 +278,9 @@ pub fn expert_trajectory(
     camera: Camera,
 ) -> Result<Trajectory, LabError> {
     let mut rng = trajectory_rng(seed, index);
-    let cloth = random_cloth(&mut rng, task.cloth_kind(), plan);
+    let cloth = random_cloth(&mut rng, task.cloth_kind(), plan, sim, camera)?;
     let mut rec = Recorder::new(Some(task), cloth, sim, camera)?;
-    let mut expert = Demonstrator::new(task);
+    let mut expert = Demonstrator::with_labelling(task, plan.labels);
     for step in 0..task.steps() {
         let action = expert.action(step, rec.scene.sim())?;
         rec.act(action, pick)?;
@@ -288,11 +336,11 @@ mod tests {
         let plan = RandomPlan { min_side: 8, max_side: 10, rotate_deg: [50.3, 80.7], ..RandomPlan::default() };
         for index in 0..20 {
             let mut rng = trajectory_rng(4, index);
-            let spec = random_cloth(&mut rng, ClothKind::Square, &plan);
+            let spec = draw_cloth(&mut rng, ClothKind::Square, &plan);
             assert!((50.3..80.7).contains(&spec.rotate_deg), "{}", spec.rotate_deg);
         }
         let fixed = RandomPlan { rotate_deg: [30.0, 30.0], ..plan };
-        assert_eq!(random_cloth(&mut trajectory_rng(4, 0), ClothKind::Rect, &fixed).rotate_deg, 30.0);
+        assert_eq!(draw_cloth(&mut trajectory_rng(4, 0), ClothKind::Rect, &fixed).rotate_deg, 30.0);
     }
 
     /// The paper's window draws what the code drew before the window was a
@@ -305,13 +353,19 @@ mod tests {
             let mut old = trajectory_rng(9, index);
             let _side: usize = old.random_range(plan.min_side..=plan.max_side);
             let before: f32 = old.random_range(-45.0..45.0);
-            let now = random_cloth(&mut trajectory_rng(9, index), ClothKind::Square, &plan).rotate_deg;
+            let now = draw_cloth(&mut trajectory_rng(9, index), ClothKind::Square, &plan).rotate_deg;
             assert_eq!(before.to_bits(), now.to_bits(), "episode {index}");
         }
+        let old = RandomPlan { labels: Labelling::Particles, ..plan };
         assert_eq!(
-            serde_json::to_string(&plan).unwrap(),
+            serde_json::to_string(&old).unwrap(),
             r#"{"horizon":8,"corner_bias":0.8,"min_side":50,"max_side":59}"#
         );
+        // A manifest written before the labels existed was labelled by particles.
+        let back: RandomPlan =
+            serde_json::from_str(r#"{"horizon":8,"corner_bias":0.8,"min_side":50,"max_side":59}"#).unwrap();
+        assert_eq!(back, old);
+        assert!(serde_json::to_string(&plan).unwrap().ends_with(r#""labels":"pose-canonical"}"#));
         // A window of tenths reads back from the manifest as written.
         let window = RandomPlan { rotate_deg: [-15.9, 74.6], ..plan };
         let back: RandomPlan = serde_json::from_value(serde_json::to_value(window).unwrap()).unwrap();

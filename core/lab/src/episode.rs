@@ -24,6 +24,25 @@ pub struct Setup {
     pub camera: Camera,
 }
 
+/// How far inside the image's edge every particle of a flat cloth must
+/// project for the cloth to lie wholly in view (px): a pick needs the
+/// pixels around it.
+pub const VIEW_MARGIN_PX: f32 = 2.0;
+
+impl Setup {
+    /// Whether the cloth of `spec`, laid flat, lies wholly in the camera's
+    /// view (every particle `VIEW_MARGIN_PX` inside the image's edge).
+    pub fn sees_whole(&self, spec: &ClothSpec) -> Result<bool, LabError> {
+        sees_whole(&self.sim, self.camera, spec)
+    }
+}
+
+/// `Setup::sees_whole` for a simulator's cloth and a camera.
+pub fn sees_whole(sim: &SimConfig, camera: Camera, spec: &ClothSpec) -> Result<bool, LabError> {
+    let cloth = foldsformer_sim::Cloth::new(spec, sim.rest_height_m, sim.total_mass_kg)?;
+    Ok(camera.sees_all(&cloth.positions, VIEW_MARGIN_PX))
+}
+
 /// One cloth to fold: its shape and pose, and the seed of any randomness
 /// the policy uses.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -59,6 +59,64 @@ pub fn validation_cases(task: Task) -> Vec<EvalCase> {
     cases_at(task, [10.0, 20.0, 40.0, 50.0], 4.5, 40)
 }
 
+/// Our any-pose set (ours, not the paper's): the full circle every 15 deg
+/// (0 to 345), grids of 44 to 64 particles a side every 4 (44, 48, .., 64;
+/// a rectangle's short side by the paper's rule, 0.5 cm for each 0.625 cm
+/// of the long one: 39 to 55), kept where the flat cloth lies wholly in
+/// the camera's view (`Setup::sees_whole`: the largest fit only near 0 deg
+/// modulo 90); garments every 15 deg. Seeds count up from 10,000, apart
+/// from the paper's (0 to 39) and the validation's (40 to 79).
+pub fn pose_cases(task: Task) -> Vec<EvalCase> {
+    any_pose_cases(task, 0.0, &[44, 48, 52, 56, 60, 64], 10_000)
+}
+
+/// Held out from `pose_cases`, for choosing among any-pose models: the full
+/// circle every 15 deg from 5 deg, sizes 46, 50, .., 62; seeds from 20,000.
+pub fn pose_validation_cases(task: Task) -> Vec<EvalCase> {
+    any_pose_cases(task, 5.0, &[46, 50, 54, 58, 62], 20_000)
+}
+
+/// The short side of a rectangle whose long side has `nx` particles, by
+/// the paper's rule (SPEC section 10): 27.5 cm at 50 particles (31.25 cm),
+/// 0.5 cm more for each particle more, rounded to whole particles.
+fn rect_short_side(nx: usize) -> usize {
+    ((27.5 + 0.5 * (nx as f32 - 50.0)) / 0.625).round() as usize
+}
+
+fn any_pose_cases(task: Task, from_deg: f32, sides: &[usize], first_seed: u64) -> Vec<EvalCase> {
+    let setup = crate::Setup::default();
+    let shapes: Vec<ClothShape> = match task.cloth_kind() {
+        ClothKind::Garment(garment) => vec![ClothShape::Garment { garment }],
+        ClothKind::Square => sides.iter().map(|&n| ClothShape::Square { n }).collect(),
+        ClothKind::Rect => sides.iter().map(|&nx| ClothShape::Rect { nx, ny: rect_short_side(nx) }).collect(),
+    };
+    let mut cases = Vec::new();
+    for cloth in shapes {
+        for k in 0..24 {
+            let rotate_deg = from_deg + 15.0 * k as f32;
+            let case = EvalCase { cloth, rotate_deg, seed: first_seed + cases.len() as u64 };
+            if setup.sees_whole(&case.spec()).unwrap_or(false) {
+                cases.push(case);
+            }
+        }
+    }
+    cases
+}
+
+/// A named configuration set: `paper`, `validation`, `pose` or `pose-validation`.
+pub fn named_cases(task: Task, name: &str) -> Option<Vec<EvalCase>> {
+    match name {
+        "paper" => Some(paper_cases(task)),
+        "validation" => Some(validation_cases(task)),
+        "pose" => Some(pose_cases(task)),
+        "pose-validation" => Some(pose_validation_cases(task)),
+        _ => None,
+    }
+}
+
+/// The names `named_cases` knows.
+pub const CASE_SETS: [&str; 4] = ["paper", "validation", "pose", "pose-validation"];
+
 /// 10 sizes x `rotations`, or for garments 40 rotations 9 deg apart from
 /// `garment_from_deg`; seeds count up from `first_seed`.
 fn cases_at(task: Task, rotations: [f32; 4], garment_from_deg: f32, first_seed: u64) -> Vec<EvalCase> {
@@ -92,8 +150,9 @@ fn cases_at(task: Task, rotations: [f32; 4], garment_from_deg: f32, first_seed: 
     cases
 }
 
-/// Checks a list of cases against a task.
-pub fn check_cases(task: Task, cases: &[EvalCase]) -> Result<(), LabError> {
+/// Checks a list of cases against a task and the setup's camera: each
+/// cloth this task folds, at a finite rotation, lying wholly in view.
+pub fn check_cases(task: Task, cases: &[EvalCase], setup: &Setup) -> Result<(), LabError> {
     if cases.is_empty() {
         return Err(LabError::Config { index: 0, why: "the list is empty".into() });
     }
@@ -110,8 +169,20 @@ pub fn check_cases(task: Task, cases: &[EvalCase]) -> Result<(), LabError> {
                 why: format!("rotate_deg {} is not a finite number", case.rotate_deg),
             });
         }
-        foldsformer_sim::Cloth::new(&case.spec(), 0.005, 0.0054)
-            .map_err(|e| LabError::Config { index, why: e.to_string() })?;
+        let whole = setup.sees_whole(&case.spec()).map_err(|e| LabError::Config { index, why: e.to_string() })?;
+        if !whole {
+            return Err(LabError::Config {
+                index,
+                why: format!(
+                    "{} rotated by {} deg does not lie wholly in the camera's view (every particle {} px inside \
+                     the {} px image): give a smaller cloth, or another rotation",
+                    case.cloth,
+                    case.rotate_deg,
+                    crate::episode::VIEW_MARGIN_PX,
+                    setup.camera.width_px
+                ),
+            });
+        }
     }
     Ok(())
 }
@@ -253,7 +324,7 @@ pub fn evaluate_observed(
     observe: &(dyn Fn(usize) -> Box<dyn EpisodeObserver> + Sync),
 ) -> Result<Report, LabError> {
     demonstration.validate()?;
-    check_cases(task, cases)?;
+    check_cases(task, cases, setup)?;
     // The episodes on a pool of `threads` workers, each taking the next
     // configuration until none is left (a worker's policy is made once and
     // kept across its episodes: its cache of the demonstration's encoding;
@@ -320,4 +391,52 @@ pub fn evaluate_observed(
         policy_ms_per_step: mean(&|c| c.policy_ms_per_step),
         configs,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pose_set_covers_the_circle_and_sizes_wherever_the_cloth_is_in_view() {
+        let setup = Setup::default();
+        for task in Task::ALL {
+            let cases = pose_cases(task);
+            check_cases(task, &cases, &setup).unwrap();
+            let rotations: std::collections::BTreeSet<i32> = cases.iter().map(|c| c.rotate_deg as i32).collect();
+            assert_eq!(rotations.len(), 24, "{task}: every 15 deg");
+            assert!(
+                cases.iter().all(|c| c.seed >= 10_000),
+                "{task}: seeds apart from the paper's and the validation's"
+            );
+            let held_out = pose_validation_cases(task);
+            check_cases(task, &held_out, &setup).unwrap();
+            assert!(held_out.iter().all(|v| cases.iter().all(|c| c.rotate_deg != v.rotate_deg)));
+        }
+        // Squares: 6 sizes; the largest fit near 0 deg modulo 90 only.
+        let squares = pose_cases(Task::DoubleTriangle);
+        let big: Vec<f32> =
+            squares.iter().filter(|c| c.cloth == ClothShape::Square { n: 64 }).map(|c| c.rotate_deg).collect();
+        assert!(!big.is_empty() && big.iter().all(|r| (r % 90.0).min(90.0 - r % 90.0) <= 15.0), "{big:?}");
+        assert_eq!(squares.iter().filter(|c| c.cloth == ClothShape::Square { n: 44 }).count(), 24);
+        let rects = pose_cases(Task::DoubleStraight);
+        assert!(rects.contains(&EvalCase {
+            cloth: ClothShape::Rect { nx: 44, ny: 39 },
+            rotate_deg: 0.0,
+            seed: 10_000
+        }));
+        assert_eq!(pose_cases(Task::TshirtFold).len(), 24);
+    }
+
+    #[test]
+    fn a_cloth_outside_the_view_or_a_rotation_that_is_not_a_number_is_refused_by_name() {
+        let setup = Setup::default();
+        let ok = EvalCase { cloth: ClothShape::Square { n: 50 }, rotate_deg: 45.0, seed: 0 };
+        let big = EvalCase { cloth: ClothShape::Square { n: 64 }, rotate_deg: 45.0, seed: 0 };
+        let err = check_cases(Task::DoubleTriangle, &[ok.clone(), big], &setup).unwrap_err().to_string();
+        assert!(err.contains("configuration 1") && err.contains("square:64") && err.contains("view"), "{err}");
+        let nan = EvalCase { rotate_deg: f32::NAN, ..ok };
+        let err = check_cases(Task::DoubleTriangle, &[nan], &setup).unwrap_err().to_string();
+        assert!(err.contains("configuration 0") && err.contains("not a finite number"), "{err}");
+    }
 }

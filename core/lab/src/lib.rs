@@ -41,7 +41,10 @@ pub use episode::{
     expert_states, run_episode, run_episode_observed,
 };
 pub use error::{LabError, ObserverError};
-pub use eval::{CaseResult, EvalCase, Report, check_cases, evaluate, evaluate_observed, paper_cases, validation_cases};
+pub use eval::{
+    CASE_SETS, CaseResult, EvalCase, Report, check_cases, evaluate, evaluate_observed, named_cases, paper_cases,
+    pose_cases, pose_validation_cases, validation_cases,
+};
 pub use policy::{Decision, Diagnostics, NamedMap, Observation, Policy, StepContext};
 pub use reading::{Place, Reading, Views};
 pub use scene::{Act, Scene};

@@ -37,11 +37,11 @@ pub fn on_policy_trajectory(
     demonstration: &Demonstration,
 ) -> Result<Trajectory, LabError> {
     let mut rng = trajectory_rng(seed, index);
-    let cloth = random_cloth(&mut rng, task.cloth_kind(), plan);
+    let cloth = random_cloth(&mut rng, task.cloth_kind(), plan, &setup.sim, setup.camera)?;
     let config = EpisodeConfig { cloth: cloth.clone(), seed: index };
     let mut relabel = Relabel {
         task,
-        expert: Demonstrator::new(task),
+        expert: Demonstrator::with_labelling(task, plan.labels),
         setup,
         traj: Trajectory {
             task: Some(task),

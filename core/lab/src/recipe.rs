@@ -9,7 +9,7 @@
 //! changed. Running the stages (files, commands) is the binary's.
 
 use foldsformer_policy::train::TrainConfig;
-use foldsformer_sim::Task;
+use foldsformer_sim::{Labelling, Task};
 use serde::{Deserialize, Serialize};
 
 use crate::{LabError, Place, Views};
@@ -108,6 +108,10 @@ pub enum Stage {
         /// Initial rotations drawn from U(MIN, MAX) (deg) [default: -45, 45, the paper's].
         #[serde(default = "default_rotate")]
         rotate_deg: [f64; 2],
+        /// Whose corners the demonstrator acts on: pose-canonical (the
+        /// default) or particles, the shipped lineage's (`datagen --labels`).
+        #[serde(default)]
+        labels: Labelling,
     },
     /// `datagen on-policy`: a policy's own folds labelled by the
     /// demonstrator (DAgger). Outputs: `OUT/NAME/TASK`.
@@ -129,6 +133,10 @@ pub enum Stage {
         /// Initial rotations drawn from U(MIN, MAX) (deg) [default: -45, 45, the paper's].
         #[serde(default = "default_rotate")]
         rotate_deg: [f64; 2],
+        /// Whose corners the demonstrator acts on: pose-canonical (the
+        /// default) or particles, the shipped lineage's (`datagen --labels`).
+        #[serde(default)]
+        labels: Labelling,
         /// How its place is read (as `eval --place`) [default: anywhere].
         #[serde(default)]
         place: Place,

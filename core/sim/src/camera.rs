@@ -86,6 +86,15 @@ impl Camera {
         (u >= 0.0 && v >= 0.0 && u < w && v < w).then_some((u as u32, v as u32))
     }
 
+    /// Whether every point projects at least `margin_px` inside the image's edge.
+    pub fn sees_all(&self, points: &[Vector3<f32>], margin_px: f32) -> bool {
+        let (lo, hi) = (margin_px - 0.5, self.width_px as f32 - 0.5 - margin_px);
+        points.iter().all(|p| {
+            let uv = self.pixel_from_world(*p);
+            uv.x >= lo && uv.y >= lo && uv.x <= hi && uv.y <= hi
+        })
+    }
+
     /// Back-projects pixel `uv` through a depth image of this camera: the
     /// point on whatever the pixel sees (cloth or table).
     pub fn world_from_pixel_depth(&self, uv: Vector2<f32>, depth_m: &[f32]) -> Result<Vector3<f32>, SimError> {

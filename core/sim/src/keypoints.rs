@@ -17,17 +17,23 @@ pub const GRID_KEYPOINTS: usize = 9;
 
 /// The particles of grid keypoints 0..=7 (8, the centre, is not a particle).
 pub fn grid_keypoint_particles(dims: GridDims) -> [usize; 8] {
+    grid_keypoint_particles_by(dims, |x, y| dims.index(x, y))
+}
+
+/// The particles of grid keypoints 0..=7 under a labelling: `label(x, y)`
+/// is the particle that it calls grid cell (x, y) (see `crate::pose`).
+pub fn grid_keypoint_particles_by(dims: GridDims, label: impl Fn(usize, usize) -> usize) -> [usize; 8] {
     let GridDims { nx, ny } = dims;
     let (mx, my) = ((nx - 1) / 2, (ny - 1) / 2);
     [
-        dims.index(0, 0),
-        dims.index(0, ny - 1),
-        dims.index(nx - 1, 0),
-        dims.index(nx - 1, ny - 1),
-        dims.index(0, my),
-        dims.index(mx, 0),
-        dims.index(mx, ny - 1),
-        dims.index(nx - 1, my),
+        label(0, 0),
+        label(0, ny - 1),
+        label(nx - 1, 0),
+        label(nx - 1, ny - 1),
+        label(0, my),
+        label(mx, 0),
+        label(mx, ny - 1),
+        label(nx - 1, my),
     ]
 }
 
@@ -45,14 +51,17 @@ pub fn bbox_center(cloth: &Cloth) -> Vector3<f32> {
 
 /// The nine grid keypoints' current positions (m), or `None` for a garment.
 pub fn grid_keypoints(cloth: &Cloth) -> Option<[Vector3<f32>; GRID_KEYPOINTS]> {
-    let dims = cloth.grid()?;
-    let particles = grid_keypoint_particles(dims);
+    Some(grid_keypoints_at(cloth, &grid_keypoint_particles(cloth.grid()?)))
+}
+
+/// The current positions (m) of keypoint particles 0..=7, and the centre.
+pub fn grid_keypoints_at(cloth: &Cloth, particles: &[usize; 8]) -> [Vector3<f32>; GRID_KEYPOINTS] {
     let mut out = [Vector3::zeros(); GRID_KEYPOINTS];
-    for (o, &p) in out.iter_mut().zip(&particles) {
+    for (o, &p) in out.iter_mut().zip(particles) {
         *o = cloth.positions[p];
     }
     out[8] = bbox_center(cloth);
-    Some(out)
+    out
 }
 
 /// A garment keypoint: its name and the particle nearest its outline point.

@@ -24,6 +24,7 @@ pub mod garment;
 pub mod keypoints;
 pub mod metrics;
 pub mod picker;
+pub mod pose;
 pub mod render;
 pub mod sim;
 mod solver;
@@ -38,6 +39,7 @@ pub use garment::{Garment, Outline};
 pub use picker::{
     PickPlace, PickPlaceConfig, PickPlaceReport, PickerFrame, PixelAction, pick_and_place, pick_and_place_with,
 };
+pub use pose::Labelling;
 pub use render::{Frame, Renderer};
 pub use sim::{FrameReport, Grasp, Sim, SimStats};
 pub use task::{ClothKind, Demonstrator, Task};

@@ -25,6 +25,7 @@ use crate::error::SimError;
 use crate::garment::Garment;
 use crate::keypoints::{self, garment_keypoints};
 use crate::picker::PickPlace;
+use crate::pose::{CanonicalPose, Labelling};
 use crate::sim::Sim;
 
 /// A folding task.
@@ -153,22 +154,38 @@ impl FromStr for Task {
 
 /// The scripted demonstrator of a task: privileged, it reads particle
 /// positions. Create one per episode; it remembers what the task reads once.
+///
+/// It is pose-canonical unless made `with_labelling(.., Particles)`: the
+/// corners it names are those of the cloth relabelled into its canonical
+/// window (`crate::pose`), read from the cloth's initial rotation, so that
+/// poses giving the camera the same picture get the same actions.
 #[derive(Debug, Clone)]
 pub struct Demonstrator {
     task: Task,
+    labelling: Labelling,
     /// Positions read once at the start (the corners and the centre).
     start: Option<[Vector3<f32>; keypoints::GRID_KEYPOINTS]>,
 }
 
 impl Demonstrator {
-    /// The task's demonstrator.
+    /// The task's pose-canonical demonstrator.
     pub fn new(task: Task) -> Self {
-        Self { task, start: None }
+        Self::with_labelling(task, Labelling::PoseCanonical)
+    }
+
+    /// The task's demonstrator acting on `labelling`'s corners.
+    pub fn with_labelling(task: Task, labelling: Labelling) -> Self {
+        Self { task, labelling, start: None }
     }
 
     /// The task.
     pub fn task(&self) -> Task {
         self.task
+    }
+
+    /// Whose labels it acts on.
+    pub fn labelling(&self) -> Labelling {
+        self.labelling
     }
 
     /// The action of step `step` (0-based) on the cloth as it is now.
@@ -191,7 +208,17 @@ impl Demonstrator {
         if let Task::TshirtFold | Task::ShortsFold = self.task {
             return Ok(self.garment_action(step, sim));
         }
-        let now = keypoints::grid_keypoints(cloth).ok_or(SimError::GridTooSmall { nx: 0, ny: 0 })?;
+        let dims = cloth.grid().ok_or(SimError::GridTooSmall { nx: 0, ny: 0 })?;
+        let pose = match self.labelling {
+            Labelling::PoseCanonical => CanonicalPose::of(&cloth.spec().shape, cloth.spec().rotate_deg),
+            Labelling::Particles => {
+                CanonicalPose { period_deg: 360.0, turns: 0, canonical_deg: cloth.spec().rotate_deg }
+            }
+        };
+        let now = keypoints::grid_keypoints_at(
+            cloth,
+            &keypoints::grid_keypoint_particles_by(dims, |x, y| pose.particle(dims, x, y)),
+        );
         let start = *self.start.get_or_insert(now);
         let kp = |set: &[Vector3<f32>; 9], k: usize| set[k].xy();
         let toward = |from: Vector2<f32>, to: Vector2<f32>| from + (to - from) * 0.9;
