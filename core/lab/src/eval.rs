@@ -402,6 +402,7 @@ mod tests {
         let setup = Setup::default();
         for task in Task::ALL {
             let cases = pose_cases(task);
+            eprintln!("{task}: {} pose configurations, {} held out", cases.len(), pose_validation_cases(task).len());
             check_cases(task, &cases, &setup).unwrap();
             let rotations: std::collections::BTreeSet<i32> = cases.iter().map(|c| c.rotate_deg as i32).collect();
             assert_eq!(rotations.len(), 24, "{task}: every 15 deg");
