@@ -17,7 +17,9 @@ use foldsformer_sim::{PickPlace, Task};
 /// With `--candidate`: each candidate's error on every task and reading as
 /// a fraction of the first candidate's, and the one with the lowest mean.
 #[derive(Debug, Args)]
-#[command(group(ArgGroup::new("inputs").required(true).multiple(true).args(["report", "archive", "candidate"])))]
+/// With `--pose` and `--paper`: each policy's error off the paper's grid
+/// against its error on it, by rotation band and size band.
+#[command(group(ArgGroup::new("inputs").required(true).multiple(true).args(["report", "archive", "candidate", "pose"])))]
 pub struct CompareArgs {
     /// Reports of `foldsformer eval` (JSON), the reference first.
     #[arg(long)]
@@ -36,6 +38,13 @@ pub struct CompareArgs {
     /// PREFIX-TASK.json of every `--tasks` task.
     #[arg(long)]
     candidate: Vec<String>,
+    /// Reports on another configuration set (`eval --configs pose`), each
+    /// set against the `--paper` report given in the same place.
+    #[arg(long, requires = "paper")]
+    pose: Vec<PathBuf>,
+    /// The same policy and task on the paper's configurations, one for each `--pose`.
+    #[arg(long, requires = "pose")]
+    paper: Vec<PathBuf>,
     /// The tasks of `--candidate`'s reports, separated by commas.
     #[arg(
         long,
@@ -70,6 +79,54 @@ pub fn run(args: CompareArgs) -> Result<()> {
     }
     if !args.candidate.is_empty() {
         candidates(&args.candidate, &args.tasks)?;
+    }
+    if !args.pose.is_empty() {
+        generalisation(&args.pose, &args.paper)?;
+    }
+    Ok(())
+}
+
+/// Prints one row a `--pose` report: its mean against its `--paper`
+/// report's, the worst 45 deg rotation band, the size bands.
+fn generalisation(pose: &[PathBuf], paper: &[PathBuf]) -> Result<()> {
+    if pose.len() != paper.len() {
+        bail!("--pose and --paper: {} and {} reports; give one --paper report for each --pose", pose.len(), paper.len());
+    }
+    let mut rows = Vec::new();
+    for (p, q) in pose.iter().zip(paper) {
+        let (a, b) = (read_as("--pose", p)?, read_as("--paper", q)?);
+        let g = foldsformer_lab::generalisation(&a, &b)
+            .with_context(|| format!("--pose {} against --paper {}", p.display(), q.display()))?;
+        rows.push((a, g));
+    }
+    let sizes: Vec<String> = rows[0].1.size_bands.iter().map(|b| b.label.clone()).collect();
+    say!("Mean particle distance (mm) on the other set, and as a fraction of the paper's configurations':");
+    say!(
+        "| policy | task | paper | other set | / paper | worst 45 deg band / paper | {} | other set, symmetric |",
+        sizes.join(" | ")
+    );
+    say!("|---|---|---|---|---|---|{}---|", "---|".repeat(sizes.len()));
+    for (report, g) in &rows {
+        let (band, worst) = g.worst_rotation_band().map_or(("-".to_string(), f64::NAN), |(b, x)| (b.label.clone(), x));
+        let size_cells: Vec<String> = sizes
+            .iter()
+            .map(|l| g.size_bands.iter().find(|b| &b.label == l).map_or("-".into(), |b| format!("{:.2}", b.mean_mm)))
+            .collect();
+        say!(
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {worst:.2} ({band}) | {} | {:.2} |",
+            report.policy,
+            report.task,
+            g.paper_mm,
+            g.pose_mm,
+            g.ratio(),
+            size_cells.join(" | "),
+            g.pose_symmetric_mm
+        );
+    }
+    for (report, g) in &rows {
+        let cells: Vec<String> =
+            g.rotation_bands.iter().map(|b| format!("{} {:.2} ({:.2})", b.label, b.mean_mm, b.mean_mm / g.paper_mm)).collect();
+        say!("{} {}: by rotation band, mm (/ paper): {}", report.policy, report.task, cells.join(", "));
     }
     Ok(())
 }

@@ -33,6 +33,32 @@ pub enum PlotCommand {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Mean particle distance against rotation (modulo 360 deg; each
+    /// rotation's configurations averaged), one series a report: the
+    /// generalisation plot of docs/RESULTS.md.
+    Rotation {
+        /// LABEL=REPORT: a report of `foldsformer eval` drawn as a line, named LABEL.
+        #[arg(long, required = true)]
+        report: Vec<String>,
+        /// LABEL=REPORT drawn as dots (a reference beside the lines).
+        #[arg(long)]
+        dots: Vec<String>,
+        /// The plot's title.
+        #[arg(long, default_value = "Error against rotation")]
+        title: String,
+        /// The PNG file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// `LABEL=PATH` of `plot rotation`.
+fn labelled(flag: &str, text: &str) -> Result<(String, foldsformer_lab::Report)> {
+    let (label, path) = text
+        .split_once('=')
+        .filter(|(l, p)| !l.is_empty() && !p.is_empty())
+        .with_context(|| format!("{flag} {text:?}: give LABEL=REPORT.json"))?;
+    Ok((label.to_string(), crate::compare_cmd::read_as(flag, std::path::Path::new(path))?))
 }
 
 pub fn run(command: PlotCommand) -> Result<()> {
@@ -82,6 +108,28 @@ pub fn run(command: PlotCommand) -> Result<()> {
                     state.epochs.iter().map(|e| e.val_loss).collect::<Vec<_>>()
                 );
                 offset += losses.len() as f64;
+            }
+            write(&plot, &out)
+        }
+        PlotCommand::Rotation { report, dots, title, out } => {
+            let mut plot = Plot {
+                title,
+                x_label: "rotation (deg, modulo 360)".into(),
+                y_label: "mean particle distance to the demonstrator (mm)".into(),
+                ..Plot::default()
+            };
+            let lines = report.iter().map(|r| (r, true, "--report"));
+            for (k, (text, lines, flag)) in lines.chain(dots.iter().map(|r| (r, false, "--dots"))).enumerate() {
+                let (label, r) = labelled(flag, text)?;
+                let mut points: Vec<(f64, f64)> = foldsformer_lab::by_rotation(&r)
+                    .iter()
+                    .map(|row| (f64::from(row.rotate_deg.rem_euclid(360.0)), row.mean_mm))
+                    .collect();
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let n = report.len();
+                // A dotted reference takes the colour of the line it stands beside.
+                let color = PALETTE[if lines { k } else { k - n } % PALETTE.len()];
+                plot.series.push(Series { label: Some(label), points, color, lines });
             }
             write(&plot, &out)
         }

@@ -103,6 +103,131 @@ pub fn paired(a: &Report, b: &Report) -> Result<Paired, LabError> {
     })
 }
 
+/// A group of a report's configurations (a rotation band, a size band).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Band {
+    /// What the group holds, for example `45-90 deg` or `44-48 particles`.
+    pub label: String,
+    /// How many configurations.
+    pub count: usize,
+    /// Their mean particle distance to the demonstrator's final state (mm).
+    pub mean_mm: f64,
+    /// Their mean symmetric variant of it (mm).
+    pub symmetric_mm: f64,
+}
+
+fn bands(report: &Report, key: impl Fn(&crate::CaseResult) -> (i64, String)) -> Vec<Band> {
+    let mut groups: Vec<(i64, Band)> = Vec::new();
+    for c in &report.configs {
+        let (order, label) = key(c);
+        let band = match groups.iter_mut().find(|(o, _)| *o == order) {
+            Some((_, b)) => b,
+            None => {
+                groups.push((order, Band { label, count: 0, mean_mm: 0.0, symmetric_mm: 0.0 }));
+                &mut groups.last_mut().expect("just pushed").1
+            }
+        };
+        band.count += 1;
+        band.mean_mm += c.mean_mm;
+        band.symmetric_mm += c.symmetric_mm;
+    }
+    groups.sort_by_key(|(o, _)| *o);
+    groups
+        .into_iter()
+        .map(|(_, mut b)| {
+            b.mean_mm /= b.count as f64;
+            b.symmetric_mm /= b.count as f64;
+            b
+        })
+        .collect()
+}
+
+/// The configurations in rotation bands `width_deg` wide from 0 deg
+/// (rotations taken modulo 360), in order of rotation.
+pub fn by_rotation_band(report: &Report, width_deg: f32) -> Vec<Band> {
+    let width = width_deg.max(1.0);
+    bands(report, |c| {
+        let k = (c.case.rotate_deg.rem_euclid(360.0) / width).floor() as i64;
+        (k, format!("{}-{} deg", k as f32 * width, (k + 1) as f32 * width))
+    })
+}
+
+/// The configurations by cloth size: a grid's long side in bands that
+/// start at each of `starts` (particles, ascending); garments in one band.
+pub fn by_size_band(report: &Report, starts: &[usize]) -> Vec<Band> {
+    bands(report, |c| {
+        let side = match c.case.cloth {
+            foldsformer_sim::ClothShape::Square { n } => n,
+            foldsformer_sim::ClothShape::Rect { nx, ny } => nx.max(ny),
+            foldsformer_sim::ClothShape::Garment { .. } => return (0, "one size".to_string()),
+        };
+        let k = starts.iter().rposition(|&s| side >= s).unwrap_or(0);
+        let end = starts.get(k + 1).map_or_else(|| "+".to_string(), |e| format!("-{}", e - 1));
+        (k as i64, format!("{}{end} particles", starts.get(k).copied().unwrap_or(side)))
+    })
+}
+
+/// A policy's error off the paper's grid against its error on it: the
+/// figures of docs/RESULTS.md#generalisation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Generalisation {
+    /// Mean over the paper's configurations (mm).
+    pub paper_mm: f64,
+    /// Mean over the other set's (mm).
+    pub pose_mm: f64,
+    /// The other set's symmetric variant (mm).
+    pub pose_symmetric_mm: f64,
+    /// Its rotation bands, 45 deg wide.
+    pub rotation_bands: Vec<Band>,
+    /// Its size bands.
+    pub size_bands: Vec<Band>,
+}
+
+impl Generalisation {
+    /// `pose_mm / paper_mm`.
+    pub fn ratio(&self) -> f64 {
+        self.pose_mm / self.paper_mm
+    }
+
+    /// The rotation band with the highest mean, and its mean over `paper_mm`.
+    pub fn worst_rotation_band(&self) -> Option<(&Band, f64)> {
+        self.rotation_bands
+            .iter()
+            .max_by(|a, b| a.mean_mm.total_cmp(&b.mean_mm))
+            .map(|b| (b, b.mean_mm / self.paper_mm))
+    }
+}
+
+/// Size bands of the `pose` set: 44 and 48, 52 and 56, 60 and 64 particles.
+pub const POSE_SIZE_BANDS: [usize; 3] = [44, 52, 60];
+
+/// `pose` (a report on another set, `--configs pose`) set against `paper`
+/// (the same policy and task on the paper's configurations).
+pub fn generalisation(pose: &Report, paper: &Report) -> Result<Generalisation, LabError> {
+    if pose.task != paper.task {
+        return Err(LabError::Compare(format!(
+            "the reports are of different tasks ({} and {}): give the same task's two evaluations",
+            pose.task, paper.task
+        )));
+    }
+    if pose.configs.is_empty() || paper.configs.is_empty() {
+        return Err(LabError::Compare("a report has no configurations".into()));
+    }
+    if !(paper.mean_mm > 0.0) {
+        return Err(LabError::Compare(format!(
+            "the paper's report has a mean of {} mm: a ratio to it means nothing (an oracle?)",
+            paper.mean_mm
+        )));
+    }
+    Ok(Generalisation {
+        paper_mm: paper.mean_mm,
+        pose_mm: pose.mean_mm,
+        pose_symmetric_mm: pose.symmetric_mean_mm,
+        rotation_bands: by_rotation_band(pose, 45.0),
+        size_bands: by_size_band(pose, &POSE_SIZE_BANDS),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -160,6 +285,28 @@ mod tests {
         assert_eq!((same.mean_mm, same.std_error_mm, same.a_better, same.b_better), (0.0, Some(0.0), 0, 0));
         let one = report(Task::DoubleTriangle, &[(50, 0.0, 1.0)]);
         assert_eq!(paired(&one, &one).unwrap().std_error_mm, None);
+    }
+
+    #[test]
+    fn bands_group_rotations_modulo_a_turn_and_sizes_by_their_long_side() {
+        let mut r = report(
+            Task::DoubleTriangle,
+            &[(44, 0.0, 10.0), (48, 30.0, 20.0), (52, 45.0, 35.0), (64, 360.0, 40.0), (60, 400.0, 50.0)],
+        );
+        r.mean_mm = 30.0;
+        let rot = by_rotation_band(&r, 45.0);
+        let got: Vec<_> = rot.iter().map(|b| (b.label.as_str(), b.count, b.mean_mm)).collect();
+        assert_eq!(got, [("0-45 deg", 4, 30.0), ("45-90 deg", 1, 35.0)]);
+        let size = by_size_band(&r, &POSE_SIZE_BANDS);
+        let got: Vec<_> = size.iter().map(|b| (b.label.as_str(), b.count, b.mean_mm)).collect();
+        assert_eq!(got, [("44-51 particles", 2, 15.0), ("52-59 particles", 1, 35.0), ("60+ particles", 2, 45.0)]);
+        let mut paper = report(Task::DoubleTriangle, &[(50, 0.0, 20.0)]);
+        paper.mean_mm = 20.0;
+        let g = generalisation(&r, &paper).unwrap();
+        assert_eq!(g.ratio(), 1.5);
+        assert_eq!(g.worst_rotation_band().map(|(b, x)| (b.label.clone(), x)), Some(("45-90 deg".into(), 1.75)));
+        paper.mean_mm = 0.0;
+        assert!(generalisation(&r, &paper).unwrap_err().to_string().contains("oracle"));
     }
 
     #[test]

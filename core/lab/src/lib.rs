@@ -34,7 +34,10 @@ pub mod steps;
 pub mod symmetry;
 
 pub use attention::{AttentionWeights, BlockWeights, Head};
-pub use compare::{Paired, RotationRow, by_rotation, paired};
+pub use compare::{
+    Band, Generalisation, POSE_SIZE_BANDS, Paired, RotationRow, by_rotation, by_rotation_band, by_size_band,
+    generalisation, paired,
+};
 pub use demonstration::{DemoAction, Demonstration};
 pub use episode::{
     Episode, EpisodeConfig, EpisodeObserver, NoObserver, Observers, Setup, StepMetrics, StepRecord, expert_final,
