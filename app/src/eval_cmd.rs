@@ -38,6 +38,10 @@ pub struct EvalArgs {
     /// Where the JSON report goes.
     #[arg(long)]
     out: PathBuf,
+    /// A network's attention maps go into each episode's archive too (the
+    /// Evaluation view shows them; slower).
+    #[arg(long)]
+    attention: bool,
     /// Where a network's place may go: `anywhere` (the paper's: the place
     /// heatmap's maximum) or `on-cloth` (ours: its maximum over the cloth;
     /// see docs/RESULTS.md#limit-place-edge); `anywhere-subpixel` and
@@ -79,6 +83,16 @@ pub(crate) fn read_task_demo(task: Task, demo: Option<&Path>) -> Result<(foldsfo
 /// The policy `name` (oracle, random-corner, replay, or a checkpoint's run
 /// folder) as a factory of fresh instances, one per episode.
 pub(crate) fn make_policy(name: &str, reading: Reading) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
+    make_policy_capturing(name, reading, false)
+}
+
+/// `make_policy`; with `attention`, a network captures its attention maps
+/// at every step (for the archives; slower).
+pub(crate) fn make_policy_capturing(
+    name: &str,
+    reading: Reading,
+    attention: bool,
+) -> Result<Box<dyn Fn() -> Box<dyn Policy> + Sync>> {
     let scripted: Option<Box<dyn Fn() -> Box<dyn Policy> + Sync>> = match name {
         "oracle" => Some(Box::new(|| Box::new(Oracle::default()) as Box<dyn Policy>)),
         "random-corner" => Some(Box::new(|| Box::new(RandomCorner::default()) as Box<dyn Policy>)),
@@ -110,6 +124,7 @@ pub(crate) fn make_policy(name: &str, reading: Reading) -> Result<Box<dyn Fn() -
     Ok(Box::new(move || {
         let mut p = Learned::new(model.clone(), name.clone());
         p.set_reading(reading);
+        p.capture_attention = attention;
         Box::new(p) as Box<dyn Policy>
     }))
 }
@@ -126,7 +141,7 @@ fn read_cases(task: Task, configs: &str) -> Result<Vec<EvalCase>> {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
-    let factory = make_policy(&args.policy, Reading { place: args.place, views: args.views })?;
+    let factory = make_policy_capturing(&args.policy, Reading { place: args.place, views: args.views }, args.attention)?;
     let (demo, _) = read_task_demo(args.task, args.demo.as_deref())?;
     let cases = read_cases(args.task, &args.configs)?;
     foldsformer_lab::check_cases(args.task, &cases, &foldsformer_lab::Setup::default())

@@ -74,6 +74,17 @@ pub(crate) enum Command {
         /// The checkpoint loaded by default.
         #[arg(long, default_value = "demos/model")]
         model: std::path::PathBuf,
+        /// An evaluation to open in the Evaluation view: the folder of `eval --archive DIR`; twice for
+        /// A/B (two runs of the same configurations).
+        #[arg(long)]
+        eval: Vec<std::path::PathBuf>,
+        /// The report of each `--eval` in order, where it is not DIR/report.json or the one report in DIR.
+        #[arg(long, requires = "eval")]
+        report: Vec<std::path::PathBuf>,
+        /// Writes a picture of the window to this PNG once the files are loaded, then exits (headless
+        /// under xvfb-run: pictures of an evaluation for CI's logs).
+        #[arg(long)]
+        screenshot: Option<std::path::PathBuf>,
     },
     /// Trains Foldsformer on dataset folders.
     Train(train_cmd::TrainArgs),
@@ -117,9 +128,17 @@ pub(crate) fn execute(command: Command) -> anyhow::Result<()> {
         Command::Average(args) => average_cmd::run(args),
         Command::Inspect(args) => inspect_cmd::run(args),
         Command::Replay(args) => replay_cmd::run(args),
-        Command::Gui { demos, model } => {
+        Command::Gui { demos, model, eval, report, screenshot } => {
+            if report.len() > eval.len() {
+                anyhow::bail!("--report: {} reports for {} --eval folders; give one --eval for each", report.len(), eval.len());
+            }
+            let runs: Vec<foldsformer_gui::browser::RunPaths> = eval
+                .into_iter()
+                .enumerate()
+                .map(|(k, dir)| foldsformer_gui::browser::RunPaths { dir, report: report.get(k).cloned() })
+                .collect();
             let paths = foldsformer_gui::app::Paths { demos, model, ..Default::default() };
-            foldsformer_gui::run_native(paths).map_err(anyhow::Error::msg)
+            foldsformer_gui::app::run_native_with(paths, &runs, screenshot).map_err(anyhow::Error::msg)
         }
         Command::Plot { command } => plot_cmd::run(command),
         Command::Recipe { command } => recipe_cmd::run(command),

@@ -9,6 +9,7 @@ use egui::{Color32, ColorImage, Pos2, Sense, Stroke, TextureHandle, TextureOptio
 use foldsformer_sim::{Camera, ClothShape, ClothSpec, Garment, Task};
 
 use crate::attention::AttentionPanel;
+use crate::browser::{EvalBrowser, RunPaths};
 use crate::images;
 use crate::recording::{RecordingSettings, Target};
 use crate::session::{Event, Job, PolicyStep, Session, View};
@@ -87,6 +88,10 @@ pub struct Workbench {
     // Messages.
     message: String,
     error: Option<String>,
+    // The Evaluation browser, and whether it is the view shown.
+    browser: EvalBrowser,
+    evaluation: bool,
+    eval_dirs: String,
 }
 
 impl std::fmt::Debug for Workbench {
@@ -137,7 +142,32 @@ impl Workbench {
             running: None,
             message: "click a pick point on the cloth, then a place point".into(),
             error: None,
+            browser: EvalBrowser::default(),
+            evaluation: false,
+            eval_dirs: String::new(),
         })
+    }
+
+    /// Opens evaluation runs (one, or two for A/B) in the Evaluation view and shows it.
+    pub fn open_evaluation(&mut self, runs: &[RunPaths]) {
+        self.eval_dirs = runs.iter().map(|r| r.dir.display().to_string()).collect::<Vec<_>>().join(", ");
+        self.browser.open(runs);
+        self.evaluation = true;
+    }
+
+    /// The Evaluation browser.
+    pub fn browser(&self) -> &EvalBrowser {
+        &self.browser
+    }
+
+    /// The Evaluation browser, to drive it (tests, the screenshot).
+    pub fn browser_mut(&mut self) -> &mut EvalBrowser {
+        &mut self.browser
+    }
+
+    /// Shows the Evaluation view (`true`) or the workbench's.
+    pub fn show_evaluation(&mut self, on: bool) {
+        self.evaluation = on;
     }
 
     /// The worker (tests wait on it).
@@ -309,15 +339,48 @@ impl Workbench {
         if !self.session.is_busy() {
             self.running = None;
         }
-        egui::Panel::left("controls").resizable(true).default_size(280.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui));
+        egui::Panel::top("modes").show(ui, |ui| {
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut self.evaluation, false, "Workbench");
+                ui.selectable_value(&mut self.evaluation, true, "Evaluation");
+            });
         });
-        egui::CentralPanel::default().show(ui, |ui| {
-            egui::ScrollArea::both().show(ui, |ui| self.views(ui));
-        });
+        if self.evaluation {
+            egui::CentralPanel::default().show(ui, |ui| {
+                self.evaluation_controls(ui);
+                ui.separator();
+                egui::ScrollArea::vertical().show(ui, |ui| self.browser.ui(ui));
+            });
+        } else {
+            egui::Panel::left("controls").resizable(true).default_size(280.0).show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui));
+            });
+            egui::CentralPanel::default().show(ui, |ui| {
+                egui::ScrollArea::both().show(ui, |ui| self.views(ui));
+            });
+        }
         if self.session.is_busy() {
             ctx.request_repaint_after(std::time::Duration::from_millis(30));
         }
+    }
+
+    /// The folder field of the Evaluation view: one run, or two separated
+    /// by a comma for A/B.
+    fn evaluation_controls(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            let label = ui.label("evaluation folders (eval --archive DIR; two, comma-separated, for A/B)");
+            ui.add(egui::TextEdit::singleline(&mut self.eval_dirs).desired_width(420.0)).labelled_by(label.id);
+            if ui.button("Open").clicked() {
+                let runs: Vec<RunPaths> = self
+                    .eval_dirs
+                    .split(',')
+                    .map(str::trim)
+                    .filter(|d| !d.is_empty())
+                    .map(|d| RunPaths { dir: PathBuf::from(d), report: None })
+                    .collect();
+                self.browser.open(&runs);
+            }
+        });
     }
 
     fn controls(&mut self, ui: &mut egui::Ui) {
@@ -660,5 +723,71 @@ pub fn open_window<A: eframe::App + 'static>(
 /// Opens the workbench (blocks until it is closed).
 #[cfg(not(target_arch = "wasm32"))]
 pub fn run_native(paths: Paths) -> Result<(), String> {
-    open_window("Foldsformer workbench", paths, |wb| wb)
+    run_native_with(paths, &[], None)
+}
+
+/// Opens the workbench with evaluation runs in its Evaluation view (one, or
+/// two for A/B). With `screenshot`: once the runs are open and the first
+/// episode chosen, writes a picture of the window to that PNG file and
+/// closes (headless under `xvfb-run`).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn run_native_with(paths: Paths, runs: &[RunPaths], screenshot: Option<PathBuf>) -> Result<(), String> {
+    let runs = runs.to_vec();
+    let result = std::sync::Arc::new(std::sync::Mutex::new(None::<Result<(), String>>));
+    let written = result.clone();
+    let shot = screenshot.clone();
+    open_window("Foldsformer workbench", paths, move |mut wb| {
+        if !runs.is_empty() {
+            wb.open_evaluation(&runs);
+            if let Some(k) = wb.browser().order().first().copied() {
+                wb.browser_mut().select(k);
+            }
+        }
+        Screenshotting { wb, out: shot, frames: 0, asked: false, result: written }
+    })?;
+    match (screenshot, result.lock().map(|mut r| r.take())) {
+        (None, _) => Ok(()),
+        (Some(_), Ok(Some(r))) => r,
+        (Some(path), _) => Err(format!("the window closed before {} was written", path.display())),
+    }
+}
+
+/// The workbench, and once it has drawn a few frames, a screenshot of it.
+#[cfg(not(target_arch = "wasm32"))]
+struct Screenshotting {
+    wb: Workbench,
+    out: Option<PathBuf>,
+    frames: u32,
+    asked: bool,
+    result: std::sync::Arc<std::sync::Mutex<Option<Result<(), String>>>>,
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+impl eframe::App for Screenshotting {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.wb.show(ui);
+        let Some(out) = self.out.clone() else { return };
+        let ctx = ui.ctx().clone();
+        self.frames += 1;
+        let done = self.result.lock().map(|r| r.is_some()).unwrap_or(true);
+        if done {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        } else if self.frames >= 5 && !self.asked && !self.wb.session().is_busy() {
+            self.asked = true;
+            let result = self.result.clone();
+            let wake = ctx.clone();
+            ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::ScreenshotCallback::new(move |image| {
+                let [w, h] = image.size;
+                let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+                let written = image::RgbaImage::from_raw(w as u32, h as u32, rgba)
+                    .ok_or_else(|| "the screenshot has the wrong size".to_string())
+                    .and_then(|img| img.save(&out).map_err(|e| format!("--screenshot {}: {e}", out.display())));
+                if let Ok(mut r) = result.lock() {
+                    *r = Some(written);
+                }
+                wake.request_repaint();
+            })));
+        }
+        ctx.request_repaint();
+    }
 }

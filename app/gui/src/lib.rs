@@ -6,6 +6,7 @@
 
 pub mod app;
 pub mod attention;
+pub mod browser;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
 #[cfg(target_arch = "wasm32")]

@@ -7,6 +7,7 @@ pub mod checkpoint;
 pub mod dataset;
 pub mod demo;
 pub mod error;
+pub mod eval_run;
 pub mod files;
 pub mod images;
 #[cfg(not(target_arch = "wasm32"))]

@@ -26,7 +26,9 @@ mod read;
 mod write;
 
 pub use observer::ArchiveObserver;
-pub use read::{ArchivedEpisode, ArchivedObservation, Inspection, inspect, read_archive, read_archive_bytes};
+pub use read::{
+    ArchivedEpisode, ArchivedObservation, AttentionMap, Heatmap, Inspection, inspect, read_archive, read_archive_bytes,
+};
 pub use write::{ActionRecord, EpisodeArchive, RunInfo};
 
 /// Topic names.

@@ -41,6 +41,9 @@ pub struct ArchivedEpisode {
     pub metrics: Vec<serde_json::Value>,
     /// The pick and place heatmaps of each completed step, if any.
     pub heatmaps: Vec<[Option<Heatmap>; 2]>,
+    /// The attention maps of each completed step, as archived (empty where
+    /// the policy captured none): name, side (px) and values.
+    pub attention: Vec<Vec<AttentionMap>>,
     /// `None` for a whole file; otherwise why it ends early (it was cut, or
     /// its writer stopped): the steps above are the ones before the break.
     pub truncated: Option<String>,
@@ -48,6 +51,10 @@ pub struct ArchivedEpisode {
 
 /// A heatmap as archived: its side (px) and mono8 values (probability x 255).
 pub type Heatmap = (u32, Vec<u8>);
+
+/// An attention map as archived: its name (the image's `frame_id`), side
+/// (px) and values.
+pub type AttentionMap = (String, u32, Vec<f32>);
 
 /// What an MCAP file holds, for `foldsformer inspect`.
 #[derive(Debug, Clone, PartialEq)]
@@ -150,6 +157,8 @@ pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, 
     let mut metrics = Vec::new();
     let mut heatmaps: Vec<[Option<Heatmap>; 2]> = Vec::new();
     let mut current_heat: [Option<Heatmap>; 2] = [None, None];
+    let mut attention: Vec<Vec<AttentionMap>> = Vec::new();
+    let mut current_attention: Vec<AttentionMap> = Vec::new();
     let broke = records(&bytes, |r| {
         match r {
             mcap::records::Record::Channel(c) => {
@@ -207,11 +216,19 @@ pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, 
                         current_heat[usize::from(topic == topics::PLACE_HEATMAP)] =
                             Some((img.width, img.data.to_vec()));
                     }
+                    topics::ATTENTION => {
+                        let img = image(&data)?;
+                        if img.encoding != "32FC1" {
+                            return Err(format!("an attention map encoded as {}, expected 32FC1", img.encoding));
+                        }
+                        current_attention.push((img.frame_id.clone(), img.width, f32s(&img.data)));
+                    }
                     topics::METRICS => {
                         let v: serde_json::Value =
                             serde_json::from_slice(&data).map_err(|e| format!("metrics are not valid JSON: {e}"))?;
                         metrics.push(v.get("metrics").cloned().unwrap_or(serde_json::Value::Null));
                         heatmaps.push(std::mem::take(&mut current_heat));
+                        attention.push(std::mem::take(&mut current_attention));
                     }
                     _ => {}
                 }
@@ -239,10 +256,11 @@ pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, 
     actions.truncate(steps);
     metrics.truncate(steps);
     heatmaps.truncate(steps);
+    attention.truncate(steps);
     let truncated = match broke {
         Some(why) => Some(why),
         None if cut => Some("the last step is incomplete".into()),
         None => None,
     };
-    Ok(ArchivedEpisode { run, width_px, observations: obs, actions, metrics, heatmaps, truncated })
+    Ok(ArchivedEpisode { run, width_px, observations: obs, actions, metrics, heatmaps, attention, truncated })
 }

@@ -1,0 +1,198 @@
+//! The Evaluation view on real evaluation runs (the shipped full model and
+//! the NoTimeAttn ablation on three Double Triangle configurations, each
+//! episode archived with its heatmaps and attention maps, as `eval --archive
+//! DIR --attention --out DIR/report.json` writes them): the table sorts,
+//! the player's last step shows the report's error, A/B pairs the runs as
+//! `compare` does; a cut archive shows its completed steps and says so; a
+//! folder without a report, another task's archives and two runs of other
+//! configurations each give one message, and the window keeps running.
+//! Snapshots of the table with the player, and of A/B.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use egui_kittest::{Harness, SnapshotOptions};
+use foldsformer_gui::Workbench;
+use foldsformer_gui::app::Paths;
+use foldsformer_gui::browser::{Column, RunPaths};
+use foldsformer_lab::policies::Learned;
+use foldsformer_lab::{EpisodeObserver, EvalCase, Policy, Setup, evaluate_observed};
+use foldsformer_record::archive::{ArchiveObserver, RunInfo};
+use foldsformer_sim::{ClothShape, Task};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A folder under recordings/ (ignored by git), named relative to the
+/// repository's root as the window shows it: the same text on every machine.
+fn tmp(name: &str) -> PathBuf {
+    std::env::set_current_dir(root()).unwrap();
+    let dir = PathBuf::from("recordings").join(format!("test-evaluation-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn cases() -> Vec<EvalCase> {
+    vec![
+        EvalCase { cloth: ClothShape::Square { n: 50 }, rotate_deg: 0.0, seed: 0 },
+        EvalCase { cloth: ClothShape::Square { n: 56 }, rotate_deg: 45.0, seed: 1 },
+        EvalCase { cloth: ClothShape::Square { n: 44 }, rotate_deg: 200.0, seed: 2 },
+    ]
+}
+
+/// `eval --archive dir --attention --out dir/report.json` of `model` on `cases`.
+fn evaluate_into(dir: &Path, model: &str, cases: &[EvalCase]) {
+    let task = Task::DoubleTriangle;
+    let setup = Setup::default();
+    let (net, _) = foldsformer_record::checkpoint::load_model(&root().join(model)).unwrap();
+    let net = Arc::new(net);
+    let demo = foldsformer_record::read_demo(&root().join("demos").join(task.name())).unwrap();
+    let make = || {
+        let mut p = Learned::new(net.clone(), format!("foldsformer:{model}"));
+        p.capture_attention = true;
+        Box::new(p) as Box<dyn Policy>
+    };
+    let observe = |k: usize| -> Box<dyn EpisodeObserver> {
+        let run = RunInfo {
+            command: "eval".into(),
+            task: Some(task.name().into()),
+            cloth: serde_json::to_string(&cases[k].spec()).unwrap(),
+            seed: cases[k].seed,
+            policy: format!("foldsformer:{model}"),
+            ..RunInfo::default()
+        };
+        Box::new(ArchiveObserver::new(&dir.join(format!("{}-{k:03}.mcap", task.name())), run, setup.camera))
+    };
+    let report = evaluate_observed(task, &make, &demo, cases, &setup, 2, &|_| {}, &observe).unwrap();
+    std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&report).unwrap()).unwrap();
+}
+
+fn harness() -> Harness<'static, Workbench> {
+    std::env::set_current_dir(root()).unwrap();
+    let wb = Workbench::new(Paths { recordings: None, ..Paths::default() }, || {}).unwrap();
+    Harness::builder().with_size(egui::vec2(1300.0, 1000.0)).build_ui_state(|ui, wb: &mut Workbench| wb.show(ui), wb)
+}
+
+fn snapshot(h: &mut Harness<'static, Workbench>, name: &str) {
+    if let Err(e) = h.render() {
+        assert!(std::env::var_os("FOLDSFORMER_REQUIRE_SNAPSHOTS").is_none(), "cannot render the window: {e}");
+        eprintln!("skipping the {name} snapshot: cannot render ({e})");
+        return;
+    }
+    let options = SnapshotOptions::new()
+        .threshold(2.0)
+        .max_failed_pixels(1_500)
+        .output_path(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/snapshots"));
+    h.snapshot_options(name, &options);
+}
+
+fn run(dir: &Path) -> RunPaths {
+    RunPaths { dir: dir.to_path_buf(), report: None }
+}
+
+#[test]
+fn an_evaluation_opens_sorts_plays_and_pairs() {
+    let base = tmp("runs");
+    let (a, b) = (base.join("full"), base.join("no-time-attn"));
+    for (dir, model) in [(&a, "demos/model"), (&b, "demos/ablations/no-time-attn")] {
+        std::fs::create_dir_all(dir).unwrap();
+        evaluate_into(dir, model, &cases());
+    }
+    let report: foldsformer_lab::Report =
+        serde_json::from_str(&std::fs::read_to_string(a.join("report.json")).unwrap()).unwrap();
+
+    let mut h = harness();
+    h.state_mut().open_evaluation(&[run(&a)]);
+    h.run();
+    let (notes, error) = h.state().browser().status();
+    assert!(error.is_none() && notes.is_empty(), "{notes:?} {error:?}");
+    // The table sorted by mean error, worst first: the order of the report's figures.
+    h.state_mut().browser_mut().sort_by(Column::Mean, true);
+    let order = h.state().browser().order();
+    let means: Vec<f64> = order.iter().map(|&k| report.configs[k].mean_mm).collect();
+    assert!(means.windows(2).all(|w| w[0] >= w[1]), "{means:?}");
+    // The worst episode, played: its last step shows the report's error
+    // against the demonstrator, read from the archive alone.
+    let worst = order[0];
+    h.state_mut().browser_mut().select(worst);
+    let steps = h.state().browser().episode(0).unwrap().actions.len();
+    assert_eq!(steps, Task::DoubleTriangle.steps());
+    let errors = h.state().browser().mean_error_mm(0).unwrap().to_vec();
+    assert_eq!(errors[0], 0.0, "the flat start is the demonstrator's");
+    let last = *errors.last().unwrap();
+    assert!((last - report.configs[worst].mean_mm).abs() < 1e-3, "{last} against {}", report.configs[worst].mean_mm);
+    let archived = h.state().browser().episode(0).unwrap();
+    assert!(archived.heatmaps.iter().all(|m| m[0].is_some() && m[1].is_some()), "heatmaps archived");
+    assert!(archived.attention.iter().all(|m| !m.is_empty()), "attention maps archived");
+    h.state_mut().browser_mut().set_step(1);
+    h.run();
+    snapshot(&mut h, "evaluation");
+
+    // A/B: the paired difference is compare's.
+    h.state_mut().open_evaluation(&[run(&a), run(&b)]);
+    h.run();
+    let report_b: foldsformer_lab::Report =
+        serde_json::from_str(&std::fs::read_to_string(b.join("report.json")).unwrap()).unwrap();
+    let expected = foldsformer_lab::paired(&report, &report_b).unwrap();
+    assert_eq!(h.state().browser().pairing(), Some(&expected));
+    let order = h.state().browser().order();
+    let diffs: Vec<f64> = order.iter().map(|&k| h.state().browser().difference_mm(k).unwrap()).collect();
+    assert!(diffs.windows(2).all(|w| w[0] <= w[1]), "sorted by A - B: {diffs:?}");
+    h.state_mut().browser_mut().select(order[0]);
+    assert!(h.state().browser().episode(1).is_some(), "B's episode of the same configuration");
+    h.state_mut().browser_mut().set_step(1);
+    h.run();
+    snapshot(&mut h, "ab");
+}
+
+#[test]
+fn bad_folders_give_one_message_each_and_the_window_keeps_running() {
+    let base = tmp("bad");
+    let good = base.join("good");
+    std::fs::create_dir_all(&good).unwrap();
+    evaluate_into(&good, "demos/model", &cases()[..2]);
+    let mut h = harness();
+
+    // A folder without a report.
+    let empty = base.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    std::fs::copy(good.join("double-triangle-000.mcap"), empty.join("double-triangle-000.mcap")).unwrap();
+    h.state_mut().open_evaluation(&[run(&empty)]);
+    h.run();
+    let (_, error) = h.state().browser().status();
+    assert!(error.is_some_and(|e| e.contains("no report of `foldsformer eval` here")), "{error:?}");
+
+    // Another task's archives beside the run's: left out, and said.
+    std::fs::copy(good.join("double-triangle-001.mcap"), good.join("all-corners-inward-000.mcap")).unwrap();
+    h.state_mut().open_evaluation(&[run(&good)]);
+    h.run();
+    let (notes, error) = h.state().browser().status();
+    assert!(error.is_none(), "{error:?}");
+    assert!(notes.len() == 1 && notes[0].contains("all-corners-inward"), "{notes:?}");
+
+    // An archive cut short: its completed steps, and a message that it was cut.
+    let bytes = std::fs::read(good.join("double-triangle-001.mcap")).unwrap();
+    std::fs::write(good.join("double-triangle-001.mcap"), &bytes[..bytes.len() * 2 / 3]).unwrap();
+    h.state_mut().open_evaluation(&[run(&good)]);
+    h.state_mut().browser_mut().select(1);
+    h.run();
+    let episode = h.state().browser().episode(0).expect("the completed steps");
+    assert!(episode.truncated.is_some() && episode.actions.len() < Task::DoubleTriangle.steps());
+    let (_, error) = h.state().browser().status();
+    assert!(error.is_some_and(|e| e.contains("cut short")), "{error:?}");
+
+    // A/B of two runs of other configurations.
+    let other = base.join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    evaluate_into(&other, "demos/model", &cases()[1..]);
+    h.state_mut().open_evaluation(&[run(&good), run(&other)]);
+    h.run();
+    let (_, error) = h.state().browser().status();
+    assert!(error.is_some_and(|e| e.starts_with("A/B:") && e.contains("same --configs")), "{error:?}");
+    assert!(h.state().browser().pairing().is_none());
+    // Still running: the table of A is there.
+    assert_eq!(h.state().browser().order().len(), 2);
+    h.run();
+}
