@@ -374,3 +374,50 @@ fn bench_model_prints_one_json_line_per_figure() {
     let bad = foldsformer(&["bench", "model", "--device", "gpu"]);
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("use cpu, cuda or cuda:N"));
 }
+
+/// `gui --eval DIR --screenshot FILE` on an evaluation the CLI wrote: a
+/// picture of the Evaluation view, written headless (under xvfb-run) once
+/// the run is open, and the program exits. Without xvfb-run it skips,
+/// unless FOLDSFORMER_REQUIRE_SNAPSHOTS is set (as .ci/run does).
+#[test]
+fn gui_screenshot_writes_a_picture_of_an_evaluation_and_exits() {
+    if Command::new("xvfb-run").arg("--help").output().is_err() {
+        assert!(std::env::var_os("FOLDSFORMER_REQUIRE_SNAPSHOTS").is_none(), "xvfb-run is not installed");
+        eprintln!("skipping: no xvfb-run (apt-get install xvfb xauth)");
+        return;
+    }
+    let dir = tmp("screenshot");
+    std::fs::create_dir_all(&dir).unwrap();
+    let configs = dir.join("two.json");
+    std::fs::write(
+        &configs,
+        r#"[{"cloth": {"kind": "square", "n": 50}, "rotate_deg": 0}, {"cloth": {"kind": "square", "n": 52}, "rotate_deg": 100}]"#,
+    )
+    .unwrap();
+    let run = dir.join("run");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let o = Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+        .current_dir(&root)
+        .args(["eval", "--task", "double-triangle", "--policy", "demos/model", "--rerun", "off", "--attention"])
+        .args(["--configs".as_ref(), configs.as_os_str(), "--archive".as_ref(), run.as_os_str()])
+        .args(["--out".as_ref(), run.join("report.json").as_os_str()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let shot = dir.join("evaluation.png");
+    let runtime = dir.join("xdg");
+    std::fs::create_dir_all(&runtime).unwrap();
+    let o = Command::new("xvfb-run")
+        .current_dir(&root)
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .args(["-a", "-s", "-screen 0 1400x900x24", env!("CARGO_BIN_EXE_foldsformer"), "gui", "--eval"])
+        .args([run.as_os_str(), "--screenshot".as_ref(), shot.as_os_str()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&shot).expect("the screenshot opens as a PNG").to_rgb8();
+    assert!(img.width() >= 1000 && img.height() >= 600, "{} x {}", img.width(), img.height());
+    // Not a blank window: the view's blue cloth is in it.
+    let blue = img.pixels().filter(|p| p[2] > 150 && p[0] < 100).count();
+    assert!(blue > 2000, "{blue} blue pixels");
+}
