@@ -41,6 +41,10 @@ pub enum BenchCommand {
         /// Folder of the demonstrations.
         #[arg(long, default_value = "demos")]
         demos: std::path::PathBuf,
+        /// Instead: the Evaluation view on this run (`eval --archive DIR`), headless: opening it,
+        /// choosing an episode, a step of the slider.
+        #[arg(long)]
+        eval: Option<std::path::PathBuf>,
     },
 }
 
@@ -59,7 +63,19 @@ struct Line<'a> {
 pub fn run(command: BenchCommand) -> Result<()> {
     let (preset, batch, runs, json, device) = match command {
         BenchCommand::Model { preset, batch, runs, json, device } => (preset, batch, runs, json, device),
-        BenchCommand::Gui { demos } => {
+        BenchCommand::Gui { eval: Some(dir), .. } => {
+            let runs = [foldsformer_gui::browser::RunPaths { dir, report: None }];
+            let r = foldsformer_gui::bench::bench_browser(&runs).map_err(anyhow::Error::msg)?;
+            say!(
+                "gui --eval: {} episodes; opening {:.1} ms, choosing an episode {:.1} ms, a step of the slider {:.2} ms (medians; frames built headless)",
+                r.episodes,
+                r.open_ms,
+                r.select_ms,
+                r.step_ms
+            );
+            return Ok(());
+        }
+        BenchCommand::Gui { demos, .. } => {
             let model = demos.join("model");
             let paths = foldsformer_gui::app::Paths { demos, model, recordings: None };
             let r = foldsformer_gui::bench::bench_gui(paths).map_err(anyhow::Error::msg)?;

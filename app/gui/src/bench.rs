@@ -127,3 +127,63 @@ pub fn bench_gui(paths: Paths) -> Result<GuiBench, String> {
     }
     Ok(r)
 }
+
+/// What `bench gui --eval DIR` measured of the Evaluation view, headless
+/// (egui's frames built without a window; drawing them is the renderer's).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BrowserBench {
+    /// Episodes in the run.
+    pub episodes: usize,
+    /// Opening it: the report read, the archives listed, the first frame
+    /// built (median of 5, ms).
+    pub open_ms: f64,
+    /// Choosing an episode: its archive read, the demonstrator run on its
+    /// configuration, its textures made and a frame built (median over
+    /// the run's first episodes, ms).
+    pub select_ms: f64,
+    /// A step of the slider once loaded: the frame built (median, ms).
+    pub step_ms: f64,
+}
+
+/// Measures opening `runs` in the Evaluation view, choosing episodes, and
+/// stepping the slider.
+pub fn bench_browser(runs: &[crate::browser::RunPaths]) -> Result<BrowserBench, String> {
+    use crate::browser::EvalBrowser;
+    let ctx = egui::Context::default();
+    let frame = |b: &mut EvalBrowser| {
+        let input = egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1400.0, 900.0))),
+            ..Default::default()
+        };
+        let _ = ctx.run_ui(input, |ui| {
+            egui::CentralPanel::default().show(ui, |ui| egui::ScrollArea::vertical().show(ui, |ui| b.ui(ui)));
+        });
+    };
+    let mut browser = EvalBrowser::default();
+    let mut open = Vec::new();
+    for _ in 0..5 {
+        let t = Instant::now();
+        browser.open(runs);
+        frame(&mut browser);
+        open.push(t.elapsed().as_secs_f64() * 1000.0);
+    }
+    if let (_, Some(e)) = browser.status() {
+        return Err(e.to_string());
+    }
+    let order = browser.order();
+    let mut select = Vec::new();
+    let mut step = Vec::new();
+    for &k in order.iter().take(5) {
+        let t = Instant::now();
+        browser.select(k);
+        frame(&mut browser);
+        select.push(t.elapsed().as_secs_f64() * 1000.0);
+        for s in 0..=browser.episode(0).map_or(0, |e| e.actions.len()) {
+            let t = Instant::now();
+            browser.set_step(s);
+            frame(&mut browser);
+            step.push(t.elapsed().as_secs_f64() * 1000.0);
+        }
+    }
+    Ok(BrowserBench { episodes: order.len(), open_ms: median(open), select_ms: median(select), step_ms: median(step) })
+}
