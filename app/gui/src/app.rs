@@ -165,6 +165,26 @@ impl Workbench {
         &mut self.browser
     }
 
+    /// Continues an archived episode in the workbench: the task's shipped
+    /// demonstration as the prompt, the archive's checkpoint (where it is
+    /// here; else the one loaded), the archived state; then the Workbench
+    /// view, ready to Step.
+    pub fn continue_from(&mut self, request: crate::browser::ContinueRequest) {
+        if self.demo.as_ref().is_none_or(|(t, _)| *t != request.task) {
+            self.demo_name = request.task.name().into();
+            self.submit(Job::LoadDemo(self.paths.demos.join(request.task.name())));
+        }
+        if let Some(ck) = request.checkpoint {
+            self.checkpoint = ck.display().to_string();
+            self.submit(Job::LoadPolicy(ck));
+        } else if self.policy.is_none() {
+            self.submit(Job::LoadPolicy(PathBuf::from(&self.checkpoint)));
+        }
+        self.task = request.task;
+        self.submit(Job::Continue(Box::new(request.branch)));
+        self.evaluation = false;
+    }
+
     /// Shows the Evaluation view (`true`) or the workbench's.
     pub fn show_evaluation(&mut self, on: bool) {
         self.evaluation = on;
@@ -351,6 +371,9 @@ impl Workbench {
                 ui.separator();
                 egui::ScrollArea::vertical().show(ui, |ui| self.browser.ui(ui));
             });
+            if let Some(request) = self.browser.take_request() {
+                self.continue_from(request);
+            }
         } else {
             egui::Panel::left("controls").resizable(true).default_size(280.0).show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui));

@@ -31,6 +31,19 @@ pub struct RunPaths {
     pub report: Option<PathBuf>,
 }
 
+/// What "Continue from here" asks of the workbench: the task's shipped
+/// demonstration as the prompt, the archive's checkpoint where it is on
+/// disk, and the archived state to continue from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContinueRequest {
+    /// The evaluation's task.
+    pub task: foldsformer_sim::Task,
+    /// The checkpoint the archive names, if that folder is here.
+    pub checkpoint: Option<PathBuf>,
+    /// The state.
+    pub branch: crate::session::Branch,
+}
+
 /// The table's columns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Column {
@@ -97,6 +110,7 @@ pub struct EvalBrowser {
     step: usize,
     notes: Vec<String>,
     error: Option<String>,
+    request: Option<ContinueRequest>,
 }
 
 impl std::fmt::Debug for EvalBrowser {
@@ -123,6 +137,7 @@ impl Default for EvalBrowser {
             step: 0,
             notes: Vec::new(),
             error: None,
+            request: None,
         }
     }
 }
@@ -273,6 +288,42 @@ impl EvalBrowser {
     /// many steps (mm), for run `run`'s chosen episode.
     pub fn mean_error_mm(&self, run: usize) -> Option<&[f64]> {
         self.sides.get(run)?.as_ref().map(|s| s.mean_error_mm.as_slice())
+    }
+
+    /// Run `run`'s chosen episode at the slider's step, as a state to
+    /// continue from in the workbench (`None` without one).
+    pub fn continue_from(&self, run: usize) -> Option<ContinueRequest> {
+        let side = self.sides.get(run)?.as_ref()?;
+        let ep = &side.episode;
+        let k = self.selected?;
+        let step = self.step.min(ep.actions.len());
+        let cloth: foldsformer_sim::ClothSpec = serde_json::from_str(&ep.run.cloth).ok()?;
+        let parent = self.runs[run].archives.get(k)?.as_ref()?.display().to_string();
+        // A network's name is `foldsformer:CHECKPOINT@DIGEST` (and a reading).
+        let checkpoint = ep
+            .run
+            .policy
+            .strip_prefix("foldsformer:")
+            .and_then(|p| p.rsplit_once('@'))
+            .map(|(path, _)| PathBuf::from(path))
+            .filter(|p| p.exists());
+        Some(ContinueRequest {
+            task: self.runs[run].report.task,
+            checkpoint,
+            branch: crate::session::Branch {
+                cloth,
+                positions: ep.observations[step].positions.clone(),
+                actions: ep.actions[..step].iter().map(|a| (a.pick_px, a.place_px, a.action)).collect(),
+                strip: ep.observations[..=step].iter().map(|o| o.depth_m.clone()).collect(),
+                parent,
+                step,
+            },
+        })
+    }
+
+    /// The "Continue from here" the user asked for, once.
+    pub fn take_request(&mut self) -> Option<ContinueRequest> {
+        self.request.take()
     }
 
     /// Chooses configuration `k`: reads each run's archive of it and runs the
@@ -566,17 +617,30 @@ impl EvalBrowser {
         let step = self.step;
         // One column a run, side by side on the one slider.
         let sides = &self.sides;
+        let mut wants = None;
         ui.columns(sides.len().max(1), |columns| {
             for (j, (col, side)) in columns.iter_mut().zip(sides).enumerate() {
                 let name = ["A", "B"][j % 2];
                 match side {
-                    Some(side) => Self::side_ui(col, name, side, step),
+                    Some(side) => {
+                        if col
+                            .button(format!("Continue {name} from step {step}"))
+                            .on_hover_text("load this state into the workbench and step a policy, or click an action, from it")
+                            .clicked()
+                        {
+                            wants = Some(j);
+                        }
+                        Self::side_ui(col, name, side, step);
+                    }
                     None => {
                         col.label(format!("{name}: no archive of this configuration"));
                     }
                 }
             }
         });
+        if let Some(j) = wants {
+            self.request = self.continue_from(j);
+        }
     }
 
     fn side_ui(ui: &mut egui::Ui, name: &str, side: &Side, step: usize) {

@@ -101,7 +101,14 @@ impl Recorder {
     }
 
     /// Starts recording a new episode from this state.
-    pub(crate) fn begin(&mut self, sim: &Sim, frame: &Frame, cloth: &ClothSpec, policy: &str) -> Option<String> {
+    pub(crate) fn begin(
+        &mut self,
+        sim: &Sim,
+        frame: &Frame,
+        cloth: &ClothSpec,
+        policy: &str,
+        branch: Option<&(String, usize)>,
+    ) -> Option<String> {
         #[cfg_attr(target_arch = "wasm32", allow(unused_mut))]
         let mut warning = self.end();
         self.episode += 1;
@@ -116,7 +123,12 @@ impl Recorder {
                 policy: policy.to_string(),
                 checkpoint: policy.rsplit_once('@').map(|(_, d)| d.to_string()),
                 program_version: env!("CARGO_PKG_VERSION").into(),
-                extra: [("run_id".to_string(), self.run_id.clone())].into(),
+                extra: [("run_id".to_string(), self.run_id.clone())]
+                    .into_iter()
+                    .chain(branch.into_iter().flat_map(|(parent, step)| {
+                        [("parent".to_string(), parent.clone()), ("parent_step".to_string(), step.to_string())]
+                    }))
+                    .collect(),
             };
             observers.0.push(Box::new(ArchiveObserver::new(&path, run, self.camera)));
             self.archive = Some(path);

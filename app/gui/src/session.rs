@@ -52,6 +52,28 @@ pub enum Job {
     PolicyRun,
     /// Change where recordings go; a new episode starts from this state.
     SetRecording(RecordingSettings),
+    /// Continue an archived episode from one of its steps: its cloth, in the
+    /// archived state, with the actions before it made.
+    Continue(Box<Branch>),
+}
+
+/// An archived episode's state at one step, to continue from
+/// (`Job::Continue`): the new branch is archived as its own episode, with
+/// its parent and step in its metadata.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Branch {
+    /// The cloth, as the archive's configuration gives it.
+    pub cloth: ClothSpec,
+    /// The particles at that step (m), exactly as archived.
+    pub positions: Vec<Vector3<f32>>,
+    /// The actions before it: pick and place pixels and the table action.
+    pub actions: Vec<([f32; 2], [f32; 2], PickPlace)>,
+    /// The depth views before it and at it (the sub-goal strip).
+    pub strip: Vec<Vec<f32>>,
+    /// The archive it comes from.
+    pub parent: String,
+    /// The step it continues from (actions made before it).
+    pub step: usize,
 }
 
 /// The view of the cloth the UI draws.
@@ -346,6 +368,8 @@ struct Worker {
     policy: Option<Learned>,
     expert: Option<(Task, Vec<Vec<Vector3<f32>>>)>,
     recorder: Recorder,
+    /// The archive and step the current episode continues, if it does.
+    branch: Option<(String, usize)>,
 }
 
 /// Simulated frames between two animation frames sent (4 at 100 frames a
@@ -370,13 +394,15 @@ impl Worker {
             policy: None,
             expert: None,
             recorder,
+            branch: None,
         })
     }
 
     /// Starts recording a new episode from the current state.
     fn begin_recording(&mut self, send: &dyn Fn(Event)) {
         let policy = self.policy.as_ref().map_or("by hand".to_string(), |p| p.name());
-        if let Some(w) = self.recorder.begin(self.scene.sim(), self.scene.frame(), &self.cloth, &policy) {
+        let branch = self.branch.as_ref();
+        if let Some(w) = self.recorder.begin(self.scene.sim(), self.scene.frame(), &self.cloth, &policy, branch) {
             send(Event::Failed(w));
         }
         send(Event::Recording(self.recorder.describe()));
@@ -444,6 +470,7 @@ impl Worker {
         self.actions.clear();
         self.strip = vec![self.scene.frame().depth_m.clone()];
         self.expert = None;
+        self.branch = None;
         Ok(())
     }
 
@@ -517,6 +544,19 @@ impl Worker {
                 self.policy = Some(p);
                 send(Event::PolicyLoaded(name.clone()));
                 Ok(format!("loaded {name}"))
+            }
+            Job::Continue(branch) => {
+                self.reset(&branch.cloth)?;
+                self.scene.set_positions(&branch.positions).map_err(|e| format!("{}: {e}", branch.parent))?;
+                self.actions = branch.actions.clone();
+                self.strip = branch.strip.clone();
+                self.branch = Some((branch.parent.clone(), branch.step));
+                self.show(send);
+                self.begin_recording(send);
+                Ok(format!(
+                    "continuing {} from step {}: Step the policy, or click an action",
+                    branch.parent, branch.step
+                ))
             }
             Job::PolicyStep => self.policy_step(send).map(|s| format!("policy step {}", s + 1)),
             Job::SetRecording(settings) => {

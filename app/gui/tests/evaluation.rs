@@ -6,11 +6,14 @@
 //! `compare` does; a cut archive shows its completed steps and says so; a
 //! folder without a report, another task's archives and two runs of other
 //! configurations each give one message, and the window keeps running.
-//! Snapshots of the table with the player, and of A/B.
+//! Continuing an archived step loads its particles exactly, and the same
+//! policy then makes the archived next action. Snapshots of the table with
+//! the player, and of A/B.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use egui_kittest::kittest::Queryable;
 use egui_kittest::{Harness, SnapshotOptions};
 use foldsformer_gui::Workbench;
 use foldsformer_gui::app::Paths;
@@ -19,6 +22,9 @@ use foldsformer_lab::policies::Learned;
 use foldsformer_lab::{EpisodeObserver, EvalCase, Policy, Setup, evaluate_observed};
 use foldsformer_record::archive::{ArchiveObserver, RunInfo};
 use foldsformer_sim::{ClothShape, Task};
+
+mod common;
+use common::settle;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -46,11 +52,13 @@ fn cases() -> Vec<EvalCase> {
 fn evaluate_into(dir: &Path, model: &str, cases: &[EvalCase]) {
     let task = Task::DoubleTriangle;
     let setup = Setup::default();
-    let (net, _) = foldsformer_record::checkpoint::load_model(&root().join(model)).unwrap();
+    let (net, files) = foldsformer_record::checkpoint::load_model(&root().join(model)).unwrap();
     let net = Arc::new(net);
+    // The name `eval` gives a network: its checkpoint and its weights' digest.
+    let name = format!("foldsformer:{model}@{}", files.state.weights_digest);
     let demo = foldsformer_record::read_demo(&root().join("demos").join(task.name())).unwrap();
     let make = || {
-        let mut p = Learned::new(net.clone(), format!("foldsformer:{model}"));
+        let mut p = Learned::new(net.clone(), name.clone());
         p.capture_attention = true;
         Box::new(p) as Box<dyn Policy>
     };
@@ -60,7 +68,7 @@ fn evaluate_into(dir: &Path, model: &str, cases: &[EvalCase]) {
             task: Some(task.name().into()),
             cloth: serde_json::to_string(&cases[k].spec()).unwrap(),
             seed: cases[k].seed,
-            policy: format!("foldsformer:{model}"),
+            policy: name.clone(),
             ..RunInfo::default()
         };
         Box::new(ArchiveObserver::new(&dir.join(format!("{}-{k:03}.mcap", task.name())), run, setup.camera))
@@ -195,4 +203,45 @@ fn bad_folders_give_one_message_each_and_the_window_keeps_running() {
     // Still running: the table of A is there.
     assert_eq!(h.state().browser().order().len(), 2);
     h.run();
+}
+
+#[test]
+fn continuing_from_an_archived_step_loads_its_state_and_makes_the_archived_next_action() {
+    let dir = tmp("continue");
+    evaluate_into(&dir, "demos/model", &cases()[1..2]);
+    let mut h = harness();
+    settle(&mut h);
+    h.state_mut().open_evaluation(&[run(&dir)]);
+    h.state_mut().browser_mut().select(0);
+    h.state_mut().browser_mut().set_step(1);
+    let archived = h.state().browser().episode(0).unwrap().clone();
+    let request = h.state().browser().continue_from(0).expect("a state to continue from");
+    assert_eq!(request.checkpoint.as_deref(), Some(Path::new("demos/model")), "the archive's checkpoint");
+    h.state_mut().continue_from(request);
+    settle(&mut h);
+    let (message, error) = h.state().status();
+    assert!(error.is_none(), "{message}: {error:?}");
+    // The state is the archived one, exactly.
+    let view = h.state().view().unwrap();
+    assert_eq!(view.steps, 1);
+    assert_eq!(view.positions, archived.observations[1].positions, "the loaded particles are the archived ones");
+    assert_eq!(view.depth_m, archived.observations[1].depth_m, "and so is the view");
+    // The same policy from it: the archived next action, and a next state
+    // near the archived one. Not within the 1 mm: the archive holds
+    // the particles, not the solver's sleeping particles and collision
+    // pairs, and the loaded state starts awake and at rest (measured
+    // 2.7 mm on this configuration).
+    h.get_by_label("Step").click();
+    settle(&mut h);
+    let step = h.state().policy_steps().last().expect("a policy step").clone();
+    assert_eq!(step.step, 1);
+    let a = &archived.actions[1];
+    for (got, want) in [(step.pick_px, a.pick_px), (step.place_px, a.place_px)] {
+        assert!((got[0] - want[0]).abs() < 1e-3 && (got[1] - want[1]).abs() < 1e-3, "{got:?} against {want:?}");
+    }
+    let now = &h.state().view().unwrap().positions;
+    let then = &archived.observations[2].positions;
+    let mm = now.iter().zip(then).map(|(p, q)| (p - q).norm()).sum::<f32>() / now.len() as f32 * 1000.0;
+    eprintln!("the next state is {mm:.2} mm from the archived one");
+    assert!(mm < 5.0, "the next state is {mm} mm from the archived one");
 }

@@ -53,6 +53,14 @@ impl Scene {
         &self.frame
     }
 
+    /// Puts the cloth's particles at `positions`, at rest (an archived
+    /// state, say), and renders the view of them.
+    pub fn set_positions(&mut self, positions: &[nalgebra::Vector3<f32>]) -> Result<(), LabError> {
+        self.sim.set_positions(positions)?;
+        self.renderer.render_into(self.sim.cloth(), &mut self.frame);
+        Ok(())
+    }
+
     /// The last view, keeping nothing else.
     pub fn into_frame(self) -> Frame {
         self.frame
