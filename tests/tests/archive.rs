@@ -205,6 +205,54 @@ fn the_viser_bridge_replays_an_archive() {
     assert!(out.contains("ok: 5 observations"), "{out}");
 }
 
+/// `replay.py --follow` on an archive while it is written: it shows the
+/// completed steps of the `.part` file, then the whole episode once the
+/// file is finished (renamed), and with `--check` exits saying so.
+#[test]
+fn the_viser_bridge_follows_an_archive_as_it_is_written() {
+    let have =
+        Command::new("python3").args(["-c", "import viser, mcap, mcap_protobuf"]).status().is_ok_and(|s| s.success());
+    if !have {
+        assert!(
+            std::env::var_os("FOLDSFORMER_REQUIRE_VISER").is_none(),
+            "viser is required here (pip install viser mcap mcap-protobuf-support)"
+        );
+        eprintln!("skipped: pip install viser mcap mcap-protobuf-support to run this check");
+        return;
+    }
+    let dir = tmp("viser-follow");
+    let (path, _) = archived_episode(&dir);
+    let bytes = std::fs::read(&path).unwrap();
+    let target = dir.join("followed.mcap");
+    let part = dir.join("followed.mcap.part");
+    // Being written: the first half of the file (its first completed steps).
+    std::fs::write(&part, &bytes[..bytes.len() / 2]).unwrap();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools/viser/replay.py");
+    let port = (40_000 + std::process::id() % 20_000).to_string();
+    let child = Command::new("python3")
+        .arg(&script)
+        .args(["--follow", "--check", "--timeout", "120", "--port", &port])
+        .arg(&target)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs(8));
+    // Finished: the whole file under its name, the part gone (as the writer does).
+    std::fs::write(&target, &bytes).unwrap();
+    std::fs::remove_file(&part).unwrap();
+    let o = child.wait_with_output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    let seen: Vec<usize> = out
+        .split("followed ")
+        .nth(1)
+        .and_then(|r| r.split(" observations").next())
+        .map(|r| r.split(" -> ").filter_map(|n| n.trim().parse().ok()).collect())
+        .unwrap_or_default();
+    assert!(seen.len() >= 2 && seen[0] >= 1 && seen[0] < 5 && *seen.last().unwrap() == 5, "{out}");
+}
+
 #[test]
 fn an_authored_demonstration_in_memory_is_the_file_byte_for_byte() {
     // What the browser's Save demonstration downloads is what the desktop writes.
