@@ -38,6 +38,13 @@ pub struct CompareArgs {
     /// PREFIX-TASK.json of every `--tasks` task.
     #[arg(long)]
     candidate: Vec<String>,
+    /// With two `--report`s of evaluations with archives (each report
+    /// beside its archives, as `eval --archive DIR --out DIR/report.json`
+    /// writes them): streams both runs' episodes of each configuration into
+    /// one recording a configuration, under A/ and B/ on one step timeline:
+    /// save[:PATH.rrd], spawn, connect[:URL] or serve.
+    #[arg(long, requires = "report")]
+    rerun: Option<foldsformer_stream::Target>,
     /// Reports on another configuration set (`eval --configs pose`), each
     /// set against the `--paper` report given in the same place.
     #[arg(long, requires = "paper")]
@@ -74,6 +81,9 @@ pub fn run(args: CompareArgs) -> Result<()> {
     if !args.report.is_empty() {
         reports(&args.report)?;
     }
+    if let Some(target) = &args.rerun {
+        stream_pairs(&args.report, target)?;
+    }
     if let Some(expert) = &args.expert {
         steps(expert, &args.archive)?;
     }
@@ -86,11 +96,55 @@ pub fn run(args: CompareArgs) -> Result<()> {
     Ok(())
 }
 
+/// `--rerun`: the two runs' episodes of each configuration, one recording a
+/// configuration, A's and B's on one step timeline.
+fn stream_pairs(reports: &[PathBuf], target: &foldsformer_stream::Target) -> Result<()> {
+    let [a, b] = reports else {
+        bail!("--rerun: give exactly two --report files (A and B), each beside its episode archives");
+    };
+    if *target == foldsformer_stream::Target::Off {
+        bail!("--rerun off: nothing to stream; use save, spawn, connect or serve");
+    }
+    let open = |p: &PathBuf| {
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        foldsformer_record::eval_run::open_eval_run(dir, Some(p)).with_context(|| format!("--report {}", p.display()))
+    };
+    let (ra, rb) = (open(a)?, open(b)?);
+    paired(&ra.report, &rb.report).with_context(|| format!("--rerun: {} against {}", a.display(), b.display()))?;
+    let both: Vec<usize> = (0..ra.archives.len())
+        .filter(|&k| ra.archives[k].is_some() && rb.archives.get(k).is_some_and(Option::is_some))
+        .collect();
+    if both.is_empty() {
+        bail!(
+            "--rerun: no configuration has an archive in both {} and {}: evaluate with `--archive DIR --out DIR/report.json`",
+            ra.dir.display(),
+            rb.dir.display()
+        );
+    }
+    let run_id = crate::recording::run_id("compare", ra.report.task.name());
+    let streamer = crate::recording::open_stream(target, &run_id)?;
+    for &k in &both {
+        let (ea, eb) = (ra.episode(k)?, rb.episode(k)?);
+        let c = &ra.report.configs[k];
+        let name = format!("{} configuration {k}: {} rotated {} deg", ra.report.task, c.case.cloth, c.case.rotate_deg);
+        if let Some(rec) = streamer.recording(&format!("{k:03}"), &name)? {
+            foldsformer_stream::replay_pair(rec, &ea, &eb, &name)
+                .with_context(|| format!("streaming configuration {k}"))?;
+        }
+    }
+    say!("{} configurations streamed, A and B on one step timeline each", both.len());
+    crate::recording::close_stream(streamer, false)
+}
+
 /// Prints one row a `--pose` report: its mean against its `--paper`
 /// report's, the worst 45 deg rotation band, the size bands.
 fn generalisation(pose: &[PathBuf], paper: &[PathBuf]) -> Result<()> {
     if pose.len() != paper.len() {
-        bail!("--pose and --paper: {} and {} reports; give one --paper report for each --pose", pose.len(), paper.len());
+        bail!(
+            "--pose and --paper: {} and {} reports; give one --paper report for each --pose",
+            pose.len(),
+            paper.len()
+        );
     }
     let mut rows = Vec::new();
     for (p, q) in pose.iter().zip(paper) {
@@ -124,8 +178,11 @@ fn generalisation(pose: &[PathBuf], paper: &[PathBuf]) -> Result<()> {
         );
     }
     for (report, g) in &rows {
-        let cells: Vec<String> =
-            g.rotation_bands.iter().map(|b| format!("{} {:.2} ({:.2})", b.label, b.mean_mm, b.mean_mm / g.paper_mm)).collect();
+        let cells: Vec<String> = g
+            .rotation_bands
+            .iter()
+            .map(|b| format!("{} {:.2} ({:.2})", b.label, b.mean_mm, b.mean_mm / g.paper_mm))
+            .collect();
         say!("{} {}: by rotation band, mm (/ paper): {}", report.policy, report.task, cells.join(", "));
     }
     Ok(())

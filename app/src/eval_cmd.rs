@@ -141,7 +141,8 @@ fn read_cases(task: Task, configs: &str) -> Result<Vec<EvalCase>> {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
-    let factory = make_policy_capturing(&args.policy, Reading { place: args.place, views: args.views }, args.attention)?;
+    let factory =
+        make_policy_capturing(&args.policy, Reading { place: args.place, views: args.views }, args.attention)?;
     let (demo, _) = read_task_demo(args.task, args.demo.as_deref())?;
     let cases = read_cases(args.task, &args.configs)?;
     foldsformer_lab::check_cases(args.task, &cases, &foldsformer_lab::Setup::default())

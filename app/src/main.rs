@@ -130,7 +130,11 @@ pub(crate) fn execute(command: Command) -> anyhow::Result<()> {
         Command::Replay(args) => replay_cmd::run(args),
         Command::Gui { demos, model, eval, report, screenshot } => {
             if report.len() > eval.len() {
-                anyhow::bail!("--report: {} reports for {} --eval folders; give one --eval for each", report.len(), eval.len());
+                anyhow::bail!(
+                    "--report: {} reports for {} --eval folders; give one --eval for each",
+                    report.len(),
+                    eval.len()
+                );
             }
             let runs: Vec<foldsformer_gui::browser::RunPaths> = eval
                 .into_iter()

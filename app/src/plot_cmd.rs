@@ -34,8 +34,8 @@ pub enum PlotCommand {
         out: PathBuf,
     },
     /// Mean particle distance against rotation (modulo 360 deg; each
-    /// rotation's configurations averaged), one series a report: the
-    /// generalisation plot of docs/RESULTS.md.
+    /// rotation's configurations averaged; log scale), one series a report:
+    /// the generalisation plot of docs/RESULTS.md.
     Rotation {
         /// LABEL=REPORT: a report of `foldsformer eval` drawn as a line, named LABEL.
         #[arg(long, required = true)]
@@ -112,10 +112,12 @@ pub fn run(command: PlotCommand) -> Result<()> {
             write(&plot, &out)
         }
         PlotCommand::Rotation { report, dots, title, out } => {
+            // Errors span two decades (a few mm to a failed fold's 200): log scale.
             let mut plot = Plot {
                 title,
                 x_label: "rotation (deg, modulo 360)".into(),
-                y_label: "mean particle distance to the demonstrator (mm)".into(),
+                y_label: "mean particle distance to the demonstrator (mm; log scale)".into(),
+                log_y: true,
                 ..Plot::default()
             };
             let lines = report.iter().map(|r| (r, true, "--report"));

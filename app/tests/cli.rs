@@ -4,6 +4,8 @@
 use std::path::Path;
 use std::process::Command;
 
+mod common;
+
 fn foldsformer(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_foldsformer"))
         .env("FOLDSFORMER_RERUN", "off")
@@ -420,4 +422,53 @@ fn gui_screenshot_writes_a_picture_of_an_evaluation_and_exits() {
     // Not a blank window: the view's blue cloth is in it.
     let blue = img.pixels().filter(|p| p[2] > 150 && p[0] < 100).count();
     assert!(blue > 2000, "{blue} blue pixels");
+}
+
+/// `compare --report A --report B --rerun save:FILE.rrd`: both runs'
+/// episodes of each configuration in one recording a configuration (A/
+/// and B/ on one step timeline), a file Rerun's own checker accepts; two
+/// runs of other configurations are refused before anything is written.
+#[test]
+fn compare_streams_two_runs_episodes_side_by_side_to_rerun() {
+    let dir = tmp("compare-rerun");
+    std::fs::create_dir_all(&dir).unwrap();
+    let configs = dir.join("two.json");
+    std::fs::write(
+        &configs,
+        r#"[{"cloth": {"kind": "square", "n": 30}, "rotate_deg": 0}, {"cloth": {"kind": "square", "n": 32}, "rotate_deg": 100}]"#,
+    )
+    .unwrap();
+    let one = dir.join("one.json");
+    std::fs::write(&one, r#"[{"cloth": {"kind": "square", "n": 30}, "rotate_deg": 0}]"#).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let eval = |policy: &str, configs: &Path, run: &Path| {
+        let o = Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+            .current_dir(&root)
+            .args(["eval", "--task", "double-triangle", "--policy", policy, "--rerun", "off"])
+            .args(["--configs".as_ref(), configs.as_os_str(), "--archive".as_ref(), run.as_os_str()])
+            .args(["--out".as_ref(), run.join("report.json").as_os_str()])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        run.join("report.json")
+    };
+    let a = eval("oracle", &configs, &dir.join("a"));
+    let b = eval("replay", &configs, &dir.join("b"));
+    let rrd = dir.join("pairs.rrd");
+    let target = format!("save:{}", rrd.display());
+    let o =
+        foldsformer(&["compare", "--report", a.to_str().unwrap(), "--report", b.to_str().unwrap(), "--rerun", &target]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("2 configurations streamed"), "{out}");
+    assert!(rrd.is_file());
+    common::rerun_verifies(&rrd);
+    let c = eval("oracle", &one, &dir.join("c"));
+    let other = dir.join("other.rrd");
+    let target = format!("save:{}", other.display());
+    let o =
+        foldsformer(&["compare", "--report", a.to_str().unwrap(), "--report", c.to_str().unwrap(), "--rerun", &target]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("configurations") && !err.contains("panicked"), "{err}");
+    assert!(!other.exists(), "nothing written");
 }

@@ -140,3 +140,37 @@ fn subset_mean(dir: &Path, configs: &Path, task: &str, policy: &str, decode: &[&
     let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
     r["mean_mm"].as_f64().unwrap()
 }
+
+/// docs/RESULTS.md#generalisation: the shipped full model on 8
+/// configurations of `--configs pose` (past 90 deg, both size extremes):
+/// Double Triangle on squares of 44 at 105 deg, 64 at 90, 60 at 315 and 52
+/// at 240 (19.27, 14.78, 10.91, 45.16 mm); Double Straight on rectangles
+/// of 44 x 39 at 120 deg, 64 x 55 at 180, 56 x 49 at 285 and 48 x 42 at 210
+/// (173.29, 20.27, 242.79, 8.81: rectangles standing near upright fail).
+#[test]
+fn the_shipped_model_off_the_papers_grid_scores_its_recorded_figures() {
+    let dir = tmp("guard-pose");
+    for (task, cases, recorded) in [
+        (
+            "double-triangle",
+            r#"[{"cloth": {"kind": "square", "n": 44}, "rotate_deg": 105},
+                {"cloth": {"kind": "square", "n": 64}, "rotate_deg": 90},
+                {"cloth": {"kind": "square", "n": 60}, "rotate_deg": 315},
+                {"cloth": {"kind": "square", "n": 52}, "rotate_deg": 240}]"#,
+            22.53,
+        ),
+        (
+            "double-straight",
+            r#"[{"cloth": {"kind": "rect", "nx": 44, "ny": 39}, "rotate_deg": 120},
+                {"cloth": {"kind": "rect", "nx": 64, "ny": 55}, "rotate_deg": 180},
+                {"cloth": {"kind": "rect", "nx": 56, "ny": 49}, "rotate_deg": 285},
+                {"cloth": {"kind": "rect", "nx": 48, "ny": 42}, "rotate_deg": 210}]"#,
+            111.29,
+        ),
+    ] {
+        let configs = dir.join(format!("{task}.json"));
+        std::fs::write(&configs, cases).unwrap();
+        let mean = subset_mean(&dir, &configs, task, "demos/model", &[]);
+        assert!((mean - recorded).abs() <= 0.1 * recorded, "{task}: {mean} mm against {recorded} mm");
+    }
+}

@@ -199,11 +199,8 @@ impl EvalBrowser {
                     self.sort = (Column::Difference, false);
                 }
                 Err(e) => {
-                    self.error = Some(format!(
-                        "A/B: {} against {}: {e}",
-                        a.report_path.display(),
-                        b.report_path.display()
-                    ));
+                    self.error =
+                        Some(format!("A/B: {} against {}: {e}", a.report_path.display(), b.report_path.display()));
                     self.runs.truncate(1);
                 }
             }
@@ -401,7 +398,11 @@ impl EvalBrowser {
             let mut shaded = Vec::with_capacity(grey.len());
             for (k, g) in grey.chunks_exact(4).enumerate() {
                 let on = o.mask.get(k).copied().unwrap_or(false) && o.rgb.len() >= 3 * k + 3;
-                shaded.extend_from_slice(&if on { [o.rgb[3 * k], o.rgb[3 * k + 1], o.rgb[3 * k + 2], 255] } else { [g[0], g[1], g[2], 255] });
+                shaded.extend_from_slice(&if on {
+                    [o.rgb[3 * k], o.rgb[3 * k + 1], o.rgb[3 * k + 2], 255]
+                } else {
+                    [g[0], g[1], g[2], 255]
+                });
             }
             views.push(tex(format!("{tag}-view-{s}"), &shaded));
             let err = images::errors_over(&grey, &self.camera, &o.positions, &side.errors_m[s], 0.05);
@@ -418,7 +419,10 @@ impl EvalBrowser {
                 }
                 None => grey.clone(),
             };
-            heat.push([tex(format!("{tag}-pick-{k}"), &over(&maps[0])), tex(format!("{tag}-place-{k}"), &over(&maps[1]))]);
+            heat.push([
+                tex(format!("{tag}-pick-{k}"), &over(&maps[0])),
+                tex(format!("{tag}-place-{k}"), &over(&maps[1])),
+            ]);
             let maps = side.episode.attention.get(k).map(Vec::as_slice).unwrap_or(&[]);
             attention.push(
                 maps.iter()
@@ -537,13 +541,21 @@ impl EvalBrowser {
         let mut pick = None;
         ui.horizontal(|ui| {
             for (name, x_label, x_of) in [
-                ("error against rotation", "rotation (deg)", (|_: &ClothShape, r: f32| f64::from(r)) as fn(&ClothShape, f32) -> f64),
-                ("error against size", "size (particles; a rectangle's long side)", |c: &ClothShape, _: f32| side_of(c) as f64),
+                (
+                    "error against rotation",
+                    "rotation (deg)",
+                    (|_: &ClothShape, r: f32| f64::from(r)) as fn(&ClothShape, f32) -> f64,
+                ),
+                ("error against size", "size (particles; a rectangle's long side)", |c: &ClothShape, _: f32| {
+                    side_of(c) as f64
+                }),
             ] {
                 let series: Vec<Vec<[f64; 2]>> = self
                     .runs
                     .iter()
-                    .map(|run| run.report.configs.iter().map(|c| [x_of(&c.case.cloth, c.case.rotate_deg), c.mean_mm]).collect())
+                    .map(|run| {
+                        run.report.configs.iter().map(|c| [x_of(&c.case.cloth, c.case.rotate_deg), c.mean_mm]).collect()
+                    })
                     .collect();
                 let chosen: Vec<[f64; 2]> = self
                     .selected
@@ -580,7 +592,9 @@ impl EvalBrowser {
                     let nearest = series
                         .iter()
                         .flat_map(|s| s.iter().enumerate())
-                        .map(|(k, p)| (k, r.transform.position_from_point(&egui_plot::PlotPoint::new(p[0], p[1])).distance(at)))
+                        .map(|(k, p)| {
+                            (k, r.transform.position_from_point(&egui_plot::PlotPoint::new(p[0], p[1])).distance(at))
+                        })
                         .min_by(|a, b| a.1.total_cmp(&b.1));
                     if let Some((k, d)) = nearest
                         && d <= 12.0
@@ -610,7 +624,10 @@ impl EvalBrowser {
         }
         let last = self.last_step();
         let a = &self.runs[0].report.configs[k];
-        ui.label(format!("Configuration {k}: {} rotated {} deg, seed {}", a.case.cloth, a.case.rotate_deg, a.case.seed));
+        ui.label(format!(
+            "Configuration {k}: {} rotated {} deg, seed {}",
+            a.case.cloth, a.case.rotate_deg, a.case.seed
+        ));
         let mut step = self.step;
         ui.add(egui::Slider::new(&mut step, 0..=last).text("step (observation; its action below)"));
         self.step = step.min(last);
@@ -625,7 +642,9 @@ impl EvalBrowser {
                     Some(side) => {
                         if col
                             .button(format!("Continue {name} from step {step}"))
-                            .on_hover_text("load this state into the workbench and step a policy, or click an action, from it")
+                            .on_hover_text(
+                                "load this state into the workbench and step a policy, or click an action, from it",
+                            )
                             .clicked()
                         {
                             wants = Some(j);
@@ -651,13 +670,20 @@ impl EvalBrowser {
         let w = ep.width_px as f32;
         ui.label(format!("{name}: {}", ep.run.policy));
         if let Some(why) = &ep.truncated {
-            ui.colored_label(Color32::from_rgb(220, 60, 40), format!("cut short: {why} ({} steps complete)", ep.actions.len()));
+            ui.colored_label(
+                Color32::from_rgb(220, 60, 40),
+                format!("cut short: {why} ({} steps complete)", ep.actions.len()),
+            );
         }
         let action = ep.actions.get(step);
         let view = ui.add(egui::Image::new((tex.views[step].id(), size)).alt_text(format!("{name} view")));
         if let Some(a) = action {
             let at = |px: [f32; 2]| view.rect.min + vec2(px[0] + 0.5, px[1] + 0.5) / w * size;
-            ui.painter_at(view.rect).arrow(at(a.pick_px), at(a.place_px) - at(a.pick_px), Stroke::new(2.0, Color32::from_rgb(0, 220, 255)));
+            ui.painter_at(view.rect).arrow(
+                at(a.pick_px),
+                at(a.place_px) - at(a.pick_px),
+                Stroke::new(2.0, Color32::from_rgb(0, 220, 255)),
+            );
             ui.label(format!(
                 "action {}: pick ({:.0}, {:.0}) -> place ({:.0}, {:.0}) px, {}",
                 step + 1,
@@ -669,7 +695,10 @@ impl EvalBrowser {
             ));
             ui.horizontal(|ui| {
                 for (j, label) in ["pick heatmap", "place heatmap"].into_iter().enumerate() {
-                    let r = ui.add(egui::Image::new((tex.heat[step][j].id(), vec2(110.0, 110.0))).alt_text(format!("{name} {label}")));
+                    let r = ui.add(
+                        egui::Image::new((tex.heat[step][j].id(), vec2(110.0, 110.0)))
+                            .alt_text(format!("{name} {label}")),
+                    );
                     let px = if j == 0 { a.pick_px } else { a.place_px };
                     let at = r.rect.min + vec2(px[0] + 0.5, px[1] + 0.5) / w * vec2(110.0, 110.0);
                     ui.painter_at(r.rect).circle_stroke(at, 4.0, Stroke::new(2.0, Color32::WHITE));

@@ -6,9 +6,9 @@
 
 pub mod app;
 pub mod attention;
-pub mod browser;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
+pub mod browser;
 #[cfg(target_arch = "wasm32")]
 mod download;
 pub mod images;

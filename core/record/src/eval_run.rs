@@ -36,10 +36,8 @@ pub fn open_eval_run(dir: &Path, report: Option<&Path>) -> Result<EvalRun, Recor
             "no such folder: give the folder of an evaluation's archives (`eval --archive DIR`)",
         ));
     }
-    let entries: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(RecordError::io(dir))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .collect();
+    let entries: Vec<PathBuf> =
+        std::fs::read_dir(dir).map_err(RecordError::io(dir))?.filter_map(|e| e.ok().map(|e| e.path())).collect();
     let report_path = match report {
         Some(p) => p.to_path_buf(),
         None if dir.join("report.json").is_file() => dir.join("report.json"),
@@ -125,9 +123,11 @@ impl EvalRun {
     /// Configuration `k`'s archive, read, checked against the report's
     /// configuration (the same cloth, rotation and seed).
     pub fn episode(&self, k: usize) -> Result<ArchivedEpisode, RecordError> {
-        let path = self.archives.get(k).and_then(Option::as_ref).ok_or_else(|| {
-            RecordError::invalid(&self.dir, format!("configuration {k} has no archive here"))
-        })?;
+        let path = self
+            .archives
+            .get(k)
+            .and_then(Option::as_ref)
+            .ok_or_else(|| RecordError::invalid(&self.dir, format!("configuration {k} has no archive here")))?;
         let episode = read_archive(path)?;
         let case = &self.report.configs[k].case;
         let spec: Option<foldsformer_sim::ClothSpec> = serde_json::from_str(&episode.run.cloth).ok();

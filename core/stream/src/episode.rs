@@ -78,6 +78,8 @@ pub struct EpisodeLog {
     radius_m: f32,
     expert: Vec<Vec<Vector3<f32>>>,
     next_motion_s: f64,
+    /// Every entity goes under it (empty: at the root).
+    prefix: String,
 }
 
 impl std::fmt::Debug for EpisodeLog {
@@ -132,7 +134,28 @@ impl EpisodeLog {
         spacing_m: f32,
         config: StreamConfig,
     ) -> Self {
-        Self { rec, camera, config, triangles, radius_m: 0.35 * spacing_m, expert: Vec::new(), next_motion_s: 0.0 }
+        Self {
+            rec,
+            camera,
+            config,
+            triangles,
+            radius_m: 0.35 * spacing_m,
+            expert: Vec::new(),
+            next_motion_s: 0.0,
+            prefix: String::new(),
+        }
+    }
+
+    /// The same, with every entity under `prefix/` (two episodes in one
+    /// recording, on one step timeline: `compare --rerun`).
+    pub fn with_prefix(mut self, prefix: &str) -> Self {
+        self.prefix = prefix.trim_matches('/').to_string();
+        self
+    }
+
+    /// Entity path `p` under the prefix, if any.
+    fn path(&self, p: &str) -> String {
+        if self.prefix.is_empty() { p.to_string() } else { format!("{}/{p}", self.prefix) }
     }
 
     /// The recording.
@@ -160,12 +183,12 @@ impl EpisodeLog {
         let mut lines: Vec<Vec<[f32; 3]>> = corners.iter().map(|c| vec![apex, *c]).collect();
         lines.push(corners.iter().chain(corners.first()).copied().collect());
         rec.log_static(
-            paths::WORLD_CAMERA,
+            self.path(paths::WORLD_CAMERA),
             &rerun::LineStrips3D::new(lines).with_colors([[120_u8, 120, 140, 255]]).with_radii([0.001_f32]),
         )
         .map_err(err("the camera's frustum"))?;
         rec.log_static(
-            paths::TABLE,
+            self.path(paths::TABLE),
             &rerun::Mesh3D::new(corners.iter().map(|c| [c[0], c[1], -0.001]))
                 .with_triangle_indices([[0_u32, 1, 2], [0, 2, 3]])
                 .with_vertex_normals([[0.0_f32, 0.0, 1.0]; 4])
@@ -175,7 +198,7 @@ impl EpisodeLog {
         let (f, c, w) = (self.camera.focal_px(), self.camera.center_px(), self.camera.width_px as f32);
         // Rerun puts pixel centres at +0.5; ours are at integers.
         rec.log_static(
-            paths::CAMERA,
+            self.path(paths::CAMERA),
             &rerun::Pinhole::from_focal_length_and_resolution([f, f], [w, w])
                 .with_principal_point([c + 0.5, c + 0.5])
                 .with_camera_xyz(Axes::RDF)
@@ -183,7 +206,7 @@ impl EpisodeLog {
         )
         .map_err(err("the camera"))?;
         rec.log_static(
-            format!("{}/mean_distance_to_expert_mm", paths::METRICS),
+            format!("{}/mean_distance_to_expert_mm", self.path(paths::METRICS)),
             &rerun::SeriesLines::new().with_names(["mean particle distance to the expert (mm)"]),
         )
         .map_err(err("series styles"))?;
@@ -208,13 +231,15 @@ impl EpisodeLog {
     /// A log line at `step`.
     pub fn text(&self, step: usize, t_s: f64, level: &str, text: &str) -> Result<(), StreamError> {
         self.at(step, t_s);
-        self.rec.log(paths::LOG, &rerun::TextLog::new(text).with_level(level)).map_err(err("the log"))
+        self.rec.log(self.path(paths::LOG), &rerun::TextLog::new(text).with_level(level)).map_err(err("the log"))
     }
 
     /// A scalar `metrics/NAME` at `step`.
     pub fn metric(&self, step: usize, t_s: f64, name: &str, value: f64) -> Result<(), StreamError> {
         self.at(step, t_s);
-        self.rec.log(format!("{}/{name}", paths::METRICS), &rerun::Scalars::single(value)).map_err(err("a metric"))
+        self.rec
+            .log(format!("{}/{name}", self.path(paths::METRICS)), &rerun::Scalars::single(value))
+            .map_err(err("a metric"))
     }
 
     /// The cloth: particles coloured by distance to `reference` (or by
@@ -224,7 +249,7 @@ impl EpisodeLog {
         let points: Vec<[f32; 3]> = positions.iter().map(|p| [p.x, p.y, p.z]).collect();
         self.rec
             .log(
-                paths::PARTICLES,
+                self.path(paths::PARTICLES),
                 &rerun::Points3D::new(points.iter().copied())
                     .with_radii([self.radius_m])
                     .with_colors(colours.iter().copied()),
@@ -233,7 +258,7 @@ impl EpisodeLog {
         if !self.triangles.is_empty() {
             self.rec
                 .log(
-                    paths::MESH,
+                    self.path(paths::MESH),
                     &rerun::Mesh3D::new(points)
                         .with_triangle_indices(self.triangles.iter().copied())
                         .with_vertex_normals(normals(positions, &self.triangles))
@@ -259,7 +284,7 @@ impl EpisodeLog {
             let h = self.camera.height_m;
             self.rec
                 .log(
-                    paths::DEPTH,
+                    self.path(paths::DEPTH),
                     &rerun::DepthImage::from_data_type_and_bytes(
                         f32_bytes(depth_m),
                         [w, w],
@@ -272,7 +297,7 @@ impl EpisodeLog {
                 .map_err(err("the depth image"))?;
         }
         // The previous action's arrows and heatmaps belong to the previous step.
-        for p in [paths::CAMERA_ACTIONS, paths::WORLD_ACTIONS, paths::PICKER] {
+        for p in [self.path(paths::CAMERA_ACTIONS), self.path(paths::WORLD_ACTIONS), self.path(paths::PICKER)] {
             self.rec.log(p, &rerun::Clear::flat()).map_err(err("a clear"))?;
         }
         let reference = match index {
@@ -297,7 +322,7 @@ impl EpisodeLog {
         let label = format!("step {}", step + 1);
         self.rec
             .log(
-                paths::CAMERA_ACTIONS,
+                self.path(paths::CAMERA_ACTIONS),
                 &rerun::Arrows2D::from_vectors([[qu - pu, qv - pv]])
                     .with_origins([[pu + 0.5, pv + 0.5]])
                     .with_labels([label.clone()])
@@ -309,7 +334,7 @@ impl EpisodeLog {
         let z = 0.01_f32;
         self.rec
             .log(
-                paths::WORLD_ACTIONS,
+                self.path(paths::WORLD_ACTIONS),
                 &rerun::Arrows3D::from_vectors([[a.place_m[0] - a.pick_m[0], a.place_m[1] - a.pick_m[1], 0.0]])
                     .with_origins([[a.pick_m[0], a.pick_m[1], z]])
                     .with_labels([label])
@@ -319,7 +344,9 @@ impl EpisodeLog {
             .map_err(err("the table action"))?;
         let w = self.camera.width_px;
         let background = (a.observation_depth_m.len() == (w * w) as usize).then(|| f32_bytes(a.observation_depth_m));
-        for (k, (path, map)) in [paths::PICK_HEATMAP, paths::PLACE_HEATMAP].into_iter().zip(a.heatmaps).enumerate() {
+        for (k, (path, map)) in
+            [self.path(paths::PICK_HEATMAP), self.path(paths::PLACE_HEATMAP)].into_iter().zip(a.heatmaps).enumerate()
+        {
             let Some(map) = map else { continue };
             let side = (map.len() as f64).sqrt().round() as u32;
             if (side * side) as usize != map.len() || side == 0 {
@@ -328,7 +355,7 @@ impl EpisodeLog {
             let peak = map.iter().copied().fold(0.0_f32, f32::max);
             let rgba: Vec<u8> = map.iter().flat_map(|&v| colour::heat(v, peak)).collect();
             self.rec
-                .log(path, &rerun::Image::from_rgba32(rgba, [side, side]).with_draw_order(10.0_f32))
+                .log(path.as_str(), &rerun::Image::from_rgba32(rgba, [side, side]).with_draw_order(10.0_f32))
                 .map_err(err("a heatmap"))?;
             if let Some(bytes) = &background {
                 let h = self.camera.height_m;
@@ -421,10 +448,15 @@ impl EpisodeLog {
                 }
             }
             self.rec
-                .log(format!("{}/{}", paths::ATTENTION, m.name), &rerun::Image::from_rgba32(rgba, [m.width, m.height]))
+                .log(
+                    format!("{}/{}", self.path(paths::ATTENTION), m.name),
+                    &rerun::Image::from_rgba32(rgba, [m.width, m.height]),
+                )
                 .map_err(err("an attention map"))?;
         }
-        self.rec.log(paths::ATTENTION, &rerun::Image::from_rgba32(mosaic, [w, h])).map_err(err("the attention mosaic"))
+        self.rec
+            .log(self.path(paths::ATTENTION), &rerun::Image::from_rgba32(mosaic, [w, h]))
+            .map_err(err("the attention mosaic"))
     }
 
     /// A frame of the motion during action `step` at `t_s`: logged when
@@ -449,7 +481,7 @@ impl EpisodeLog {
         let colour = if holding { [255_u8, 60, 60, 255] } else { [160, 160, 160, 255] };
         self.rec
             .log(
-                paths::PICKER,
+                self.path(paths::PICKER),
                 &rerun::Points3D::new([[picker_m.x, picker_m.y, picker_m.z]])
                     .with_radii([0.008_f32])
                     .with_colors([colour]),

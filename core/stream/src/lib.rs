@@ -22,7 +22,7 @@ pub mod training;
 pub use episode::{ActionView, EpisodeLog, Map, StreamConfig};
 pub use error::StreamError;
 pub use observer::RerunObserver;
-pub use replay::{replay, trajectory};
+pub use replay::{replay, replay_pair, trajectory};
 pub use streamer::{APP_ID, Streamer, run_id};
 pub use target::Target;
 pub use training::TrainingLog;

@@ -50,6 +50,7 @@ impl<'a> Step<'a> {
 /// Logs observations (time, depth, particles) with the steps between them.
 fn log_states<'a>(
     rec: rerun::RecordingStream,
+    prefix: &str,
     width_px: u32,
     cloth_json: &str,
     title: &str,
@@ -69,7 +70,8 @@ fn log_states<'a>(
         _ => (Vec::new(), ClothSpec::square(2).spacing_m),
     };
     let mut log =
-        EpisodeLog::new(rec, camera, triangles, spacing_m, StreamConfig { motion_fps: 0.0, ..Default::default() });
+        EpisodeLog::new(rec, camera, triangles, spacing_m, StreamConfig { motion_fps: 0.0, ..Default::default() })
+            .with_prefix(prefix);
     log.begin(title)?;
     for (k, &(t_s, depth, positions)) in observations.iter().enumerate() {
         if let Some(step) = k.checked_sub(1).and_then(|j| steps.get(j)) {
@@ -93,6 +95,28 @@ fn flushed(log: EpisodeLog) -> Result<(), StreamError> {
 /// archive's width; the cloth's mesh is rebuilt from its configuration
 /// (without it, particles only).
 pub fn replay(rec: rerun::RecordingStream, episode: &ArchivedEpisode, title: &str) -> Result<(), StreamError> {
+    flushed(replay_under(rec, "", episode, title)?)
+}
+
+/// Two episodes of one configuration in one recording, under `A/` and
+/// `B/`, on the one step timeline: observation k of both at step k.
+pub fn replay_pair(
+    rec: rerun::RecordingStream,
+    a: &ArchivedEpisode,
+    b: &ArchivedEpisode,
+    title: &str,
+) -> Result<(), StreamError> {
+    let log = replay_under(rec.clone(), "A", a, &format!("{title}; A: {}", a.run.policy))?;
+    drop(log);
+    flushed(replay_under(rec, "B", b, &format!("{title}; B: {}", b.run.policy))?)
+}
+
+fn replay_under(
+    rec: rerun::RecordingStream,
+    prefix: &str,
+    episode: &ArchivedEpisode,
+    title: &str,
+) -> Result<EpisodeLog, StreamError> {
     let heatmaps: Vec<[Option<Vec<f32>>; 2]> = episode
         .heatmaps
         .iter()
@@ -129,7 +153,7 @@ pub fn replay(rec: rerun::RecordingStream, episode: &ArchivedEpisode, title: &st
             )
         })
         .collect();
-    let log = log_states(rec, episode.width_px, &episode.run.cloth, title, &observations, &steps)?;
+    let log = log_states(rec, prefix, episode.width_px, &episode.run.cloth, title, &observations, &steps)?;
     if let Some(why) = &episode.truncated {
         log.text(
             episode.observations.len().saturating_sub(1),
@@ -138,7 +162,7 @@ pub fn replay(rec: rerun::RecordingStream, episode: &ArchivedEpisode, title: &st
             &format!("the archive ends early: {why}"),
         )?;
     }
-    flushed(log)
+    Ok(log)
 }
 
 /// Logs a dataset trajectory into `rec` on the `step` timeline (datasets
@@ -163,5 +187,5 @@ pub fn trajectory(rec: rerun::RecordingStream, t: &Trajectory, title: &str) -> R
             })
             .collect();
     let cloth = serde_json::to_string(&t.cloth).unwrap_or_default();
-    flushed(log_states(rec, t.width_px, &cloth, title, &observations, &steps)?)
+    flushed(log_states(rec, "", t.width_px, &cloth, title, &observations, &steps)?)
 }
