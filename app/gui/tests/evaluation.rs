@@ -23,6 +23,8 @@ use foldsformer_lab::{EpisodeObserver, EvalCase, Policy, Setup, evaluate_observe
 use foldsformer_record::archive::{ArchiveObserver, RunInfo};
 use foldsformer_sim::{ClothShape, Task};
 
+// Only `settle` of the shared helpers.
+#[allow(dead_code)]
 mod common;
 use common::settle;
 
