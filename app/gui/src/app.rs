@@ -390,6 +390,14 @@ impl Workbench {
     /// The folder field of the Evaluation view: one run, or two separated
     /// by a comma for A/B.
     fn evaluation_controls(&mut self, ui: &mut egui::Ui) {
+        #[cfg(target_arch = "wasm32")]
+        {
+            ui.label(
+                "In the browser there is no folder to open yet (opening .mcap files from your disk is not built): \
+                 the desktop app, `foldsformer gui --eval DIR`, opens evaluation runs.",
+            );
+        }
+        #[cfg(not(target_arch = "wasm32"))]
         ui.horizontal(|ui| {
             let label = ui.label("evaluation folders (eval --archive DIR; two, comma-separated, for A/B)");
             ui.add(egui::TextEdit::singleline(&mut self.eval_dirs).desired_width(420.0)).labelled_by(label.id);
