@@ -153,7 +153,15 @@ fn generalisation(pose: &[PathBuf], paper: &[PathBuf]) -> Result<()> {
             .with_context(|| format!("--pose {} against --paper {}", p.display(), q.display()))?;
         rows.push((a, g));
     }
-    let sizes: Vec<String> = rows[0].1.size_bands.iter().map(|b| b.label.clone()).collect();
+    // Every row's size bands, in order (a garment's "one size" among them).
+    let mut sizes: Vec<String> = Vec::new();
+    for (_, g) in &rows {
+        for b in &g.size_bands {
+            if !sizes.contains(&b.label) {
+                sizes.push(b.label.clone());
+            }
+        }
+    }
     say!("Mean particle distance (mm) on the other set, and as a fraction of the paper's configurations':");
     say!(
         "| policy | task | paper | other set | / paper | worst 45 deg band / paper | {} | other set, symmetric |",

@@ -405,7 +405,8 @@ impl EvalBrowser {
                 });
             }
             views.push(tex(format!("{tag}-view-{s}"), &shaded));
-            let err = images::errors_over(&grey, &self.camera, &o.positions, &side.errors_m[s], 0.05);
+            let camera = Camera::new(w).unwrap_or(self.camera);
+            let err = images::errors_over(&grey, &camera, &o.positions, &side.errors_m[s], 0.05);
             errors.push(tex(format!("{tag}-errors-{s}"), &err));
         }
         let mut heat = Vec::new();

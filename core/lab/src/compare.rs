@@ -147,7 +147,9 @@ fn bands(report: &Report, key: impl Fn(&crate::CaseResult) -> (i64, String)) -> 
 pub fn by_rotation_band(report: &Report, width_deg: f32) -> Vec<Band> {
     let width = width_deg.max(1.0);
     bands(report, |c| {
-        let k = (c.case.rotate_deg.rem_euclid(360.0) / width).floor() as i64;
+        // rem_euclid of a tiny negative angle rounds to 360 in f32: fold it to 0.
+        let deg = c.case.rotate_deg.rem_euclid(360.0) % 360.0;
+        let k = (deg / width).floor() as i64;
         (k, format!("{}-{} deg", k as f32 * width, (k + 1) as f32 * width))
     })
 }
@@ -161,9 +163,11 @@ pub fn by_size_band(report: &Report, starts: &[usize]) -> Vec<Band> {
             foldsformer_sim::ClothShape::Rect { nx, ny } => nx.max(ny),
             foldsformer_sim::ClothShape::Garment { .. } => return (0, "one size".to_string()),
         };
-        let k = starts.iter().rposition(|&s| side >= s).unwrap_or(0);
+        let Some(k) = starts.iter().rposition(|&s| side >= s) else {
+            return (-1, format!("<{} particles", starts.first().copied().unwrap_or(side)));
+        };
         let end = starts.get(k + 1).map_or_else(|| "+".to_string(), |e| format!("-{}", e - 1));
-        (k as i64, format!("{}{end} particles", starts.get(k).copied().unwrap_or(side)))
+        (k as i64, format!("{}{end} particles", starts[k]))
     })
 }
 
@@ -208,6 +212,14 @@ pub fn generalisation(pose: &Report, paper: &Report) -> Result<Generalisation, L
         return Err(LabError::Compare(format!(
             "the reports are of different tasks ({} and {}): give the same task's two evaluations",
             pose.task, paper.task
+        )));
+    }
+    // The same network: the same weights digest (names may spell the path differently).
+    let digest = |r: &Report| r.policy.rsplit_once('@').map_or(r.policy.clone(), |(_, d)| d.to_string());
+    if digest(pose) != digest(paper) {
+        return Err(LabError::Compare(format!(
+            "the reports are of different policies ({} and {}): give the same policy's two evaluations",
+            pose.policy, paper.policy
         )));
     }
     if pose.configs.is_empty() || paper.configs.is_empty() {
@@ -305,8 +317,14 @@ mod tests {
         let g = generalisation(&r, &paper).unwrap();
         assert_eq!(g.ratio(), 1.5);
         assert_eq!(g.worst_rotation_band().map(|(b, x)| (b.label.clone(), x)), Some(("45-90 deg".into(), 1.75)));
+        let other = Report { policy: "foldsformer:other@1234".into(), ..paper.clone() };
+        assert!(generalisation(&r, &other).unwrap_err().to_string().contains("different policies"));
         paper.mean_mm = 0.0;
         assert!(generalisation(&r, &paper).unwrap_err().to_string().contains("oracle"));
+        // A cloth smaller than the first band has its own.
+        let small = report(Task::DoubleTriangle, &[(30, -0.00001, 1.0)]);
+        assert_eq!(by_size_band(&small, &POSE_SIZE_BANDS)[0].label, "<44 particles");
+        assert_eq!(by_rotation_band(&small, 45.0)[0].label, "0-45 deg");
     }
 
     #[test]

@@ -143,6 +143,15 @@ impl EvalRun {
                 ),
             ));
         }
+        if episode.run.policy != self.report.policy {
+            return Err(RecordError::invalid(
+                path,
+                format!(
+                    "this archive is of {}, the report of {}: the folder mixes evaluations (keep one a folder)",
+                    episode.run.policy, self.report.policy
+                ),
+            ));
+        }
         Ok(episode)
     }
 }

@@ -113,6 +113,7 @@ impl CanonicalPose {
     /// the rest position of (x, y) rotated back by `turns` periods.
     pub fn particle(&self, dims: GridDims, x: usize, y: usize) -> usize {
         let (last_x, last_y) = (dims.nx - 1, dims.ny - 1);
+        let (x, y) = (x.min(last_x), y.min(last_y));
         // A rest position rotated by -90 deg about the centre: (u, v) -> (v, -u);
         // by 180: (-u, -v). A quarter turn maps only a square's grid onto
         // itself, and only a square's period is a quarter turn.
