@@ -377,6 +377,26 @@ fn bench_model_prints_one_json_line_per_figure() {
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("use cpu, cuda or cuda:N"));
 }
 
+fn repo_root() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// `eval --task double-triangle --policy POLICY --configs CONFIGS --archive
+/// RUN --out RUN/report.json` (and `extra`), from the repository's root;
+/// the report's path.
+fn eval_archived(policy: &str, configs: &Path, run: &Path, extra: &[&str]) -> std::path::PathBuf {
+    let o = Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+        .current_dir(repo_root())
+        .args(["eval", "--task", "double-triangle", "--policy", policy, "--rerun", "off"])
+        .args(extra)
+        .args(["--configs".as_ref(), configs.as_os_str(), "--archive".as_ref(), run.as_os_str()])
+        .args(["--out".as_ref(), run.join("report.json").as_os_str()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    run.join("report.json")
+}
+
 /// `gui --eval DIR --screenshot FILE` on an evaluation the CLI wrote: a
 /// picture of the Evaluation view, written headless (under xvfb-run) once
 /// the run is open, and the program exits. Without xvfb-run it skips,
@@ -397,15 +417,8 @@ fn gui_screenshot_writes_a_picture_of_an_evaluation_and_exits() {
     )
     .unwrap();
     let run = dir.join("run");
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let o = Command::new(env!("CARGO_BIN_EXE_foldsformer"))
-        .current_dir(&root)
-        .args(["eval", "--task", "double-triangle", "--policy", "demos/model", "--rerun", "off", "--attention"])
-        .args(["--configs".as_ref(), configs.as_os_str(), "--archive".as_ref(), run.as_os_str()])
-        .args(["--out".as_ref(), run.join("report.json").as_os_str()])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let root = repo_root();
+    eval_archived("demos/model", &configs, &run, &["--attention"]);
     let shot = dir.join("evaluation.png");
     let runtime = dir.join("xdg");
     std::fs::create_dir_all(&runtime).unwrap();
@@ -440,18 +453,7 @@ fn compare_streams_two_runs_episodes_side_by_side_to_rerun() {
     .unwrap();
     let one = dir.join("one.json");
     std::fs::write(&one, r#"[{"cloth": {"kind": "square", "n": 30}, "rotate_deg": 0}]"#).unwrap();
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let eval = |policy: &str, configs: &Path, run: &Path| {
-        let o = Command::new(env!("CARGO_BIN_EXE_foldsformer"))
-            .current_dir(&root)
-            .args(["eval", "--task", "double-triangle", "--policy", policy, "--rerun", "off"])
-            .args(["--configs".as_ref(), configs.as_os_str(), "--archive".as_ref(), run.as_os_str()])
-            .args(["--out".as_ref(), run.join("report.json").as_os_str()])
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        run.join("report.json")
-    };
+    let eval = |policy: &str, configs: &Path, run: &Path| eval_archived(policy, configs, run, &[]);
     let a = eval("oracle", &configs, &dir.join("a"));
     let b = eval("replay", &configs, &dir.join("b"));
     let rrd = dir.join("pairs.rrd");

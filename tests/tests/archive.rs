@@ -182,17 +182,25 @@ fn python_reads_every_channel_without_our_code() {
     assert_eq!(v["metadata"]["task"], "all-corners-inward");
 }
 
-#[test]
-fn the_viser_bridge_replays_an_archive() {
+/// Whether Python has viser and mcap; without them the viser checks skip,
+/// unless FOLDSFORMER_REQUIRE_VISER is set (.ci/run sets it when `pip
+/// install viser` succeeded there).
+fn have_viser() -> bool {
     let have =
         Command::new("python3").args(["-c", "import viser, mcap, mcap_protobuf"]).status().is_ok_and(|s| s.success());
     if !have {
-        // .ci/run sets this when `pip install viser` succeeded there.
         assert!(
             std::env::var_os("FOLDSFORMER_REQUIRE_VISER").is_none(),
             "viser is required here (pip install viser mcap mcap-protobuf-support)"
         );
         eprintln!("skipped: pip install viser mcap mcap-protobuf-support to run this check");
+    }
+    have
+}
+
+#[test]
+fn the_viser_bridge_replays_an_archive() {
+    if !have_viser() {
         return;
     }
     let dir = tmp("viser");
@@ -210,14 +218,7 @@ fn the_viser_bridge_replays_an_archive() {
 /// file is finished (renamed), and with `--check` exits saying so.
 #[test]
 fn the_viser_bridge_follows_an_archive_as_it_is_written() {
-    let have =
-        Command::new("python3").args(["-c", "import viser, mcap, mcap_protobuf"]).status().is_ok_and(|s| s.success());
-    if !have {
-        assert!(
-            std::env::var_os("FOLDSFORMER_REQUIRE_VISER").is_none(),
-            "viser is required here (pip install viser mcap mcap-protobuf-support)"
-        );
-        eprintln!("skipped: pip install viser mcap mcap-protobuf-support to run this check");
+    if !have_viser() {
         return;
     }
     let dir = tmp("viser-follow");

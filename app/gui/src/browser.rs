@@ -164,12 +164,9 @@ fn metrics_text(m: &serde_json::Value) -> String {
     if parts.is_empty() { m.to_string() } else { parts.join(", ") }
 }
 
+/// A grid's long side (particles); garments 0.
 fn side_of(shape: &ClothShape) -> usize {
-    match *shape {
-        ClothShape::Square { n } => n,
-        ClothShape::Rect { nx, ny } => nx.max(ny),
-        ClothShape::Garment { .. } => 0,
-    }
+    shape.long_side().unwrap_or(0)
 }
 
 impl EvalBrowser {

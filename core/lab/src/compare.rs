@@ -158,11 +158,7 @@ pub fn by_rotation_band(report: &Report, width_deg: f32) -> Vec<Band> {
 /// start at each of `starts` (particles, ascending); garments in one band.
 pub fn by_size_band(report: &Report, starts: &[usize]) -> Vec<Band> {
     bands(report, |c| {
-        let side = match c.case.cloth {
-            foldsformer_sim::ClothShape::Square { n } => n,
-            foldsformer_sim::ClothShape::Rect { nx, ny } => nx.max(ny),
-            foldsformer_sim::ClothShape::Garment { .. } => return (0, "one size".to_string()),
-        };
+        let Some(side) = c.case.cloth.long_side() else { return (0, "one size".to_string()) };
         let Some(k) = starts.iter().rposition(|&s| side >= s) else {
             return (-1, format!("<{} particles", starts.first().copied().unwrap_or(side)));
         };

@@ -50,6 +50,17 @@ impl ClothShape {
     }
 }
 
+impl ClothShape {
+    /// A grid's longer side (particles); `None` for a garment, which has one size.
+    pub fn long_side(&self) -> Option<usize> {
+        match *self {
+            ClothShape::Square { n } => Some(n),
+            ClothShape::Rect { nx, ny } => Some(nx.max(ny)),
+            ClothShape::Garment { .. } => None,
+        }
+    }
+}
+
 impl fmt::Display for ClothShape {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
