@@ -11,8 +11,8 @@
 //
 // The window is drawn on a canvas, so the buttons are clicked at their
 // places in a 1300 x 900 window; the places are the egui_kittest harness's
-// for the same window size (app/gui/tests: `get_by_label(..).rect()`),
-// less the 8 px margin that harness draws around the window, and
+// for the same window size, less the 8 px margin that harness draws around
+// the window (tests/layout.json, checked by app/gui/tests/web_layout.rs), and
 // the page's title follows the window's last message, which is how the test
 // knows that a job is done.
 
@@ -25,18 +25,18 @@ const here = new URL(".", import.meta.url).pathname;
 const dist = resolve(process.env.DIST ?? join(here, "../dist"));
 const screenshot = process.env.SCREENSHOT ?? join(dist, "step.png");
 const chromiumPath = process.env.CHROMIUM ?? "/usr/bin/chromium";
-// Centres of the buttons in a 1300 x 900 window (logical px).
-const BUTTONS = {
-  Reset: [32, 105],
-  "Save demonstration": [129, 202],
-  "demos/double-triangle": [82, 289],
-  "Load checkpoint": [63, 478],
-  Step: [29, 519],
-};
-// The view: 224 x 224 camera pixels drawn at twice the size from (288, 31).
-const view = (u, v) => [288 + (u + 0.5) * 2, 31 + (v + 0.5) * 2];
+// Where the window draws what is clicked, in a 1300 x 900 window (logical
+// px): layout.json, which app/gui/tests/web_layout.rs checks against the
+// window (and rewrites with UPDATE_LAYOUT=1).
+const layout = JSON.parse(await readFile(join(here, "layout.json"), "utf8"));
+const BUTTONS = layout.buttons;
+// The view: 224 x 224 camera pixels drawn at layout.view's size.
+const view = (u, v) => [
+  layout.view.x + ((u + 0.5) * layout.view.width) / 224,
+  layout.view.y + ((v + 0.5) * layout.view.height) / 224,
+];
 // The pick heatmap's image in the Policy panel after a step (x, y, w, h).
-const PICK_HEATMAP = { x: 744, y: 26, width: 224, height: 224 };
+const PICK_HEATMAP = layout.pick_heatmap;
 
 const types = {
   ".html": "text/html",
@@ -87,7 +87,7 @@ const browser = await chromium.launch({
 });
 const logs = [];
 try {
-  const page = await browser.newPage({ viewport: { width: 1300, height: 900 }, deviceScaleFactor: 1 });
+  const page = await browser.newPage({ viewport: { width: layout.window[0], height: layout.window[1] }, deviceScaleFactor: 1 });
   page.on("console", (m) => logs.push(`${m.type()}: ${m.text()}`));
   page.on("pageerror", (e) => logs.push(`page error: ${e.message}`));
   const title = async (want, timeout) => {
