@@ -10,6 +10,7 @@ use foldsformer_sim::{Camera, ClothShape, ClothSpec, Garment, Task};
 
 use crate::attention::AttentionPanel;
 use crate::browser::{EvalBrowser, RunPaths};
+use crate::drop::{Dropped, Drops};
 use crate::images;
 use crate::recording::{RecordingSettings, Target};
 use crate::session::{Event, Job, PolicyStep, Session, View};
@@ -92,6 +93,11 @@ pub struct Workbench {
     browser: EvalBrowser,
     evaluation: bool,
     eval_dirs: String,
+    // Files dropped on the window, and whether the next drop opens as B.
+    drops: Drops,
+    drop_as_b: bool,
+    // The episode the Evaluation view's player showed last frame.
+    playing: Option<usize>,
 }
 
 impl std::fmt::Debug for Workbench {
@@ -145,6 +151,9 @@ impl Workbench {
             browser: EvalBrowser::default(),
             evaluation: false,
             eval_dirs: String::new(),
+            drops: Drops::default(),
+            drop_as_b: false,
+            playing: None,
         })
     }
 
@@ -153,6 +162,35 @@ impl Workbench {
         self.eval_dirs = runs.iter().map(|r| r.dir.display().to_string()).collect::<Vec<_>>().join(", ");
         self.browser.open(runs);
         self.evaluation = true;
+    }
+
+    /// Opens what a drop on the window became: an evaluation run in the
+    /// Evaluation view (beside the open one, as B, when "as B" is ticked).
+    fn open_dropped(&mut self, dropped: Dropped) {
+        match dropped {
+            Dropped::Failed(e) => {
+                self.evaluation = true;
+                self.message = format!("could not open the dropped files: {e}");
+            }
+            Dropped::Runs(mut runs) => {
+                if self.drop_as_b && runs.len() == 1 && self.browser.sources().len() == 1 {
+                    runs.insert(0, self.browser.sources().remove(0));
+                }
+                self.open_evaluation(&runs);
+                self.message = match self.browser.status().1 {
+                    Some(e) => format!("could not open the dropped files: {e}"),
+                    None => {
+                        let reports: Vec<String> = self
+                            .browser
+                            .sources()
+                            .iter()
+                            .map(|r| r.report.as_ref().map_or_else(String::new, |p| p.display().to_string()))
+                            .collect();
+                        format!("opened the evaluation {}", reports.join(" against "))
+                    }
+                };
+            }
+        }
     }
 
     /// The Evaluation browser.
@@ -183,6 +221,11 @@ impl Workbench {
         self.task = request.task;
         self.submit(Job::Continue(Box::new(request.branch)));
         self.evaluation = false;
+    }
+
+    /// Whether the next drop of files opens as B, beside the open run.
+    pub fn set_drop_as_b(&mut self, on: bool) {
+        self.drop_as_b = on;
     }
 
     /// Shows the Evaluation view (`true`) or the workbench's.
@@ -359,6 +402,11 @@ impl Workbench {
         if !self.session.is_busy() {
             self.running = None;
         }
+        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        self.drops.receive(dropped, &ctx);
+        for d in self.drops.take() {
+            self.open_dropped(d);
+        }
         egui::Panel::top("modes").show(ui, |ui| {
             ui.horizontal(|ui| {
                 ui.selectable_value(&mut self.evaluation, false, "Workbench");
@@ -373,6 +421,15 @@ impl Workbench {
             });
             if let Some(request) = self.browser.take_request() {
                 self.continue_from(request);
+            }
+            // The message says which episode the player shows (the page's
+            // title follows the message).
+            let playing = self.browser.selected();
+            if playing != self.playing {
+                self.playing = playing;
+                if let Some(line) = self.browser.playing() {
+                    self.message = line;
+                }
             }
         } else {
             egui::Panel::left("controls").resizable(true).default_size(280.0).show(ui, |ui| {
@@ -390,26 +447,33 @@ impl Workbench {
     /// The folder field of the Evaluation view: one run, or two separated
     /// by a comma for A/B.
     fn evaluation_controls(&mut self, ui: &mut egui::Ui) {
-        #[cfg(target_arch = "wasm32")]
-        {
-            ui.label(
-                "In the browser there is no folder to open yet (opening .mcap files from your disk is not built): \
-                 the desktop app, `foldsformer gui --eval DIR`, opens evaluation runs.",
-            );
-        }
-        #[cfg(not(target_arch = "wasm32"))]
         ui.horizontal(|ui| {
-            let label = ui.label("evaluation folders (eval --archive DIR; two, comma-separated, for A/B)");
-            ui.add(egui::TextEdit::singleline(&mut self.eval_dirs).desired_width(420.0)).labelled_by(label.id);
-            if ui.button("Open").clicked() {
-                let runs: Vec<RunPaths> = self
-                    .eval_dirs
-                    .split(',')
-                    .map(str::trim)
-                    .filter(|d| !d.is_empty())
-                    .map(|d| RunPaths { dir: PathBuf::from(d), report: None })
-                    .collect();
-                self.browser.open(&runs);
+            ui.label(
+                "Drop an evaluation's report.json and .mcap archives (or, on the desktop, its folder) on the window to \
+                 open it.",
+            );
+            ui.checkbox(&mut self.drop_as_b, "the next drop opens as B, beside the open run (A/B)");
+        });
+        // The same height on the desktop and in the browser, so that the
+        // browser test's places (app/web/tests/layout.json) hold for both.
+        ui.horizontal(|ui| {
+            ui.set_min_height(24.0);
+            #[cfg(target_arch = "wasm32")]
+            ui.label("The browser has no folders: drop the files. On the desktop, `foldsformer gui --eval DIR` opens a folder.");
+            #[cfg(not(target_arch = "wasm32"))]
+            {
+                let label = ui.label("evaluation folders (eval --archive DIR; two, comma-separated, for A/B)");
+                ui.add(egui::TextEdit::singleline(&mut self.eval_dirs).desired_width(420.0)).labelled_by(label.id);
+                if ui.button("Open").clicked() {
+                    let runs: Vec<RunPaths> = self
+                        .eval_dirs
+                        .split(',')
+                        .map(str::trim)
+                        .filter(|d| !d.is_empty())
+                        .map(|d| RunPaths { dir: PathBuf::from(d), report: None })
+                        .collect();
+                    self.browser.open(&runs);
+                }
             }
         });
     }

@@ -204,6 +204,33 @@ impl EvalBrowser {
         }
     }
 
+    /// What the player shows, in a line: the configuration and its steps.
+    pub fn playing(&self) -> Option<String> {
+        let k = self.selected?;
+        let c = &self.runs.first()?.report.configs.get(k)?.case;
+        let steps: Vec<String> = self
+            .sides
+            .iter()
+            .zip(["A", "B"])
+            .map(|(s, name)| match s {
+                Some(s) => format!("{name} {} steps", s.episode.actions.len()),
+                None => format!("{name} no archive"),
+            })
+            .collect();
+        Some(format!(
+            "playing configuration {k}: {} rotated {} deg, seed {} ({})",
+            c.cloth,
+            c.rotate_deg,
+            c.seed,
+            steps.join(", ")
+        ))
+    }
+
+    /// The open runs, as `open` takes them.
+    pub fn sources(&self) -> Vec<RunPaths> {
+        self.runs.iter().map(|r| RunPaths { dir: r.dir.clone(), report: Some(r.report_path.clone()) }).collect()
+    }
+
     /// The open runs' reports' files.
     pub fn runs(&self) -> Vec<&std::path::Path> {
         self.runs.iter().map(|r| r.report_path.as_path()).collect()

@@ -11,6 +11,7 @@ pub mod bench;
 pub mod browser;
 #[cfg(target_arch = "wasm32")]
 mod download;
+pub mod drop;
 pub mod images;
 pub mod oblique;
 pub mod recording;

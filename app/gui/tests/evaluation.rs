@@ -18,15 +18,22 @@ use egui_kittest::{Harness, SnapshotOptions};
 use foldsformer_gui::Workbench;
 use foldsformer_gui::app::Paths;
 use foldsformer_gui::browser::{Column, RunPaths};
-use foldsformer_lab::policies::Learned;
-use foldsformer_lab::{EpisodeObserver, EvalCase, Policy, Setup, evaluate_observed};
-use foldsformer_record::archive::{ArchiveObserver, RunInfo};
+use foldsformer_lab::EvalCase;
 use foldsformer_sim::{ClothShape, Task};
 
 // Only `settle` of the shared helpers.
 #[allow(dead_code)]
 mod common;
 use common::settle;
+#[path = "support/dropped.rs"]
+mod dropped;
+#[path = "support/evaluate.rs"]
+mod evaluate;
+use dropped::{DroppedBytes, drop_files};
+
+fn evaluate_into(dir: &Path, model: &str, cases: &[EvalCase]) {
+    evaluate::evaluate_into(&root(), dir, model, cases);
+}
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -48,35 +55,6 @@ fn cases() -> Vec<EvalCase> {
         EvalCase { cloth: ClothShape::Square { n: 56 }, rotate_deg: 45.0, seed: 1 },
         EvalCase { cloth: ClothShape::Square { n: 44 }, rotate_deg: 200.0, seed: 2 },
     ]
-}
-
-/// `eval --archive dir --attention --out dir/report.json` of `model` on `cases`.
-fn evaluate_into(dir: &Path, model: &str, cases: &[EvalCase]) {
-    let task = Task::DoubleTriangle;
-    let setup = Setup::default();
-    let (net, files) = foldsformer_record::checkpoint::load_model(&root().join(model)).unwrap();
-    let net = Arc::new(net);
-    // The name `eval` gives a network: its checkpoint and its weights' digest.
-    let name = format!("foldsformer:{model}@{}", files.state.weights_digest);
-    let demo = foldsformer_record::read_demo(&root().join("demos").join(task.name())).unwrap();
-    let make = || {
-        let mut p = Learned::new(net.clone(), name.clone());
-        p.capture_attention = true;
-        Box::new(p) as Box<dyn Policy>
-    };
-    let observe = |k: usize| -> Box<dyn EpisodeObserver> {
-        let run = RunInfo {
-            command: "eval".into(),
-            task: Some(task.name().into()),
-            cloth: serde_json::to_string(&cases[k].spec()).unwrap(),
-            seed: cases[k].seed,
-            policy: name.clone(),
-            ..RunInfo::default()
-        };
-        Box::new(ArchiveObserver::new(&dir.join(format!("{}-{k:03}.mcap", task.name())), run, setup.camera))
-    };
-    let report = evaluate_observed(task, &make, &demo, cases, &setup, 2, &|_| {}, &observe).unwrap();
-    std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&report).unwrap()).unwrap();
 }
 
 fn harness() -> Harness<'static, Workbench> {
@@ -246,4 +224,48 @@ fn continuing_from_an_archived_step_loads_its_state_and_makes_the_archived_next_
     let mm = now.iter().zip(then).map(|(p, q)| (p - q).norm()).sum::<f32>() / now.len() as f32 * 1000.0;
     eprintln!("the next state is {mm:.2} mm from the archived one");
     assert!(mm < 5.0, "the next state is {mm} mm from the archived one");
+}
+
+#[test]
+fn dropped_files_open_as_an_evaluation_as_in_the_browser() {
+    let base = tmp("dropped");
+    let (a, b) = (base.join("full"), base.join("no-time-attn"));
+    for (dir, model) in [(&a, "demos/model"), (&b, "demos/ablations/no-time-attn")] {
+        std::fs::create_dir_all(dir).unwrap();
+        evaluate_into(dir, model, &cases()[..2]);
+    }
+    let mut h = harness();
+    // Archives without their report: one message, saying what to drop.
+    drop_files(&mut h, &a, |n| n.ends_with(".mcap"));
+    let (message, _) = h.state().status();
+    assert!(message.contains("hold no report") && message.contains("report.json"), "{message}");
+    assert!(h.state().browser().runs().is_empty());
+    // The report and the archives: the table, and the player reads the
+    // dropped archive (nothing on disk is named).
+    drop_files(&mut h, &a, |_| true);
+    let (message, error) = h.state().status();
+    assert!(error.is_none() && message.starts_with("opened the evaluation"), "{message} {error:?}");
+    assert_eq!(h.state().browser().runs(), vec![Path::new("dropped files 2/report.json")]);
+    assert_eq!(h.state().browser().order().len(), 2);
+    h.state_mut().browser_mut().select(1);
+    let from_disk = foldsformer_record::archive::read_archive(&a.join("double-triangle-001.mcap")).unwrap();
+    let shown = h.state().browser().episode(0).expect("the dropped archive, read");
+    assert_eq!(shown.observations.len(), from_disk.observations.len());
+    assert_eq!(shown.observations[2].positions, from_disk.observations[2].positions);
+    // The next drop as B: A/B of the two dropped runs.
+    h.state_mut().set_drop_as_b(true);
+    drop_files(&mut h, &b, |_| true);
+    let (message, _) = h.state().status();
+    assert!(message.contains(" against "), "{message}");
+    let report_a: foldsformer_lab::Report =
+        serde_json::from_str(&std::fs::read_to_string(a.join("report.json")).unwrap()).unwrap();
+    let report_b: foldsformer_lab::Report =
+        serde_json::from_str(&std::fs::read_to_string(b.join("report.json")).unwrap()).unwrap();
+    assert_eq!(h.state().browser().pairing(), Some(&foldsformer_lab::paired(&report_a, &report_b).unwrap()));
+    // A folder dropped from the desktop opens where it is.
+    h.state_mut().set_drop_as_b(false);
+    let folder = std::fs::canonicalize(&a).unwrap();
+    h.input_mut().dropped_files.push(Arc::new(DroppedBytes { name: folder.clone(), bytes: Vec::new() }));
+    h.run();
+    assert_eq!(h.state().browser().runs(), vec![folder.join("report.json")]);
 }

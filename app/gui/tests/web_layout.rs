@@ -14,8 +14,13 @@ use egui_kittest::kittest::Queryable;
 use foldsformer_gui::Workbench;
 use foldsformer_gui::app::Paths;
 
+#[allow(dead_code)]
 mod common;
 use common::settle;
+#[path = "support/dropped.rs"]
+mod dropped;
+#[path = "support/evaluate.rs"]
+mod evaluate;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -25,7 +30,8 @@ fn root() -> PathBuf {
 const MARGIN: f32 = 8.0;
 
 /// The buttons the browser test clicks.
-const BUTTONS: [&str; 6] = ["Reset", "Save demonstration", "demos/double-triangle", "Load checkpoint", "Step", "Evaluation"];
+const BUTTONS: [&str; 6] =
+    ["Reset", "Save demonstration", "demos/double-triangle", "Load checkpoint", "Step", "Evaluation"];
 
 fn centre(h: &Harness<'static, Workbench>, label: &str) -> [i64; 2] {
     let c = h.get_by_label(label).rect().center();
@@ -62,11 +68,27 @@ fn the_places_the_browser_test_clicks_are_where_the_window_draws_them() {
     h.get_by_label("Step").click();
     settle(&mut h);
     assert_eq!(h.state().policy_steps().len(), 1, "{:?}", h.state().status());
+    let pick_heatmap = rect(&h, "pick heatmap");
+    // The Evaluation view with a run dropped on it, as the browser test
+    // drops one (browser.rs makes it the same way): its first row.
+    h.get_by_label("Evaluation").click();
+    h.run();
+    let dir = std::env::temp_dir().join(format!("foldsformer-web-layout-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let case =
+        foldsformer_lab::EvalCase { cloth: foldsformer_sim::ClothShape::Square { n: 50 }, rotate_deg: 30.0, seed: 0 };
+    evaluate::evaluate_into(&root(), &dir, "demos/model", &[case.clone()]);
+    dropped::drop_files(&mut h, &dir, |_| true);
+    assert!(h.state().status().0.starts_with("opened the evaluation"), "{:?}", h.state().status());
+    let first_row = centre(&h, &case.cloth.to_string());
+    let _ = std::fs::remove_dir_all(&dir);
     let found = serde_json::json!({
         "window": [1300, 900],
         "buttons": buttons,
         "view": view,
-        "pick_heatmap": rect(&h, "pick heatmap"),
+        "pick_heatmap": pick_heatmap,
+        "evaluation_first_row": first_row,
     });
     let file = root().join("app/web/tests/layout.json");
     let text = serde_json::to_string_pretty(&found).unwrap() + "\n";

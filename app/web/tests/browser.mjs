@@ -4,10 +4,12 @@
 // (the archive arrives as a download, and must be an MCAP file), reset,
 // load the shipped Double Triangle demonstration and the shipped model,
 // click Step, and check that the pick heatmap is drawn (hot pixels where
-// the Policy panel shows it). Writes the screenshot to SCREENSHOT (default
-// app/web/dist/step.png).
+// the Policy panel shows it); then drop the files of an evaluation run
+// (EVAL_RUN) on the window and play its first episode. Writes the
+// screenshots to SCREENSHOT (default app/web/dist/step.png) and
+// evaluation.png beside it.
 //
-//   trunk build --release app/web/index.html && node app/web/tests/browser.mjs
+//   trunk build --release app/web/index.html && EVAL_RUN=DIR node app/web/tests/browser.mjs
 //
 // The window is drawn on a canvas, so the buttons are clicked at their
 // places in a 1300 x 900 window; the places are the egui_kittest harness's
@@ -17,8 +19,8 @@
 // knows that a job is done.
 
 import { createServer } from "node:http";
-import { readFile } from "node:fs/promises";
-import { extname, join, normalize, resolve } from "node:path";
+import { readdir, readFile } from "node:fs/promises";
+import { dirname, extname, join, normalize, resolve } from "node:path";
 import { chromium } from "playwright-core";
 
 const here = new URL(".", import.meta.url).pathname;
@@ -158,8 +160,35 @@ try {
     return n;
   }, png);
   console.log(`  hot pixels in the pick heatmap: ${hot}`);
-  if (hot < 20) fail(`the pick heatmap shows ${hot} hot pixels (at least 20 expected): see ${screenshot}`);
-  else console.log("browser test passed");
+  if (hot < 20) throw new Error(`the pick heatmap shows ${hot} hot pixels (at least 20 expected): see ${screenshot}`);
+  // An evaluation opened from disk: the files of EVAL_RUN (a run made as
+  // `eval --archive DIR --attention --out DIR/report.json` makes one)
+  // dropped on the window, as a user drops them from a file manager; then
+  // its first episode chosen in the table, which the player reads.
+  const evalRun = process.env.EVAL_RUN;
+  if (!evalRun) throw new Error("EVAL_RUN is not set: name the folder of an evaluation run to drop");
+  const names = (await readdir(evalRun)).sort();
+  const files = await Promise.all(names.map(async (n) => [n, (await readFile(join(evalRun, n))).toString("base64")]));
+  const transfer = await page.evaluateHandle((files) => {
+    const dt = new DataTransfer();
+    for (const [name, b64] of files) {
+      const bin = atob(b64);
+      const bytes = new Uint8Array(bin.length);
+      for (let i = 0; i < bin.length; i += 1) bytes[i] = bin.charCodeAt(i);
+      dt.items.add(new File([bytes], name));
+    }
+    return dt;
+  }, files);
+  const dropped = Date.now();
+  await page.dispatchEvent("#workbench", "drop", { dataTransfer: transfer });
+  await title("opened the evaluation dropped files", 120000);
+  console.log(`  dropped ${names.join(", ")}: ${Date.now() - dropped} ms from the drop to the table`);
+  await click(layout.evaluation_first_row, "playing configuration 0");
+  await page.waitForTimeout(1000);
+  const evaluationShot = join(dirname(screenshot), "evaluation.png");
+  await page.screenshot({ path: evaluationShot });
+  console.log(`  screenshot: ${evaluationShot}`);
+  console.log("browser test passed");
 } catch (e) {
   fail(e.message);
 } finally {

@@ -2,7 +2,10 @@
 //! `node tests/browser.mjs` (playwright-core driving Debian's headless
 //! Chromium): the page loads, a demonstration authored by clicks is saved
 //! (downloaded as MCAP), the shipped demonstration and model are loaded,
-//! Step is clicked, and the screenshot shows the pick heatmap.
+//! Step is clicked, and the screenshot shows the pick heatmap; then an
+//! evaluation run made here (the shipped model on two Double Triangle
+//! configurations, archived as `eval --archive` does) is dropped on the
+//! window from disk, and its first episode plays.
 //!
 //! Needs the wasm32 target, trunk 0.21.14, wasm-bindgen-cli (the lockfile's
 //! version), clang (zstd's C code for wasm32), Node.js with
@@ -12,6 +15,12 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+use foldsformer_lab::EvalCase;
+use foldsformer_sim::ClothShape;
+
+#[path = "../../gui/tests/support/evaluate.rs"]
+mod evaluate;
 
 fn web_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
@@ -70,10 +79,25 @@ fn the_page_loads_steps_the_shipped_model_and_shows_the_heatmap() {
     );
     let shot = web_dir().join("dist/step.png");
     let _ = std::fs::remove_file(&shot);
-    let run =
-        Command::new("node").arg("tests/browser.mjs").env("SCREENSHOT", &shot).current_dir(web_dir()).output().unwrap();
+    let eval_run = std::env::temp_dir().join(format!("foldsformer-browser-eval-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&eval_run);
+    std::fs::create_dir_all(&eval_run).unwrap();
+    let cases = [
+        EvalCase { cloth: ClothShape::Square { n: 50 }, rotate_deg: 30.0, seed: 0 },
+        EvalCase { cloth: ClothShape::Square { n: 56 }, rotate_deg: 200.0, seed: 1 },
+    ];
+    evaluate::evaluate_into(&web_dir().join("../.."), &eval_run, "demos/model", &cases);
+    let run = Command::new("node")
+        .arg("tests/browser.mjs")
+        .env("SCREENSHOT", &shot)
+        .env("EVAL_RUN", &eval_run)
+        .current_dir(web_dir())
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&eval_run);
     let said = format!("{}\n{}", String::from_utf8_lossy(&run.stdout), String::from_utf8_lossy(&run.stderr));
     assert!(run.status.success(), "the browser test failed:\n{said}");
     assert!(said.contains("browser test passed") && said.contains("policy step 1"), "{said}");
+    assert!(said.contains("playing configuration 0: square:50 rotated 30 deg, seed 0 (A 2 steps)"), "{said}");
     assert!(std::fs::metadata(&shot).is_ok_and(|m| m.len() > 10_000), "no screenshot at {}", shot.display());
 }

@@ -2,7 +2,8 @@
 //! DIR/report.json` writes it: the report and one archive a configuration
 //! (`TASK-KKK.mcap`, K the configuration's index). Opening one reads the
 //! report and lists the archives; an episode's archive is read when it is
-//! looked at (`EvalRun::episode`).
+//! looked at (`EvalRun::episode`). The files may be on disk or provided in
+//! memory (`crate::files`: what the user dropped on the window).
 
 use std::path::{Path, PathBuf};
 
@@ -30,17 +31,16 @@ pub struct EvalRun {
 /// Opens the run in `dir`: its report is `report` if given, else
 /// `dir/report.json`, else the one report of `foldsformer eval` in `dir`.
 pub fn open_eval_run(dir: &Path, report: Option<&Path>) -> Result<EvalRun, RecordError> {
-    if !dir.is_dir() {
+    if !crate::files::is_dir(dir) {
         return Err(RecordError::invalid(
             dir,
             "no such folder: give the folder of an evaluation's archives (`eval --archive DIR`)",
         ));
     }
-    let entries: Vec<PathBuf> =
-        std::fs::read_dir(dir).map_err(RecordError::io(dir))?.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    let entries: Vec<PathBuf> = crate::files::list(dir).map_err(RecordError::io(dir))?;
     let report_path = match report {
         Some(p) => p.to_path_buf(),
-        None if dir.join("report.json").is_file() => dir.join("report.json"),
+        None if entries.contains(&dir.join("report.json")) => dir.join("report.json"),
         None => {
             let mut found: Vec<&PathBuf> = entries
                 .iter()
@@ -114,7 +114,7 @@ pub fn open_eval_run(dir: &Path, report: Option<&Path>) -> Result<EvalRun, Recor
 }
 
 fn read_report(path: &Path) -> Result<Report, RecordError> {
-    let text = std::fs::read_to_string(path).map_err(RecordError::io(path))?;
+    let text = crate::files::read_to_string(path).map_err(RecordError::io(path))?;
     serde_json::from_str(&text)
         .map_err(|e| RecordError::invalid(path, format!("not a report of `foldsformer eval` ({e})")))
 }
