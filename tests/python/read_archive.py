@@ -24,6 +24,11 @@ def main(path):
                 assert schema.encoding == "jsonschema"
                 assert isinstance(json.loads(message.data), dict), channel.topic
                 continue
+            if channel.topic == "/sim/solver_state":
+                # Our own bytes (no schema): a version byte, then the state.
+                assert channel.message_encoding == "application/x-foldsformer-solver-state"
+                assert channel.schema_id == 0 and message.data[0] == 1, channel.topic
+                continue
             assert channel.message_encoding == "protobuf", channel.message_encoding
             decode = factory.decoder_for(channel.message_encoding, schema)
             assert decode is not None, channel.topic

@@ -173,6 +173,7 @@ fn python_reads_every_channel_without_our_code() {
         ("/camera/mask", 5),
         ("/camera/rgb", 5),
         ("/cloth/particles", 5),
+        ("/sim/solver_state", 5),
         ("/actions", 4),
         ("/metrics", 4),
         ("/camera/calibration", 1),

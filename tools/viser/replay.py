@@ -63,6 +63,8 @@ def load(path, partial=False):
 
                     actions.append(json.loads(message.data))
                 continue
+            if channel.message_encoding != "protobuf":
+                continue  # the solver's state: bytes only the workbench reads
             proto = factory.decoder_for(channel.message_encoding, schema)(message.data)
             if channel.topic == "/camera/depth":
                 current["depth"] = np.frombuffer(proto.data, dtype="<f4").reshape(proto.height, proto.width)

@@ -334,6 +334,7 @@ impl EvalBrowser {
             branch: crate::session::Branch {
                 cloth,
                 positions: ep.observations[step].positions.clone(),
+                solver_state: ep.observations[step].solver_state.clone(),
                 actions: ep.actions[..step].iter().map(|a| (a.pick_px, a.place_px, a.action)).collect(),
                 strip: ep.observations[..=step].iter().map(|o| o.depth_m.clone()).collect(),
                 parent,

@@ -66,6 +66,9 @@ pub struct Branch {
     pub cloth: ClothSpec,
     /// The particles at that step (m), exactly as archived.
     pub positions: Vec<Vector3<f32>>,
+    /// The solver's state at that step (`SolverState::to_bytes`), where the
+    /// archive has it: with it the branch goes on exactly as the archive did.
+    pub solver_state: Option<Vec<u8>>,
     /// The actions before it: pick and place pixels and the table action.
     pub actions: Vec<([f32; 2], [f32; 2], PickPlace)>,
     /// The depth views before it and at it (the sub-goal strip).
@@ -547,15 +550,35 @@ impl Worker {
             }
             Job::Continue(branch) => {
                 self.reset(&branch.cloth)?;
-                self.scene.set_positions(&branch.positions).map_err(|e| format!("{}: {e}", branch.parent))?;
+                let exact = match &branch.solver_state {
+                    Some(bytes) => {
+                        let state = foldsformer_sim::SolverState::from_bytes(bytes)
+                            .map_err(|e| format!("{}: {e}", branch.parent))?;
+                        self.scene
+                            .set_state(&branch.positions, &state)
+                            .map_err(|e| format!("{}: {e}", branch.parent))?;
+                        true
+                    }
+                    None => {
+                        self.scene.set_positions(&branch.positions).map_err(|e| format!("{}: {e}", branch.parent))?;
+                        false
+                    }
+                };
                 self.actions = branch.actions.clone();
                 self.strip = branch.strip.clone();
                 self.branch = Some((branch.parent.clone(), branch.step));
                 self.show(send);
                 self.begin_recording(send);
                 Ok(format!(
-                    "continuing {} from step {}: Step the policy, or click an action",
-                    branch.parent, branch.step
+                    "continuing {} from step {}{}: Step the policy, or click an action",
+                    branch.parent,
+                    branch.step,
+                    if exact {
+                        ""
+                    } else {
+                        " (the archive has no solver state, so the cloth starts at rest: the branch may drift by \
+                         millimetres from what the archived run did)"
+                    }
                 ))
             }
             Job::PolicyStep => self.policy_step(send).map(|s| format!("policy step {}", s + 1)),

@@ -206,11 +206,9 @@ fn continuing_from_an_archived_step_loads_its_state_and_makes_the_archived_next_
     assert_eq!(view.steps, 1);
     assert_eq!(view.positions, archived.observations[1].positions, "the loaded particles are the archived ones");
     assert_eq!(view.depth_m, archived.observations[1].depth_m, "and so is the view");
-    // The same policy from it: the archived next action, and a next state
-    // near the archived one. Not within the 1 mm: the archive holds
-    // the particles, not the solver's sleeping particles and collision
-    // pairs, and the loaded state starts awake and at rest (measured
-    // 2.7 mm on this configuration).
+    // The same policy from it: the archived next action, and the archived
+    // next state (the archive keeps the solver's state at each step, so
+    // the branch goes on exactly as the run did).
     h.get_by_label("Step").click();
     settle(&mut h);
     let step = h.state().policy_steps().last().expect("a policy step").clone();
@@ -222,8 +220,9 @@ fn continuing_from_an_archived_step_loads_its_state_and_makes_the_archived_next_
     let now = &h.state().view().unwrap().positions;
     let then = &archived.observations[2].positions;
     let mm = now.iter().zip(then).map(|(p, q)| (p - q).norm()).sum::<f32>() / now.len() as f32 * 1000.0;
-    eprintln!("the next state is {mm:.2} mm from the archived one");
-    assert!(mm < 5.0, "the next state is {mm} mm from the archived one");
+    eprintln!("the next state is {mm:.4} mm from the archived one");
+    assert!(mm < 1.0, "the next state is {mm} mm from the archived one (at most 1 mm)");
+    assert_eq!(now, then, "the next state is the archived one, bit for bit");
 }
 
 #[test]

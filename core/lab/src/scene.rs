@@ -61,6 +61,19 @@ impl Scene {
         Ok(())
     }
 
+    /// Puts the cloth and the solver in an archived step's whole state (its
+    /// particles and `SolverState`): from here the scene goes on exactly as
+    /// the archived run did. Renders the view.
+    pub fn set_state(
+        &mut self,
+        positions: &[nalgebra::Vector3<f32>],
+        solver: &foldsformer_sim::SolverState,
+    ) -> Result<(), LabError> {
+        self.sim.set_state(positions, solver)?;
+        self.renderer.render_into(self.sim.cloth(), &mut self.frame);
+        Ok(())
+    }
+
     /// The last view, keeping nothing else.
     pub fn into_frame(self) -> Frame {
         self.frame

@@ -316,3 +316,115 @@ mod tests {
         assert!(list.is_stale(&positions, 0.003));
     }
 }
+
+impl PairList {
+    /// Appends the whole list, build state included, in `state_bytes`' form.
+    pub(crate) fn write(&self, w: &mut crate::state_bytes::Writer) {
+        let flat: Vec<u32> = self.pairs.iter().flat_map(|&(i, j)| [i, j]).collect();
+        w.u32s(&flat);
+        w.v3s(&self.built_at);
+        w.u32s(&self.cell_of);
+        w.u32s(&self.cell_start);
+        w.u32s(&self.fill);
+        w.u32s(&self.sorted);
+        w.v3s(&self.sorted_pos);
+        w.v2s(&self.sorted_rest);
+        w.bools(&self.sorted_asleep);
+        w.u32s(&self.awake_cells_before);
+        let ids: Vec<u32> = self.woken_at.iter().map(|w| w.0).collect();
+        let at: Vec<Vector3<f32>> = self.woken_at.iter().map(|w| w.1).collect();
+        w.u32s(&ids);
+        w.v3s(&at);
+        w.u64(self.woken_cells as u64);
+        w.v2s(&[self.lo]);
+        w.f32s(&[self.cell_m, self.reach2, self.rest2]);
+        w.u64(self.gx as u64);
+        w.u64(self.gy as u64);
+        w.u64(self.rebuilds);
+        w.u64(self.candidates);
+    }
+
+    /// Whether a list read back fits a cloth of `n` particles: every index
+    /// in range and the build's arrays of one length (else the solver would
+    /// index past them).
+    pub(crate) fn check(&self, n: usize) -> Result<(), String> {
+        let len_ok = |len: usize| len == 0 || len == n;
+        let lens = [
+            self.built_at.len(),
+            self.cell_of.len(),
+            self.sorted.len(),
+            self.sorted_pos.len(),
+            self.sorted_rest.len(),
+            self.sorted_asleep.len(),
+        ];
+        if !lens.iter().all(|&l| len_ok(l)) || !(lens[1..].iter().all(|&l| l == lens[1])) {
+            return Err(format!("pair-list arrays of lengths {lens:?} for {n} particles"));
+        }
+        let ids = self.pairs.iter().flat_map(|&(i, j)| [i, j]).chain(self.sorted.iter().copied());
+        if ids.chain(self.woken_at.iter().map(|w| w.0)).any(|i| i as usize >= n) {
+            return Err(format!("a particle index past the cloth's {n}"));
+        }
+        let cells = self.cell_start.len();
+        if lens[1] > 0 && (cells != self.gx * self.gy + 1 || self.cell_of.iter().any(|&c| c as usize + 1 >= cells)) {
+            return Err("a pair-list grid that does not fit its cells".into());
+        }
+        if self.cell_start.iter().any(|&s| s as usize > n) || self.cell_start.windows(2).any(|w| w[0] > w[1]) {
+            return Err("pair-list cells out of order".into());
+        }
+        Ok(())
+    }
+
+    /// Reads back what `write` wrote.
+    pub(crate) fn read(r: &mut crate::state_bytes::Reader<'_>) -> Result<Self, crate::SimError> {
+        let bad = |why: &str| crate::SimError::BadSolverState { why: why.to_string() };
+        let flat = r.u32s()?;
+        if flat.len() % 2 != 0 {
+            return Err(bad("an odd count of pair ends"));
+        }
+        let pairs = flat.chunks_exact(2).map(|p| (p[0], p[1])).collect();
+        let built_at = r.v3s()?;
+        let cell_of = r.u32s()?;
+        let cell_start = r.u32s()?;
+        let fill = r.u32s()?;
+        let sorted = r.u32s()?;
+        let sorted_pos = r.v3s()?;
+        let sorted_rest = r.v2s()?;
+        let sorted_asleep = r.bools()?;
+        let awake_cells_before = r.u32s()?;
+        let ids = r.u32s()?;
+        let at = r.v3s()?;
+        if ids.len() != at.len() {
+            return Err(bad("woken particles without their places"));
+        }
+        let woken_at = ids.into_iter().zip(at).collect();
+        let woken_cells = r.u64()? as isize;
+        let lo = *r.v2s()?.first().ok_or_else(|| bad("no grid origin"))?;
+        let [cell_m, reach2, rest2] = <[f32; 3]>::try_from(r.f32s()?).map_err(|_| bad("grid sizes"))?;
+        let gx = usize::try_from(r.u64()?).map_err(|_| bad("grid width"))?;
+        let gy = usize::try_from(r.u64()?).map_err(|_| bad("grid height"))?;
+        let rebuilds = r.u64()?;
+        let candidates = r.u64()?;
+        Ok(Self {
+            pairs,
+            built_at,
+            cell_of,
+            cell_start,
+            fill,
+            sorted,
+            sorted_pos,
+            sorted_rest,
+            sorted_asleep,
+            awake_cells_before,
+            woken_at,
+            woken_cells,
+            lo,
+            cell_m,
+            gx,
+            gy,
+            reach2,
+            rest2,
+            rebuilds,
+            candidates,
+        })
+    }
+}

@@ -23,6 +23,12 @@ pub enum SimError {
         /// The value given.
         value: f64,
     },
+    /// A saved solver state (an archive's) that cannot be read back.
+    #[error("the saved solver state cannot be read ({why}): the archive is damaged or of another version")]
+    BadSolverState {
+        /// What is wrong, in words.
+        why: String,
+    },
     /// A grid cloth needs at least two particles along each side.
     #[error("a grid cloth needs at least 2 x 2 particles, got {nx} x {ny}")]
     GridTooSmall {

@@ -28,6 +28,7 @@ pub mod pose;
 pub mod render;
 pub mod sim;
 mod solver;
+mod state_bytes;
 pub mod task;
 pub mod topology;
 
@@ -41,5 +42,5 @@ pub use picker::{
 };
 pub use pose::Labelling;
 pub use render::{Frame, Renderer};
-pub use sim::{FrameReport, Grasp, Sim, SimStats};
+pub use sim::{FrameReport, Grasp, Sim, SimStats, SolverState};
 pub use task::{ClothKind, Demonstrator, Task};

@@ -67,6 +67,64 @@ pub struct SimStats {
     pub pair_candidates: u64,
 }
 
+/// The solver's state beyond the particles' positions: with them, what a
+/// run continued from an archived step needs to go on exactly as the
+/// original did (`Sim::solver_state`, `Sim::set_state`): velocities, the
+/// last substep's positions, who sleeps and since when, and the
+/// self-collision pair list as it was built (the order of its pairs moves
+/// the result by millimetres). `to_bytes` is the archive's form of it.
+#[derive(Debug, Clone)]
+pub struct SolverState {
+    velocities: Vec<Vector3<f32>>,
+    previous: Vec<Vector3<f32>>,
+    asleep: Vec<bool>,
+    slow_frames: Vec<u32>,
+    sleep_error_m: Vec<f32>,
+    pairs: PairList,
+}
+
+impl SolverState {
+    /// How many particles sleep.
+    pub fn sleeping(&self) -> usize {
+        self.asleep.iter().filter(|&&a| a).count()
+    }
+
+    /// The state as bytes (little-endian, versioned).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut w = crate::state_bytes::Writer(vec![crate::state_bytes::VERSION]);
+        w.v3s(&self.velocities);
+        w.v3s(&self.previous);
+        w.bools(&self.asleep);
+        w.u32s(&self.slow_frames);
+        w.f32s(&self.sleep_error_m);
+        self.pairs.write(&mut w);
+        w.0
+    }
+
+    /// Reads back what `to_bytes` wrote.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, SimError> {
+        let mut r = crate::state_bytes::Reader(bytes);
+        let version = r.u8()?;
+        if version != crate::state_bytes::VERSION {
+            return Err(SimError::BadSolverState {
+                why: format!("version {version}, this build reads version {}", crate::state_bytes::VERSION),
+            });
+        }
+        let state = Self {
+            velocities: r.v3s()?,
+            previous: r.v3s()?,
+            asleep: r.bools()?,
+            slow_frames: r.u32s()?,
+            sleep_error_m: r.f32s()?,
+            pairs: PairList::read(&mut r)?,
+        };
+        if !r.0.is_empty() {
+            return Err(SimError::BadSolverState { why: format!("{} bytes past its end", r.0.len()) });
+        }
+        Ok(state)
+    }
+}
+
 /// A cloth on the table and the solver state that moves it.
 #[derive(Debug, Clone)]
 pub struct Sim {
@@ -129,6 +187,48 @@ impl Sim {
     pub fn set_positions(&mut self, positions: &[Vector3<f32>]) -> Result<(), SimError> {
         self.cloth.set_state(positions)?;
         self.wake_all();
+        Ok(())
+    }
+
+    /// The solver's state beyond the positions (see `SolverState`).
+    pub fn solver_state(&self) -> SolverState {
+        SolverState {
+            velocities: self.cloth.velocities.clone(),
+            previous: self.prev.clone(),
+            asleep: self.sleep.asleep.clone(),
+            slow_frames: self.sleep.slow_frames.clone(),
+            sleep_error_m: self.sleep.sleep_err.clone(),
+            pairs: self.pairs.clone(),
+        }
+    }
+
+    /// Replaces the whole state, as `solver_state` and the positions gave it
+    /// (an archived step's): the run goes on as the original did.
+    pub fn set_state(&mut self, positions: &[Vector3<f32>], state: &SolverState) -> Result<(), SimError> {
+        let n = self.cloth.len();
+        for len in [state.velocities.len(), state.previous.len(), state.asleep.len(), state.slow_frames.len()] {
+            if len != n {
+                return Err(SimError::ParticleCount { a: len, b: n });
+            }
+        }
+        if state.sleep_error_m.len() != self.sleep.sleep_err.len() {
+            return Err(SimError::BadSolverState {
+                why: format!(
+                    "{} constraints, this cloth has {}",
+                    state.sleep_error_m.len(),
+                    self.sleep.sleep_err.len()
+                ),
+            });
+        }
+        state.pairs.check(n).map_err(|why| SimError::BadSolverState { why })?;
+        self.cloth.set_state(positions)?;
+        self.cloth.velocities.copy_from_slice(&state.velocities);
+        self.prev.copy_from_slice(&state.previous);
+        self.sleep.asleep.copy_from_slice(&state.asleep);
+        self.sleep.slow_frames.copy_from_slice(&state.slow_frames);
+        self.sleep.sleep_err.copy_from_slice(&state.sleep_error_m);
+        self.sleep.woken.clear();
+        self.pairs = state.pairs.clone();
         Ok(())
     }
 

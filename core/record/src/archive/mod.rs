@@ -53,6 +53,10 @@ pub mod topics {
     pub const ACTIONS: &str = "/actions";
     /// Step metrics.
     pub const METRICS: &str = "/metrics";
+    /// The solver's state after each observation, beyond the particles
+    /// (`foldsformer_sim::SolverState::to_bytes`; no schema): what
+    /// continuing from an archived step needs to go on exactly.
+    pub const SOLVER_STATE: &str = "/sim/solver_state";
 }
 
 /// The metadata record's name.

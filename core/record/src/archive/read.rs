@@ -12,7 +12,7 @@ use super::{RUN_METADATA, topics};
 use crate::error::RecordError;
 
 /// One observation read back.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct ArchivedObservation {
     /// Simulated time (s).
     pub t_s: f64,
@@ -24,6 +24,9 @@ pub struct ArchivedObservation {
     pub rgb: Vec<u8>,
     /// Particle positions (m), exactly as written.
     pub positions: Vec<Vector3<f32>>,
+    /// The solver's state beyond the positions (`SolverState::to_bytes`),
+    /// where the archive has it (archives written before it existed do not).
+    pub solver_state: Option<Vec<u8>>,
 }
 
 /// An episode read back: its completed steps.
@@ -152,7 +155,7 @@ pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, 
     let mut width_px = 0u32;
     // Observations and per-step records, as they arrive.
     let mut obs: Vec<ArchivedObservation> = Vec::new();
-    let mut partial = ArchivedObservation { t_s: 0.0, depth_m: vec![], mask: vec![], rgb: vec![], positions: vec![] };
+    let mut partial = ArchivedObservation::default();
     let mut actions = Vec::new();
     let mut metrics = Vec::new();
     let mut heatmaps: Vec<[Option<Heatmap>; 2]> = Vec::new();
@@ -181,6 +184,7 @@ pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, 
                         partial.t_s = t_s;
                         partial.depth_m = f32s(&img.data);
                     }
+                    topics::SOLVER_STATE => partial.solver_state = Some(data.to_vec()),
                     topics::MASK => partial.mask = image(&data)?.data.iter().map(|&b| b > 127).collect(),
                     topics::RGB => partial.rgb = image(&data)?.data.to_vec(),
                     topics::PARTICLES => {
@@ -196,16 +200,7 @@ pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, 
                         if !complete {
                             return Err("an observation lacks its depth or mask image".into());
                         }
-                        obs.push(std::mem::replace(
-                            &mut partial,
-                            ArchivedObservation {
-                                t_s: 0.0,
-                                depth_m: vec![],
-                                mask: vec![],
-                                rgb: vec![],
-                                positions: vec![],
-                            },
-                        ));
+                        obs.push(std::mem::take(&mut partial));
                     }
                     topics::ACTIONS => actions.push(
                         serde_json::from_slice::<ActionRecord>(&data)

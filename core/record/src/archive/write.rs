@@ -14,6 +14,9 @@ use foxglove::messages::{
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+/// The message encoding of the solver-state channel (bytes of our own form).
+pub const SOLVER_STATE_ENCODING: &str = "application/x-foldsformer-solver-state";
+
 use super::{RUN_METADATA, topics};
 use crate::error::RecordError;
 
@@ -203,6 +206,10 @@ impl EpisodeArchive {
             let cid = writer.add_channel(sid, topic, "json", &BTreeMap::new()).map_err(mcap_err)?;
             channels.insert(topic, cid);
         }
+        // Bytes of our own form, without a schema (ids start at 1; 0 is none).
+        let cid =
+            writer.add_channel(0, topics::SOLVER_STATE, SOLVER_STATE_ENCODING, &BTreeMap::new()).map_err(mcap_err)?;
+        channels.insert(topics::SOLVER_STATE, cid);
         let mut a =
             Self { writer, path: path.to_path_buf(), part, channels, seq: 0, width_px: camera.width_px, steps: 0 };
         let (f, c) = (f64::from(camera.focal_px()), f64::from(camera.center_px()));
@@ -293,6 +300,12 @@ impl EpisodeArchive {
             data: positions.iter().flat_map(|p| [p.x, p.y, p.z]).flat_map(f32::to_le_bytes).collect::<Vec<u8>>().into(),
         };
         self.proto(topics::PARTICLES, t, &cloud)
+    }
+
+    /// The solver's state at observation `k` (`SolverState::to_bytes`),
+    /// written before the observation itself.
+    pub fn solver_state(&mut self, t_s: f64, bytes: &[u8]) -> Result<(), RecordError> {
+        self.raw(topics::SOLVER_STATE, to_ns(t_s), bytes)
     }
 
     /// Action `a.step`, chosen at simulated time `t_s`, with the policy's
