@@ -33,6 +33,14 @@ pub enum BenchCommand {
         /// Where to compute: cpu, or cuda / cuda:N in a build with `--features cuda`.
         #[arg(long, default_value = "cpu")]
         device: String,
+        /// Also time the repository's PyTorch reference (tests/python/bench_torch.py, which needs
+        /// python3 with torch) on the same shapes, batch and thread count, alternating with ours
+        /// for this many rounds, and print the ratios (cpu and paper presets, on the CPU).
+        #[arg(long, value_name = "ROUNDS")]
+        torch: Option<usize>,
+        /// The PyTorch side's script.
+        #[arg(long, default_value = "tests/python/bench_torch.py")]
+        torch_script: std::path::PathBuf,
     },
     /// Opens the workbench window (needs a display; `xvfb-run` without one),
     /// times its start to the first frame, and its frame rate while a
@@ -62,7 +70,10 @@ struct Line<'a> {
 
 pub fn run(command: BenchCommand) -> Result<()> {
     let (preset, batch, runs, json, device) = match command {
-        BenchCommand::Model { preset, batch, runs, json, device } => (preset, batch, runs, json, device),
+        BenchCommand::Model { preset, batch, runs, torch: Some(rounds), torch_script, device, .. } => {
+            return side_by_side(&preset, batch, runs, rounds, &torch_script, &device);
+        }
+        BenchCommand::Model { preset, batch, runs, json, device, .. } => (preset, batch, runs, json, device),
         BenchCommand::Gui { eval: Some(dir), .. } => {
             let runs = [foldsformer_gui::browser::RunPaths { dir, report: None }];
             let r = foldsformer_gui::bench::bench_browser(&runs).map_err(anyhow::Error::msg)?;
@@ -183,4 +194,136 @@ pub fn run(command: BenchCommand) -> Result<()> {
         params,
         samples_per_s: Some(batch as f64 * 1000.0 / ms),
     })
+}
+
+/// Our forward pass (batch 1) and training step (batch `batch`), medians
+/// of `runs` after a warm-up (ms): the figures `side_by_side` compares.
+fn our_figures(cfg: &FoldsformerConfig, batch: usize, runs: usize) -> Result<(f64, f64)> {
+    let dev = candle_core::Device::Cpu;
+    let varmap = init_varmap(cfg, 0, &dev)?;
+    let model = Foldsformer::new(cfg, VarBuilder::from_varmap(&varmap, DType::F32, &dev))?;
+    let n = cfg.img_px;
+    let timed = |f: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
+        f()?;
+        let times: Vec<f64> = (0..runs)
+            .map(|_| {
+                let t = Instant::now();
+                f()?;
+                Ok(t.elapsed().as_secs_f64() * 1000.0)
+            })
+            .collect::<Result<_>>()?;
+        Ok(crate::sim_cmd::stats(times).0)
+    };
+    let x1 = Tensor::rand(0f32, 1f32, (1, cfg.frames, n, n), &dev)?;
+    let forward = timed(&mut || model.forward(&x1, false).map(|_| ()).map_err(Into::into))?;
+    let xb = Tensor::rand(0f32, 1f32, (batch, cfg.frames, n, n), &dev)?;
+    let target = Tensor::rand(0f32, 1f32, (batch, 1, n, n), &dev)?;
+    let vars = varmap
+        .data()
+        .lock()
+        .map_err(|_| anyhow::anyhow!("poisoned parameters"))?
+        .iter()
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    let mut opt = Adam::new(OptimizerConfig::default(), vars)?;
+    let train = timed(&mut || {
+        let out = model.forward(&xb, false)?;
+        let loss = (bce_with_logits(&out.pick_logits, &target)? + bce_with_logits(&out.place_logits, &target)?)?;
+        opt.update(&loss.backward()?)?;
+        Ok(())
+    })?;
+    Ok((forward, train))
+}
+
+/// The PyTorch reference's figures, from its script's JSON lines (ms).
+fn torch_figures(
+    script: &std::path::Path,
+    preset: &str,
+    batch: usize,
+    runs: usize,
+    threads: usize,
+) -> Result<(f64, f64)> {
+    let dir = script.parent().unwrap_or(std::path::Path::new("."));
+    let out = std::process::Command::new("python3")
+        .arg(script.file_name().unwrap_or_default())
+        .args(["--preset", preset, "--batch", &batch.to_string(), "--runs", &runs.to_string()])
+        .args(["--threads", &threads.to_string()])
+        .current_dir(dir)
+        .output()
+        .with_context(|| "cannot run python3 (the PyTorch side needs python3 with torch: pip install -r tests/python/requirements.txt)")?;
+    if !out.status.success() {
+        bail!(
+            "{} failed (pip install -r tests/python/requirements.txt gives it torch):\n{}",
+            script.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let mut forward = None;
+    let mut train = None;
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let v: serde_json::Value =
+            serde_json::from_str(line).with_context(|| format!("{}: not JSON: {line}", script.display()))?;
+        match v["bench"].as_str() {
+            Some("forward") => forward = v["median_ms"].as_f64(),
+            Some("train_step") => train = v["median_ms"].as_f64(),
+            _ => {}
+        }
+    }
+    match (forward, train) {
+        (Some(f), Some(t)) => Ok((f, t)),
+        _ => bail!("{} printed no forward and train_step figures", script.display()),
+    }
+}
+
+/// `bench model --torch ROUNDS`: ours and the PyTorch reference, alternating,
+/// on the same shapes, batch and thread count; the medians over the rounds
+/// and their ratios.
+fn side_by_side(
+    preset: &str,
+    batch: usize,
+    runs: usize,
+    rounds: usize,
+    script: &std::path::Path,
+    device: &str,
+) -> Result<()> {
+    let cfg = match preset {
+        "paper" => FoldsformerConfig::paper(),
+        "cpu" => FoldsformerConfig::cpu(),
+        other => bail!("--torch compares the cpu and paper presets (the reference knows those), not {other:?}"),
+    };
+    if device != "cpu" {
+        bail!("--torch compares on the CPU only (got --device {device})");
+    }
+    if runs < 5 || batch == 0 || rounds == 0 {
+        bail!("--runs must be at least 5, --batch and --torch at least 1");
+    }
+    if !script.is_file() {
+        bail!("{}: no such script: run from the repository's root, or give --torch-script", script.display());
+    }
+    let threads = candle_core::utils::get_num_threads();
+    say!(
+        "{preset} preset, {} parameters, {threads} threads; forward at batch 1, training step at batch {batch}; medians of {runs} runs a round",
+        param_count(&cfg)
+    );
+    let mut ours = (Vec::new(), Vec::new());
+    let mut theirs = (Vec::new(), Vec::new());
+    for round in 1..=rounds {
+        let (f, t) = our_figures(&cfg, batch, runs)?;
+        let (tf, tt) = torch_figures(script, preset, batch, runs, threads)?;
+        say!("round {round}: forward {f:.1} ms (PyTorch {tf:.1}), training step {t:.1} ms (PyTorch {tt:.1})");
+        ours.0.push(f);
+        ours.1.push(t);
+        theirs.0.push(tf);
+        theirs.1.push(tt);
+    }
+    let median = |v: &[f64]| crate::sim_cmd::stats(v.to_vec()).0;
+    say!("| figure | ours | PyTorch | ours / PyTorch |");
+    say!("|---|---|---|---|");
+    for (name, a, b) in
+        [("forward, batch 1", &ours.0, &theirs.0), (&*format!("training step, batch {batch}"), &ours.1, &theirs.1)]
+    {
+        let (a, b) = (median(a), median(b));
+        say!("| {preset} {name} | {a:.1} ms | {b:.1} ms | {:.2} |", a / b);
+    }
+    Ok(())
 }

@@ -26,6 +26,12 @@ mod train_cmd;
 
 use clap::{Parser, Subcommand};
 
+/// mimalloc, not glibc's malloc: a training step allocates a fresh buffer
+/// per tensor op, and glibc unmaps large freed ones and faults them back
+/// in (docs/BENCHMARKS.md#against-pytorch).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// Foldsformer workbench: cloth simulation, demonstrations, training and evaluation.
 #[derive(Debug, Parser)]
 #[command(name = "foldsformer", version, about)]

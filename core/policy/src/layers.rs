@@ -34,15 +34,20 @@ impl Linear {
         let mut out_dims = dims.clone();
         let out = self.weight_t.dim(1).ctx("linear")?;
         *out_dims.last_mut().unwrap_or(&mut 0) = out;
-        let y = x
-            .reshape((rows, inp))
-            .and_then(|x| x.matmul(&self.weight_t))
-            .and_then(|y| y.reshape(out_dims))
-            .ctx("linear")?;
-        match &self.bias {
-            Some(b) => y.broadcast_add(b).ctx("linear bias"),
-            None => Ok(y),
-        }
+        let y = x.reshape((rows, inp)).and_then(|x| x.matmul(&self.weight_t)).ctx("linear")?;
+        let y = match &self.bias {
+            // The bias as a product of a column of ones and the bias row:
+            // the same sums as a broadcast add, bit for bit (1 x b is b),
+            // and its gradient is then a matrix product over the rows
+            // instead of candle's strided reduction (BENCHMARKS.md#against-pytorch).
+            Some(b) => {
+                let ones = Tensor::ones((rows, 1), y.dtype(), y.device()).ctx("linear bias")?;
+                let full = ones.matmul(&b.reshape((1, out)).ctx("linear bias")?).ctx("linear bias")?;
+                (y + full).ctx("linear bias")?
+            }
+            None => y,
+        };
+        y.reshape(out_dims).ctx("linear")
     }
 }
 
