@@ -242,6 +242,7 @@ fn torch_figures(
     batch: usize,
     runs: usize,
     threads: usize,
+    params: usize,
 ) -> Result<(f64, f64)> {
     let dir = script.parent().unwrap_or(std::path::Path::new("."));
     let out = std::process::Command::new("python3")
@@ -263,6 +264,14 @@ fn torch_figures(
     for line in String::from_utf8_lossy(&out.stdout).lines() {
         let v: serde_json::Value =
             serde_json::from_str(line).with_context(|| format!("{}: not JSON: {line}", script.display()))?;
+        if v["params"].as_u64() != Some(params as u64) {
+            bail!(
+                "{} times a network of {} parameters, ours has {params}: the reference's presets (PRESETS) no \
+                 longer match core/policy's",
+                script.display(),
+                v["params"]
+            );
+        }
         match v["bench"].as_str() {
             Some("forward") => forward = v["median_ms"].as_f64(),
             Some("train_step") => train = v["median_ms"].as_f64(),
@@ -309,7 +318,7 @@ fn side_by_side(
     let mut theirs = (Vec::new(), Vec::new());
     for round in 1..=rounds {
         let (f, t) = our_figures(&cfg, batch, runs)?;
-        let (tf, tt) = torch_figures(script, preset, batch, runs, threads)?;
+        let (tf, tt) = torch_figures(script, preset, batch, runs, threads, param_count(&cfg))?;
         say!("round {round}: forward {f:.1} ms (PyTorch {tf:.1}), training step {t:.1} ms (PyTorch {tt:.1})");
         ours.0.push(f);
         ours.1.push(t);

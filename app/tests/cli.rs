@@ -377,6 +377,39 @@ fn bench_model_prints_one_json_line_per_figure() {
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("use cpu, cuda or cuda:N"));
 }
 
+/// `bench model --torch`: ours and the PyTorch reference on the same
+/// network (the same parameter count), a table of ratios. Needs python3
+/// with torch (tests/python/requirements.txt); with
+/// FOLDSFORMER_REQUIRE_PYTHON set (.ci/run) it fails instead of skipping.
+#[test]
+fn bench_model_against_torch_prints_the_ratios() {
+    let has_torch = Command::new("python3").args(["-c", "import torch"]).output().is_ok_and(|o| o.status.success());
+    if !has_torch {
+        assert!(std::env::var_os("FOLDSFORMER_REQUIRE_PYTHON").is_none(), "python3 with torch is required");
+        eprintln!("skipped: pip install -r tests/python/requirements.txt to run this check");
+        return;
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+        .args(["bench", "model", "--preset", "cpu", "--batch", "2", "--runs", "5", "--torch", "1"])
+        .current_dir(repo_root())
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("cpu preset, 1548930 parameters"), "{out}");
+    for row in ["| cpu forward, batch 1 |", "| cpu training step, batch 2 |"] {
+        let line = out.lines().find(|l| l.starts_with(row)).unwrap_or_else(|| panic!("no row {row}: {out}"));
+        let ratio: f64 = line.trim_end_matches(" |").rsplit("| ").next().unwrap().parse().unwrap();
+        assert!(ratio > 0.0 && ratio.is_finite(), "{line}");
+    }
+    let bad = Command::new(env!("CARGO_BIN_EXE_foldsformer"))
+        .args(["bench", "model", "--torch", "1", "--torch-script", "no/such.py"])
+        .current_dir(repo_root())
+        .output()
+        .unwrap();
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("no such script"));
+}
+
 fn repo_root() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
