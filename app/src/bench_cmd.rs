@@ -138,21 +138,7 @@ pub fn run(command: BenchCommand) -> Result<()> {
         }
         Ok(())
     };
-    // The median of `runs` calls after a warm-up (ms); each call waits for
-    // the device to finish (a GPU runs its kernels asynchronously).
-    let timed = |f: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
-        f()?;
-        synchronize(&dev)?;
-        let times: Vec<f64> = (0..runs)
-            .map(|_| {
-                let t = Instant::now();
-                f()?;
-                synchronize(&dev)?;
-                Ok(t.elapsed().as_secs_f64() * 1000.0)
-            })
-            .collect::<Result<_>>()?;
-        Ok(crate::sim_cmd::stats(times).0)
-    };
+    let timed = |f: &mut dyn FnMut() -> Result<()>| median_ms(runs, &dev, f);
     let x1 = Tensor::rand(0f32, 1f32, (1, cfg.frames, n, n), &dev)?;
     for (bench, capture) in [("forward", false), ("forward_attention", true)] {
         let median_ms = timed(&mut || model.forward(&x1, capture).map(|_| ()).map_err(Into::into))?;
@@ -168,23 +154,7 @@ pub fn run(command: BenchCommand) -> Result<()> {
     for (bench, median_ms) in [("encode_demo", encode_ms), ("forward_step", step_ms)] {
         print(Line { bench, preset: &preset, device: &device, batch: 1, median_ms, params, samples_per_s: None })?;
     }
-    let xb = Tensor::rand(0f32, 1f32, (batch, cfg.frames, n, n), &dev)?;
-    let target = Tensor::rand(0f32, 1f32, (batch, 1, n, n), &dev)?;
-    // The trainer's own step: stable BCE on both heads, backward, Adam.
-    let vars = varmap
-        .data()
-        .lock()
-        .map_err(|_| anyhow::anyhow!("poisoned parameters"))?
-        .iter()
-        .map(|(k, v)| (k.clone(), v.clone()))
-        .collect();
-    let mut opt = Adam::new(OptimizerConfig::default(), vars)?;
-    let ms = timed(&mut || {
-        let out = model.forward(&xb, false)?;
-        let loss = (bce_with_logits(&out.pick_logits, &target)? + bce_with_logits(&out.place_logits, &target)?)?;
-        opt.update(&loss.backward()?)?;
-        Ok(())
-    })?;
+    let ms = train_step_ms(&model, &varmap, &cfg, batch, runs, &dev)?;
     print(Line {
         bench: "train_step",
         preset: &preset,
@@ -203,21 +173,40 @@ fn our_figures(cfg: &FoldsformerConfig, batch: usize, runs: usize) -> Result<(f6
     let varmap = init_varmap(cfg, 0, &dev)?;
     let model = Foldsformer::new(cfg, VarBuilder::from_varmap(&varmap, DType::F32, &dev))?;
     let n = cfg.img_px;
-    let timed = |f: &mut dyn FnMut() -> Result<()>| -> Result<f64> {
-        f()?;
-        let times: Vec<f64> = (0..runs)
-            .map(|_| {
-                let t = Instant::now();
-                f()?;
-                Ok(t.elapsed().as_secs_f64() * 1000.0)
-            })
-            .collect::<Result<_>>()?;
-        Ok(crate::sim_cmd::stats(times).0)
-    };
     let x1 = Tensor::rand(0f32, 1f32, (1, cfg.frames, n, n), &dev)?;
-    let forward = timed(&mut || model.forward(&x1, false).map(|_| ()).map_err(Into::into))?;
-    let xb = Tensor::rand(0f32, 1f32, (batch, cfg.frames, n, n), &dev)?;
-    let target = Tensor::rand(0f32, 1f32, (batch, 1, n, n), &dev)?;
+    let forward = median_ms(runs, &dev, &mut || model.forward(&x1, false).map(|_| ()).map_err(Into::into))?;
+    Ok((forward, train_step_ms(&model, &varmap, cfg, batch, runs, &dev)?))
+}
+
+/// The median of `runs` calls of `f` after a warm-up (ms); each call waits
+/// for the device to finish (a GPU runs its kernels asynchronously).
+fn median_ms(runs: usize, dev: &candle_core::Device, f: &mut dyn FnMut() -> Result<()>) -> Result<f64> {
+    f()?;
+    synchronize(dev)?;
+    let times: Vec<f64> = (0..runs)
+        .map(|_| {
+            let t = Instant::now();
+            f()?;
+            synchronize(dev)?;
+            Ok(t.elapsed().as_secs_f64() * 1000.0)
+        })
+        .collect::<Result<_>>()?;
+    Ok(crate::sim_cmd::stats(times).0)
+}
+
+/// The trainer's own step on random data of `batch` samples (stable BCE on
+/// both heads, backward, Adam), timed as `median_ms` times.
+fn train_step_ms(
+    model: &Foldsformer,
+    varmap: &candle_nn::VarMap,
+    cfg: &FoldsformerConfig,
+    batch: usize,
+    runs: usize,
+    dev: &candle_core::Device,
+) -> Result<f64> {
+    let n = cfg.img_px;
+    let xb = Tensor::rand(0f32, 1f32, (batch, cfg.frames, n, n), dev)?;
+    let target = Tensor::rand(0f32, 1f32, (batch, 1, n, n), dev)?;
     let vars = varmap
         .data()
         .lock()
@@ -226,13 +215,12 @@ fn our_figures(cfg: &FoldsformerConfig, batch: usize, runs: usize) -> Result<(f6
         .map(|(k, v)| (k.clone(), v.clone()))
         .collect();
     let mut opt = Adam::new(OptimizerConfig::default(), vars)?;
-    let train = timed(&mut || {
+    median_ms(runs, dev, &mut || {
         let out = model.forward(&xb, false)?;
         let loss = (bce_with_logits(&out.pick_logits, &target)? + bce_with_logits(&out.place_logits, &target)?)?;
         opt.update(&loss.backward()?)?;
         Ok(())
-    })?;
-    Ok((forward, train))
+    })
 }
 
 /// The PyTorch reference's figures, from its script's JSON lines (ms).
