@@ -129,7 +129,7 @@ fn a_five_step_episode_at_224_px_takes_less_than_a_megabyte() {
     let mut frame = renderer.render(sim.cloth());
     let path = dir.join("five.mcap");
     let mut a = EpisodeArchive::create(&path, &run_info(Task::AllCornersInward), &setup.camera).unwrap();
-    a.solver_state(sim.time_s(), &sim.solver_state().to_bytes()).unwrap();
+    a.solver_state(sim.time_s(), &sim.solver_state_bytes()).unwrap();
     a.observation(0, sim.time_s(), &frame, &sim.cloth().positions).unwrap();
     let goals = vec![frame.depth_m.clone(); 5];
     for step in 0..5 {
@@ -143,7 +143,7 @@ fn a_five_step_episode_at_224_px_takes_less_than_a_megabyte() {
         renderer.render_into(sim.cloth(), &mut frame);
         let rec = ActionRecord { step, pick_px: inf.pick_px, place_px: inf.place_px, action, grasped: report.grasped };
         a.action(t, &rec, [Some(&up(&inf.pick_heatmap)), Some(&up(&inf.place_heatmap))], &[]).unwrap();
-        a.solver_state(sim.time_s(), &sim.solver_state().to_bytes()).unwrap();
+        a.solver_state(sim.time_s(), &sim.solver_state_bytes()).unwrap();
         a.observation(step + 1, sim.time_s(), &frame, &sim.cloth().positions).unwrap();
         a.end_step(step, sim.time_s(), serde_json::json!({ "mask_area_px": frame.mask_area_px() })).unwrap();
     }

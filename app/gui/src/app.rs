@@ -173,19 +173,18 @@ impl Workbench {
                 self.message = format!("could not open the dropped files: {e}");
             }
             Dropped::Runs(mut runs) => {
-                if self.drop_as_b && runs.len() == 1 && self.browser.sources().len() == 1 {
-                    runs.insert(0, self.browser.sources().remove(0));
+                if let [a] = self.browser.sources().as_slice()
+                    && self.drop_as_b
+                    && runs.len() == 1
+                {
+                    runs.insert(0, a.clone());
                 }
                 self.open_evaluation(&runs);
                 self.message = match self.browser.status().1 {
                     Some(e) => format!("could not open the dropped files: {e}"),
                     None => {
-                        let reports: Vec<String> = self
-                            .browser
-                            .sources()
-                            .iter()
-                            .map(|r| r.report.as_ref().map_or_else(String::new, |p| p.display().to_string()))
-                            .collect();
+                        let reports: Vec<String> =
+                            self.browser.runs().iter().map(|p| p.display().to_string()).collect();
                         format!("opened the evaluation {}", reports.join(" against "))
                     }
                 };

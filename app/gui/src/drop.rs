@@ -36,6 +36,11 @@ fn memory_folder(n: usize) -> PathBuf {
     PathBuf::from(format!("dropped files {n}"))
 }
 
+/// The message for a dropped file that cannot be read.
+fn unreadable(path: &Path, e: &str) -> String {
+    format!("cannot read the dropped {}: {e}", path.display())
+}
+
 /// Provides `files` (names and bytes) under a new folder; the run there.
 fn provide(dir: &Path, files: Vec<(PathBuf, Vec<u8>)>) -> Dropped {
     if !files.iter().any(|(name, _)| name.extension().is_some_and(|e| e == "json")) {
@@ -86,20 +91,14 @@ impl Drops {
                 out.push(Dropped::Runs(runs));
             }
             if !in_memory.is_empty() {
-                let mut read = Vec::new();
-                for f in in_memory {
-                    match f.bytes() {
-                        Ok(b) => read.push((f.path().to_path_buf(), b)),
-                        Err(e) => {
-                            out.push(Dropped::Failed(format!("cannot read the dropped {}: {e}", f.path().display())));
-                            read.clear();
-                            break;
-                        }
-                    }
-                }
-                if !read.is_empty() {
-                    out.push(provide(&dir, read));
-                }
+                let read: Result<Vec<_>, String> = in_memory
+                    .iter()
+                    .map(|f| {
+                        let p = f.path();
+                        f.bytes().map(|b| (p.to_path_buf(), b)).map_err(|e| unreadable(p, &e))
+                    })
+                    .collect();
+                out.push(read.map_or_else(Dropped::Failed, |files| provide(&dir, files)));
             }
             if let Ok(mut a) = self.arrived.lock() {
                 a.extend(out);
@@ -110,18 +109,16 @@ impl Drops {
             let arrived = self.arrived.clone();
             let ctx = ctx.clone();
             wasm_bindgen_futures::spawn_local(async move {
-                let mut read = Vec::new();
-                let mut failed = None;
-                for f in &files {
-                    match f.bytes_async().await {
-                        Ok(b) => read.push((f.path().to_path_buf(), b)),
-                        Err(e) => {
-                            failed = Some(format!("cannot read the dropped {}: {e}", f.path().display()));
-                            break;
-                        }
+                let read: Result<Vec<_>, String> = async {
+                    let mut read = Vec::new();
+                    for f in &files {
+                        let b = f.bytes_async().await.map_err(|e| unreadable(f.path(), &e))?;
+                        read.push((f.path().to_path_buf(), b));
                     }
+                    Ok(read)
                 }
-                let out = failed.map_or_else(|| provide(&dir, read), Dropped::Failed);
+                .await;
+                let out = read.map_or_else(Dropped::Failed, |files| provide(&dir, files));
                 if let Ok(mut a) = arrived.lock() {
                     a.push(out);
                 }

@@ -11,6 +11,10 @@ use std::sync::Mutex;
 
 static PROVIDED: Mutex<BTreeMap<PathBuf, Vec<u8>>> = Mutex::new(BTreeMap::new());
 
+/// Whether there is a file system to read after the provided files (the
+/// browser has none).
+const DISK: bool = cfg!(not(target_arch = "wasm32"));
+
 /// Makes `bytes` the content of `path` for this crate's readers.
 pub fn provide(path: &Path, bytes: Vec<u8>) {
     if let Ok(mut files) = PROVIDED.lock() {
@@ -44,12 +48,12 @@ pub fn read_to_string(path: &Path) -> std::io::Result<String> {
 /// Whether a file or a folder is at `path` (a provided folder is a prefix
 /// of provided files).
 pub fn exists(path: &Path) -> bool {
-    provided(|f| f.contains_key(path) || f.keys().any(|k| k.starts_with(path))).unwrap_or(false) || on_disk(path)
+    provided(|f| f.keys().any(|k| k.starts_with(path))).unwrap_or(false) || (DISK && path.exists())
 }
 
 /// Whether `path` is a folder.
 pub fn is_dir(path: &Path) -> bool {
-    provided(|f| f.keys().any(|k| k != path && k.starts_with(path))).unwrap_or(false) || disk_dir(path)
+    provided(|f| f.keys().any(|k| k != path && k.starts_with(path))).unwrap_or(false) || (DISK && path.is_dir())
 }
 
 /// What is in the folder `path`, files and folders, sorted.
@@ -64,8 +68,7 @@ pub fn list(path: &Path) -> std::io::Result<Vec<PathBuf>> {
             .collect()
     })
     .unwrap_or_default();
-    #[cfg(not(target_arch = "wasm32"))]
-    if path.is_dir() {
+    if DISK && path.is_dir() {
         for e in std::fs::read_dir(path)? {
             out.push(e?.path());
         }
@@ -76,26 +79,6 @@ pub fn list(path: &Path) -> std::io::Result<Vec<PathBuf>> {
     out.sort();
     out.dedup();
     Ok(out)
-}
-
-#[cfg(not(target_arch = "wasm32"))]
-fn on_disk(path: &Path) -> bool {
-    path.exists()
-}
-
-#[cfg(not(target_arch = "wasm32"))]
-fn disk_dir(path: &Path) -> bool {
-    path.is_dir()
-}
-
-#[cfg(target_arch = "wasm32")]
-fn on_disk(_: &Path) -> bool {
-    false
-}
-
-#[cfg(target_arch = "wasm32")]
-fn disk_dir(_: &Path) -> bool {
-    false
 }
 
 #[cfg(test)]

@@ -91,14 +91,7 @@ impl SolverState {
 
     /// The state as bytes (little-endian, versioned).
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut w = crate::state_bytes::Writer(vec![crate::state_bytes::VERSION]);
-        w.v3s(&self.velocities);
-        w.v3s(&self.previous);
-        w.bools(&self.asleep);
-        w.u32s(&self.slow_frames);
-        w.f32s(&self.sleep_error_m);
-        self.pairs.write(&mut w);
-        w.0
+        state_bytes(&self.velocities, &self.previous, &self.asleep, &self.slow_frames, &self.sleep_error_m, &self.pairs)
     }
 
     /// Reads back what `to_bytes` wrote.
@@ -123,6 +116,25 @@ impl SolverState {
         }
         Ok(state)
     }
+}
+
+/// `SolverState::to_bytes` of these fields.
+fn state_bytes(
+    velocities: &[Vector3<f32>],
+    previous: &[Vector3<f32>],
+    asleep: &[bool],
+    slow_frames: &[u32],
+    sleep_error_m: &[f32],
+    pairs: &PairList,
+) -> Vec<u8> {
+    let mut w = crate::state_bytes::Writer(vec![crate::state_bytes::VERSION]);
+    w.v3s(velocities);
+    w.v3s(previous);
+    w.bools(asleep);
+    w.u32s(slow_frames);
+    w.f32s(sleep_error_m);
+    pairs.write(&mut w);
+    w.0
 }
 
 /// A cloth on the table and the solver state that moves it.
@@ -200,6 +212,13 @@ impl Sim {
             sleep_error_m: self.sleep.sleep_err.clone(),
             pairs: self.pairs.clone(),
         }
+    }
+
+    /// `solver_state().to_bytes()` without copying the state first (what an
+    /// archive writes after every step).
+    pub fn solver_state_bytes(&self) -> Vec<u8> {
+        let s = &self.sleep;
+        state_bytes(&self.cloth.velocities, &self.prev, &s.asleep, &s.slow_frames, &s.sleep_err, &self.pairs)
     }
 
     /// Replaces the whole state, as `solver_state` and the positions gave it

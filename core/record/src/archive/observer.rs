@@ -86,7 +86,7 @@ impl EpisodeObserver for ArchiveObserver {
         };
         let mut a = a.map_err(|e| ObserverError::new("archive", e))?;
         self.last_t = sim.time_s();
-        a.solver_state(self.last_t, &sim.solver_state().to_bytes()).map_err(|e| ObserverError::new("archive", e))?;
+        a.solver_state(self.last_t, &sim.solver_state_bytes()).map_err(|e| ObserverError::new("archive", e))?;
         a.observation(0, self.last_t, frame, &sim.cloth().positions).map_err(|e| ObserverError::new("archive", e))?;
         self.archive = Some(a);
         Ok(())
@@ -104,7 +104,7 @@ impl EpisodeObserver for ArchiveObserver {
         a.action(self.last_t, &action, [d.pick_heatmap.as_deref(), d.place_heatmap.as_deref()], &attention)
             .map_err(|e| ObserverError::new("archive", e))?;
         self.last_t = sim.time_s();
-        a.solver_state(self.last_t, &sim.solver_state().to_bytes()).map_err(|e| ObserverError::new("archive", e))?;
+        a.solver_state(self.last_t, &sim.solver_state_bytes()).map_err(|e| ObserverError::new("archive", e))?;
         a.observation(step + 1, self.last_t, frame, &sim.cloth().positions)
             .map_err(|e| ObserverError::new("archive", e))?;
         let mut metrics = serde_json::to_value(r.metrics).map_err(|e| ObserverError::new("archive", e))?;
