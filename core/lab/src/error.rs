@@ -37,6 +37,14 @@ pub enum LabError {
     /// Two evaluation reports cannot be compared.
     #[error("{0}")]
     Compare(String),
+    /// A depth capture cannot be turned into the network's view (`capture`).
+    #[error("{what}: {why}")]
+    Capture {
+        /// What is at fault: "the capture", "the mask", "the table plane", ...
+        what: &'static str,
+        /// What is wrong and what to do.
+        why: String,
+    },
     /// An evaluation configuration is unusable.
     #[error("configuration {index}: {why}")]
     Config {

@@ -16,6 +16,7 @@
 //! ```
 
 pub mod attention;
+pub mod capture;
 pub mod colour;
 pub mod compare;
 pub mod datagen;
@@ -34,6 +35,9 @@ pub mod steps;
 pub mod symmetry;
 
 pub use attention::{AttentionWeights, BlockWeights, Head};
+pub use capture::{
+    Capture, CaptureConfig, CapturePoint, Rectified, TablePlane, fit_table, rectify, rectify_in, table_frame,
+};
 pub use compare::{
     Band, Generalisation, POSE_SIZE_BANDS, Paired, RotationRow, by_rotation, by_rotation_band, by_size_band,
     generalisation, paired,

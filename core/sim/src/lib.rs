@@ -24,6 +24,7 @@ pub mod garment;
 pub mod keypoints;
 pub mod metrics;
 pub mod picker;
+pub mod pinhole;
 pub mod pose;
 pub mod render;
 pub mod sim;
@@ -40,6 +41,7 @@ pub use garment::{Garment, Outline};
 pub use picker::{
     PickPlace, PickPlaceConfig, PickPlaceReport, PickerFrame, PixelAction, pick_and_place, pick_and_place_with,
 };
+pub use pinhole::{DepthFrame, Intrinsics, Pinhole};
 pub use pose::Labelling;
 pub use render::{Frame, Renderer};
 pub use sim::{FrameReport, Grasp, Sim, SimStats, SolverState};

@@ -11,8 +11,9 @@ use foldsformer_policy::{
 use foldsformer_sim::Task;
 
 use crate::attention::{AttentionWeights, BlockWeights, Head};
+use crate::demonstration::Demonstration;
 use crate::error::LabError;
-use crate::policy::{Decision, Diagnostics, NamedMap, Policy, StepContext};
+use crate::policy::{Decision, Diagnostics, NamedMap, Observation, Policy, StepContext};
 use crate::reading::Reading;
 
 /// Where a learned policy's place may go.
@@ -95,26 +96,39 @@ impl Policy for Learned {
     }
 
     fn act(&mut self, ctx: &StepContext<'_>) -> Result<Decision, LabError> {
+        self.decide(ctx.step, &ctx.observation, ctx.demonstration)
+    }
+}
+
+impl Learned {
+    /// The decision at `step` (0-based) on `observation`, prompted by
+    /// `demo`: what `act` does, with no simulator behind the view (a real
+    /// capture's, say).
+    pub fn decide(
+        &mut self,
+        step: usize,
+        observation: &Observation<'_>,
+        demo: &Demonstration,
+    ) -> Result<Decision, LabError> {
         let started = Instant::now();
-        let fail = |why: String| LabError::Policy { policy: self.name.clone(), step: ctx.step, why };
-        let demo = ctx.demonstration;
-        if demo.width_px != ctx.observation.width_px {
+        let fail = |why: String| LabError::Policy { policy: self.name.clone(), step, why };
+        if demo.width_px != observation.width_px {
             return Err(fail(format!(
                 "the demonstration's frames are {} px, the camera's {} px",
-                demo.width_px, ctx.observation.width_px
+                demo.width_px, observation.width_px
             )));
         }
         // Which demonstration frames are the sub-goals.
         let frames: Vec<usize> = if self.model.config().variant == Variant::GoalConditioned {
             // One sub-goal at a time: the state after this step's action.
-            vec![(ctx.step + 1).min(demo.frames_m.len().saturating_sub(1))]
+            vec![(step + 1).min(demo.frames_m.len().saturating_sub(1))]
         } else {
             demo.validate().map_err(|e| fail(e.to_string()))?;
             demo.task.subgoal_frames().to_vec()
         };
         let goals: Vec<&[f32]> = frames.iter().map(|&k| demo.frames_m[k].as_slice()).collect();
-        let src = ctx.observation.width_px as usize;
-        let obs = &ctx.observation;
+        let src = observation.width_px as usize;
+        let obs = observation;
         let out = infer_views(
             &self.model,
             &mut self.cache,

@@ -1,0 +1,483 @@
+//! From a real depth capture to the network's view, and back.
+//!
+//! The policy was trained on the simulator's camera: 224 x 224, straight
+//! down from 0.65 m over the table, 45 degrees of field of view. A depth
+//! camera on a robot sees the table from anywhere, tilted, at its own
+//! resolution. `rectify` turns its capture into the view the network knows:
+//!
+//! 1. **The table plane**: fitted by RANSAC to the pixels outside the cloth
+//!    mask, then refined by least squares on its inliers (`fit_table`), or
+//!    given by a calibration.
+//! 2. **The table frame** (`table_frame`): z up from the table towards the
+//!    camera, x along the capture's image x axis laid on the table, y = z x
+//!    x, the origin under the cloth's centre (the centroid of its area on the
+//!    table). This frame plays the simulator's world: the network's virtual
+//!    camera sits 0.65 m above its origin looking down, and its image is what
+//!    the simulator would render of that cloth (like the simulator's camera,
+//!    it shows the table with its y axis down the image, so it is the mirror
+//!    image of a camera's picture; the network was trained on that).
+//! 3. **Reprojection**: every cloth pixel with a depth reading becomes a
+//!    point; its height above the table and its place on it give its pixel
+//!    in the virtual view, where the points of one pixel are averaged. Small
+//!    holes (a pixel with no point but at least 5 of its 8 neighbours with
+//!    one) are filled from their neighbours, pass after pass; then one 3 x 3
+//!    mean over the cloth smooths the sensor's noise. The table reads the
+//!    camera's height exactly, as in the simulator.
+//! 4. **Back to the capture** (`Rectified::point`): a pixel of the virtual
+//!    view, at the height the view holds there, is a point of the table
+//!    frame, hence of the capture's camera frame, hence a pixel of the
+//!    capture: the exact inverse of the projection of step 3.
+//!
+//! Depth is z-depth along the capture camera's optical axis (m), as depth
+//! cameras report it; 0 or a non-finite value is a pixel with no reading.
+
+use foldsformer_sim::{Camera, Intrinsics};
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3};
+use rand::Rng;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::LabError;
+
+/// A depth capture of a cloth on a table.
+#[derive(Debug, Clone, Copy)]
+pub struct Capture<'a> {
+    /// The camera's intrinsics.
+    pub intrinsics: Intrinsics,
+    /// z-depth (m), row-major, width x height; 0 or non-finite: no reading.
+    pub depth_m: &'a [f32],
+    /// Which pixels show the cloth, same layout.
+    pub mask: &'a [bool],
+}
+
+/// The table's plane in a capture's camera frame: a point `p` (m) lies at
+/// height `normal . p + height_m` above the table.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TablePlane {
+    /// Unit normal, pointing from the table towards the camera.
+    pub normal: [f64; 3],
+    /// The camera's height above the table (m): positive.
+    pub height_m: f64,
+}
+
+impl TablePlane {
+    /// The plane, checked (a unit normal is made of any non-zero one) and
+    /// oriented so the camera is above it.
+    pub fn new(normal: [f64; 3], height_m: f64) -> Result<Self, LabError> {
+        let n = Vector3::from(normal);
+        let len = n.norm();
+        if !len.is_finite() || len < 1e-9 || !height_m.is_finite() {
+            return Err(capture_error(
+                "the table plane",
+                format!("normal {normal:?} and height {height_m} m: give a non-zero normal and a finite height"),
+            ));
+        }
+        let (n, h) = (n / len, height_m / len);
+        let (n, h) = if h < 0.0 { (-n, -h) } else { (n, h) };
+        if h < 0.05 {
+            return Err(capture_error(
+                "the table plane",
+                format!("the camera is {:.3} m from the table plane: it must be above the table", h),
+            ));
+        }
+        Ok(Self { normal: n.into(), height_m: h })
+    }
+
+    /// Height of camera-frame point `p` above the table (m).
+    pub fn height_of(&self, p: Vector3<f64>) -> f64 {
+        Vector3::from(self.normal).dot(&p) + self.height_m
+    }
+}
+
+/// How a capture is turned into the network's view. Defaults in brackets.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct CaptureConfig {
+    /// RANSAC hypotheses for the table plane [256].
+    pub ransac_iterations: usize,
+    /// A table point within this distance of a hypothesis counts for it (m) [0.006: three times a
+    /// RealSense's noise at 0.8 m].
+    pub ransac_inlier_m: f64,
+    /// Table pixels each hypothesis is scored on, spread over the image [4000].
+    pub ransac_points: usize,
+    /// The RANSAC's seed: the same capture gives the same plane [0].
+    pub seed: u64,
+    /// Passes of hole filling in the network's view [3]: a hole of up to about twice this many
+    /// pixels across is filled.
+    pub fill_passes: usize,
+    /// Passes of a 3 x 3 mean over the cloth in the network's view [1]; 0 keeps each pixel's mean
+    /// of its own points.
+    pub smooth_passes: usize,
+    /// A cloth pixel this close to the image's edge means the cloth is cut by it (px) [2].
+    pub edge_margin_px: u32,
+    /// Fewest cloth pixels with a depth reading [200].
+    pub min_cloth_px: usize,
+}
+
+impl Default for CaptureConfig {
+    fn default() -> Self {
+        Self {
+            ransac_iterations: 256,
+            ransac_inlier_m: 0.006,
+            ransac_points: 4000,
+            seed: 0,
+            fill_passes: 3,
+            smooth_passes: 1,
+            edge_margin_px: 2,
+            min_cloth_px: 200,
+        }
+    }
+}
+
+/// A capture as the network sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rectified {
+    /// The network's virtual camera (the simulator's).
+    pub camera: Camera,
+    /// Its depth image (m), row-major, `camera.width_px` square: the table reads `camera.height_m`.
+    pub depth_m: Vec<f32>,
+    /// Its cloth mask.
+    pub mask: Vec<bool>,
+    /// The table plane in the capture's camera frame.
+    pub plane: TablePlane,
+    /// The table frame (the simulator's world of this view): capture-camera points from table points.
+    pub camera_from_table: Isometry3<f64>,
+    /// The capture's intrinsics.
+    pub intrinsics: Intrinsics,
+    /// Cloth pixels of the capture with a reading, reprojected.
+    pub cloth_points: usize,
+    /// Cloth pixels of the view filled from their neighbours (no point fell in them).
+    pub filled_px: usize,
+}
+
+/// A pixel of the network's view, everywhere it is.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CapturePoint {
+    /// In the network's view (column, row; px).
+    pub view_px: [f32; 2],
+    /// In the table frame (m): on the table, or on the cloth's surface.
+    pub table_m: [f64; 3],
+    /// In the capture's camera frame (m; OpenCV: x right, y down, z along the axis).
+    pub camera_m: [f64; 3],
+    /// In the capture (column, row; continuous px).
+    pub capture_px: [f64; 2],
+}
+
+fn capture_error(what: &'static str, why: String) -> LabError {
+    LabError::Capture { what, why }
+}
+
+/// Checks a capture's sizes and its mask against its edge.
+fn check(capture: &Capture<'_>, cfg: &CaptureConfig) -> Result<(), LabError> {
+    let k = capture.intrinsics;
+    k.check()?;
+    let n = k.pixels();
+    if capture.depth_m.len() != n {
+        return Err(capture_error(
+            "the depth image",
+            format!(
+                "it has {} values, the intrinsics say {} x {} = {n}: give the intrinsics of this image",
+                capture.depth_m.len(),
+                k.width_px,
+                k.height_px
+            ),
+        ));
+    }
+    if capture.mask.len() != n {
+        return Err(capture_error(
+            "the mask",
+            format!(
+                "it has {} pixels, the depth image {} x {} = {n}: the mask must be the depth image's size",
+                capture.mask.len(),
+                k.width_px,
+                k.height_px
+            ),
+        ));
+    }
+    let (w, h) = (k.width_px as usize, k.height_px as usize);
+    let m = cfg.edge_margin_px as usize;
+    let mut cloth = 0usize;
+    for v in 0..h {
+        for u in 0..w {
+            let i = v * w + u;
+            if !capture.mask[i] {
+                continue;
+            }
+            if u < m || v < m || u + m >= w || v + m >= h {
+                return Err(capture_error(
+                    "the capture",
+                    format!(
+                        "the cloth reaches the image's edge at pixel ({u}, {v}): it is cut by the edge; move \
+                         the camera or the cloth so that all of it is in view"
+                    ),
+                ));
+            }
+            if reading(capture.depth_m[i]).is_some() {
+                cloth += 1;
+            }
+        }
+    }
+    if cloth < cfg.min_cloth_px {
+        return Err(capture_error(
+            "the capture",
+            format!(
+                "the mask has {cloth} cloth pixels with a depth reading (at least {} are needed): there is no \
+                 cloth in it; check that the mask's cloth pixels are non-zero and match the depth image",
+                cfg.min_cloth_px
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A depth value as a reading, or `None` for no reading.
+fn reading(d: f32) -> Option<f64> {
+    (d.is_finite() && d > 0.0).then_some(d as f64)
+}
+
+/// The camera-frame point of pixel `i` of a capture, if it has a reading.
+fn point_of(k: &Intrinsics, i: usize, d: f32) -> Option<Vector3<f64>> {
+    let w = k.width_px as usize;
+    reading(d).map(|d| k.camera_from_pixel(Vector2::new((i % w) as f64, (i / w) as f64), d))
+}
+
+/// Fits the table's plane to the capture's pixels outside the cloth.
+pub fn fit_table(capture: &Capture<'_>, cfg: &CaptureConfig) -> Result<TablePlane, LabError> {
+    check(capture, cfg)?;
+    let k = capture.intrinsics;
+    let table: Vec<Vector3<f64>> =
+        (0..k.pixels()).filter(|&i| !capture.mask[i]).filter_map(|i| point_of(&k, i, capture.depth_m[i])).collect();
+    let no_plane = |why: String| {
+        capture_error(
+            "the table plane",
+            format!(
+                "{why}; the table must fill much of the image around the cloth, or give the plane in a calibration file"
+            ),
+        )
+    };
+    if table.len() < 100 {
+        return Err(no_plane(format!("only {} pixels outside the cloth have a depth reading", table.len())));
+    }
+    let stride = (table.len() / cfg.ransac_points.max(1)).max(1);
+    let scored: Vec<Vector3<f64>> = table.iter().step_by(stride).copied().collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut best: Option<(usize, Vector3<f64>, f64)> = None;
+    for _ in 0..cfg.ransac_iterations.max(1) {
+        let [a, b, c] = [0; 3].map(|_| table[rng.random_range(0..table.len())]);
+        let n = (b - a).cross(&(c - a));
+        if n.norm() < 1e-9 {
+            continue;
+        }
+        let n = n.normalize();
+        let d = -n.dot(&a);
+        let count = scored.iter().filter(|p| (n.dot(p) + d).abs() < cfg.ransac_inlier_m).count();
+        if best.is_none_or(|(c, _, _)| count > c) {
+            best = Some((count, n, d));
+        }
+    }
+    let Some((count, n, d)) = best else {
+        return Err(no_plane("every sample of three table points was degenerate".into()));
+    };
+    if (count as f64) < 0.3 * scored.len() as f64 {
+        return Err(no_plane(format!(
+            "the best plane holds only {:.0} % of the pixels outside the cloth",
+            100.0 * count as f64 / scored.len() as f64
+        )));
+    }
+    // Least squares on every inlier: the normal is the smallest principal axis.
+    let inliers: Vec<Vector3<f64>> =
+        table.iter().filter(|p| (n.dot(p) + d).abs() < cfg.ransac_inlier_m).copied().collect();
+    let mean = inliers.iter().sum::<Vector3<f64>>() / inliers.len() as f64;
+    let cov = inliers.iter().fold(Matrix3::zeros(), |acc, p| {
+        let q = p - mean;
+        acc + q * q.transpose()
+    });
+    let eig = cov.symmetric_eigen();
+    let (k_min, _) =
+        eig.eigenvalues.iter().enumerate().fold((0, f64::INFINITY), |b, (i, &v)| if v < b.1 { (i, v) } else { b });
+    let normal: Vector3<f64> = eig.eigenvectors.column(k_min).into();
+    TablePlane::new(normal.into(), -normal.dot(&mean))
+}
+
+/// The table frame of a capture (module docs, step 2): z up from the
+/// table, x along the image's x axis laid on the table, the origin under
+/// the centroid of the cloth's area on the table.
+pub fn table_frame(capture: &Capture<'_>, plane: &TablePlane, cfg: &CaptureConfig) -> Result<Isometry3<f64>, LabError> {
+    check(capture, cfg)?;
+    let up = Vector3::from(plane.normal);
+    let x0 = Vector3::x() - up * up.x;
+    if x0.norm() < 1e-3 {
+        return Err(capture_error(
+            "the table plane",
+            "the camera's x axis is perpendicular to the table: point the camera at the table".into(),
+        ));
+    }
+    let x = x0.normalize();
+    let y = up.cross(&x);
+    let rot = Rotation3::from_basis_unchecked(&[x, y, up]);
+    // Provisional origin: the foot of the camera on the plane.
+    let foot = -up * plane.height_m;
+    let provisional = Isometry3::from_parts(Translation3::from(foot), UnitQuaternion::from_rotation_matrix(&rot));
+    let table_from_camera = provisional.inverse();
+    // The cloth's area on the table, on a grid of 2 mm cells: its centroid
+    // does not depend on how densely the camera samples each part.
+    const CELL_M: f64 = 0.002;
+    let k = capture.intrinsics;
+    let mut cells = std::collections::BTreeSet::new();
+    for i in (0..k.pixels()).filter(|&i| capture.mask[i]) {
+        if let Some(p) = point_of(&k, i, capture.depth_m[i]) {
+            let q = table_from_camera * Point3::from(p);
+            cells.insert(((q.x / CELL_M).floor() as i64, (q.y / CELL_M).floor() as i64));
+        }
+    }
+    let count = cells.len().max(1) as f64;
+    let (sx, sy) = cells.iter().fold((0.0, 0.0), |(sx, sy), &(a, b)| (sx + a as f64 + 0.5, sy + b as f64 + 0.5));
+    let centre = Vector3::new(sx / count * CELL_M, sy / count * CELL_M, 0.0);
+    Ok(provisional * Isometry3::translation(centre.x, centre.y, 0.0))
+}
+
+/// The capture in the network's view: `table_frame`'s frame of `plane`,
+/// or of the plane `fit_table` finds.
+pub fn rectify(
+    capture: &Capture<'_>,
+    plane: Option<TablePlane>,
+    camera: Camera,
+    cfg: &CaptureConfig,
+) -> Result<Rectified, LabError> {
+    let plane = match plane {
+        Some(p) => p,
+        None => fit_table(capture, cfg)?,
+    };
+    let frame = table_frame(capture, &plane, cfg)?;
+    rectify_in(capture, &frame, camera, cfg)
+}
+
+/// The capture in the network's view over a given table frame (a robot
+/// loop keeps the first step's, as the simulator's camera stays put).
+pub fn rectify_in(
+    capture: &Capture<'_>,
+    camera_from_table: &Isometry3<f64>,
+    camera: Camera,
+    cfg: &CaptureConfig,
+) -> Result<Rectified, LabError> {
+    check(capture, cfg)?;
+    let k = capture.intrinsics;
+    let table_from_camera = camera_from_table.inverse();
+    let up_cam = camera_from_table.rotation * Vector3::z();
+    let origin = camera_from_table.translation.vector;
+    let plane = TablePlane::new(up_cam.into(), -up_cam.dot(&origin))?;
+    let w = camera.width_px as usize;
+    let (f, c, height) = (camera.focal_px() as f64, camera.center_px() as f64, camera.height_m as f64);
+    let mut sum = vec![0.0f64; w * w];
+    let mut count = vec![0u32; w * w];
+    let mut cloth_points = 0usize;
+    let mut outside = 0usize;
+    for i in (0..k.pixels()).filter(|&i| capture.mask[i]) {
+        let Some(p) = point_of(&k, i, capture.depth_m[i]) else { continue };
+        let q = table_from_camera * Point3::from(p);
+        let depth = height - q.z;
+        if depth < 0.05 {
+            continue;
+        }
+        cloth_points += 1;
+        let (u, v) = ((c + f * q.x / depth + 0.5).floor(), (c + f * q.y / depth + 0.5).floor());
+        if u < 0.0 || v < 0.0 || u >= w as f64 || v >= w as f64 {
+            outside += 1;
+            continue;
+        }
+        let j = v as usize * w + u as usize;
+        sum[j] += q.z;
+        count[j] += 1;
+    }
+    if outside > 0 {
+        let half_m = height * c / f;
+        return Err(capture_error(
+            "the capture",
+            format!(
+                "{outside} cloth points fall outside the network's view ({:.2} m across at the table): the cloth \
+                 is larger than the simulator's camera sees; fold a smaller cloth or check the mask",
+                2.0 * half_m
+            ),
+        ));
+    }
+    let mut heights: Vec<Option<f64>> = (0..w * w).map(|j| (count[j] > 0).then(|| sum[j] / count[j] as f64)).collect();
+    let mut filled_px = 0;
+    for _ in 0..cfg.fill_passes {
+        let filled = fill_holes(&heights, w);
+        if filled.is_empty() {
+            break;
+        }
+        filled_px += filled.len();
+        for (j, h) in filled {
+            heights[j] = Some(h);
+        }
+    }
+    for _ in 0..cfg.smooth_passes {
+        heights = smooth(&heights, w);
+    }
+    let depth_m = heights.iter().map(|h| h.map_or(height, |h| height - h.max(0.0)) as f32).collect();
+    let mask = heights.iter().map(Option::is_some).collect();
+    Ok(Rectified {
+        camera,
+        depth_m,
+        mask,
+        plane,
+        camera_from_table: *camera_from_table,
+        intrinsics: k,
+        cloth_points,
+        filled_px,
+    })
+}
+
+/// The 8 neighbours of pixel `j` of a `w`-square image that are inside it.
+fn neighbours(j: usize, w: usize) -> impl Iterator<Item = usize> {
+    let (u, v) = ((j % w) as i64, (j / w) as i64);
+    (-1i64..=1).flat_map(move |dv| (-1i64..=1).map(move |du| (u + du, v + dv))).filter_map(move |(a, b)| {
+        (a >= 0 && b >= 0 && a < w as i64 && b < w as i64 && (a, b) != (u, v)).then(|| b as usize * w + a as usize)
+    })
+}
+
+/// Holes with at least 5 of their 8 neighbours on the cloth, and the mean of those.
+fn fill_holes(heights: &[Option<f64>], w: usize) -> Vec<(usize, f64)> {
+    (0..w * w)
+        .filter(|&j| heights[j].is_none())
+        .filter_map(|j| {
+            let near: Vec<f64> = neighbours(j, w).filter_map(|n| heights[n]).collect();
+            (near.len() >= 5).then(|| (j, near.iter().sum::<f64>() / near.len() as f64))
+        })
+        .collect()
+}
+
+/// A 3 x 3 mean over the cloth's pixels (the table is left out of it).
+fn smooth(heights: &[Option<f64>], w: usize) -> Vec<Option<f64>> {
+    (0..w * w)
+        .map(|j| {
+            heights[j].map(|h| {
+                let (s, n) = neighbours(j, w).filter_map(|n| heights[n]).fold((h, 1.0), |(s, n), x| (s + x, n + 1.0));
+                s / n
+            })
+        })
+        .collect()
+}
+
+impl Rectified {
+    /// Where pixel `view_px` of the network's view is: on the cloth's
+    /// surface where the view shows cloth, on the table elsewhere.
+    pub fn point(&self, view_px: [f32; 2]) -> CapturePoint {
+        let w = self.camera.width_px as usize;
+        let (f, c, height) =
+            (self.camera.focal_px() as f64, self.camera.center_px() as f64, self.camera.height_m as f64);
+        let (u, v) = (view_px[0] as f64, view_px[1] as f64);
+        let (iu, iv) = ((u + 0.5).floor(), (v + 0.5).floor());
+        let depth = if iu >= 0.0 && iv >= 0.0 && (iu as usize) < w && (iv as usize) < w {
+            self.depth_m[iv as usize * w + iu as usize] as f64
+        } else {
+            height
+        };
+        let table = Vector3::new((u - c) * depth / f, (v - c) * depth / f, height - depth);
+        let cam = self.camera_from_table * Point3::from(table);
+        let px = self.intrinsics.pixel_from_camera(cam.coords).unwrap_or_else(|| Vector2::new(f64::NAN, f64::NAN));
+        CapturePoint { view_px, table_m: table.into(), camera_m: cam.coords.into(), capture_px: [px.x, px.y] }
+    }
+}
