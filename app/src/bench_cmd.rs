@@ -42,6 +42,16 @@ pub enum BenchCommand {
         #[arg(long, default_value = "tests/python/bench_torch.py")]
         torch_script: std::path::PathBuf,
     },
+    /// Times `act` on a synthetic 640 x 480 RealSense capture (`sim capture`'s defaults): the
+    /// preprocessing (table plane, reprojection, holes) and the policy, medians of --runs.
+    Act {
+        /// Runs (at least 5).
+        #[arg(long, default_value_t = 21)]
+        runs: usize,
+        /// The task.
+        #[arg(long, default_value = "all-corners-inward")]
+        task: foldsformer_sim::Task,
+    },
     /// Opens the workbench window (needs a display; `xvfb-run` without one),
     /// times its start to the first frame, and its frame rate while a
     /// pick-and-place animates; then closes it.
@@ -74,6 +84,7 @@ pub fn run(command: BenchCommand) -> Result<()> {
             return side_by_side(&preset, batch, runs, rounds, &torch_script, &device);
         }
         BenchCommand::Model { preset, batch, runs, json, device, .. } => (preset, batch, runs, json, device),
+        BenchCommand::Act { runs, task } => return crate::act_cmd::bench(runs, task),
         BenchCommand::Gui { eval: Some(dir), .. } => {
             let runs = [foldsformer_gui::browser::RunPaths { dir, report: None }];
             let r = foldsformer_gui::bench::bench_browser(&runs).map_err(anyhow::Error::msg)?;

@@ -8,8 +8,10 @@ macro_rules! say {
     };
 }
 
+mod act_cmd;
 mod average_cmd;
 mod bench_cmd;
+mod capture_sim;
 mod compare_cmd;
 mod datagen_cmd;
 mod demo_cmd;
@@ -63,6 +65,8 @@ pub(crate) enum Command {
         #[command(subcommand)]
         command: bench_cmd::BenchCommand,
     },
+    /// One decision on a real depth capture: where to grasp and where to put it down (docs/ROBOT.md).
+    Act(act_cmd::ActArgs),
     /// Prints an MCAP archive's channels, message counts and configuration.
     Inspect(inspect_cmd::InspectArgs),
     /// Streams episode archives (.mcap) to Rerun.
@@ -132,6 +136,7 @@ pub(crate) fn execute(command: Command) -> anyhow::Result<()> {
         Command::Bench { command } => bench_cmd::run(command),
         Command::Train(args) => train_cmd::run(args),
         Command::Average(args) => average_cmd::run(args),
+        Command::Act(args) => act_cmd::run(args),
         Command::Inspect(args) => inspect_cmd::run(args),
         Command::Replay(args) => replay_cmd::run(args),
         Command::Gui { demos, model, eval, report, screenshot } => {

@@ -8,12 +8,11 @@
 //! The shipped model picks from both; the capture's pick and place, mapped
 //! back onto the table, must lie within 10 mm of the ideal camera's.
 
-use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use foldsformer_lab::policies::Learned;
-use foldsformer_lab::{Capture, CaptureConfig, Demonstration, Observation, Setup, rectify};
+use foldsformer_lab::{Capture, CaptureConfig, Demonstration, Observation, SensorNoise, Setup, rectify};
 use foldsformer_sim::{ClothShape, ClothSpec, Intrinsics, Pinhole, Sim, Task};
 use nalgebra::{Point3, Vector2};
 use rand::{Rng, SeedableRng};
@@ -57,23 +56,6 @@ fn poses() -> Vec<Pose> {
             }
         })
         .collect()
-}
-
-/// 2 mm of Gaussian noise on every reading and 3 % of the pixels without one
-/// (in small clusters, as a stereo camera loses them).
-fn degrade(depth_m: &mut [f32], w: usize, seed: u64) {
-    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    for d in depth_m.iter_mut().filter(|d| **d > 0.0) {
-        let (a, b): (f64, f64) = (rng.random_range(1e-12..1.0), rng.random_range(0.0..1.0));
-        *d += (0.002 * (-2.0 * a.ln()).sqrt() * (2.0 * PI * b).cos()) as f32;
-    }
-    let h = depth_m.len() / w;
-    for _ in 0..depth_m.len() * 3 / 100 / 4 {
-        let (u, v) = (rng.random_range(0..w - 1), rng.random_range(0..h - 1));
-        for (du, dv) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-            depth_m[(v + dv) * w + u + du] = 0.0;
-        }
-    }
 }
 
 /// Where the policy picks and places on the table (m) from the ideal
@@ -132,7 +114,7 @@ fn a_realsense_capture_gives_the_ideal_cameras_pick_and_place_within_10_mm() -> 
         let intrinsics = Intrinsics { fx: 612.0 + k as f64, fy: 614.0 + k as f64, ..Intrinsics::realsense_640x480() };
         let camera = Pinhole::looking_at(intrinsics, eye, target)?;
         let mut shot = camera.render(sim.cloth());
-        degrade(&mut shot.depth_m, 640, k as u64);
+        SensorNoise { seed: k as u64, ..SensorNoise::default() }.apply(&mut shot.depth_m, 640);
         let capture = Capture { intrinsics, depth_m: &shot.depth_m, mask: &shot.mask };
         let view = rectify(&capture, None, setup.camera, &cfg)?;
         let obs = Observation { depth_m: &view.depth_m, mask: &view.mask, width_px: view.camera.width_px };

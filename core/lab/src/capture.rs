@@ -433,9 +433,10 @@ pub fn rectify_in(
 /// The 8 neighbours of pixel `j` of a `w`-square image that are inside it.
 fn neighbours(j: usize, w: usize) -> impl Iterator<Item = usize> {
     let (u, v) = ((j % w) as i64, (j / w) as i64);
-    (-1i64..=1).flat_map(move |dv| (-1i64..=1).map(move |du| (u + du, v + dv))).filter_map(move |(a, b)| {
-        (a >= 0 && b >= 0 && a < w as i64 && b < w as i64 && (a, b) != (u, v)).then(|| b as usize * w + a as usize)
-    })
+    (-1i64..=1)
+        .flat_map(move |dv| (-1i64..=1).map(move |du| (u + du, v + dv)))
+        .filter(move |&(a, b)| a >= 0 && b >= 0 && a < w as i64 && b < w as i64 && (a, b) != (u, v))
+        .map(move |(a, b)| b as usize * w + a as usize)
 }
 
 /// Holes with at least 5 of their 8 neighbours on the cloth, and the mean of those.
@@ -479,5 +480,156 @@ impl Rectified {
         let cam = self.camera_from_table * Point3::from(table);
         let px = self.intrinsics.pixel_from_camera(cam.coords).unwrap_or_else(|| Vector2::new(f64::NAN, f64::NAN));
         CapturePoint { view_px, table_m: table.into(), camera_m: cam.coords.into(), capture_px: [px.x, px.y] }
+    }
+}
+
+/// A learned policy acting on real captures: the network, its
+/// demonstration (whose encoding it keeps between calls), the network's
+/// camera and the preprocessing's settings.
+#[derive(Debug, Clone)]
+pub struct CapturePolicy {
+    /// The policy.
+    pub policy: crate::policies::Learned,
+    /// The general demonstration that prompts it.
+    pub demo: crate::Demonstration,
+    /// The network's camera (the simulator's).
+    pub camera: Camera,
+    /// The preprocessing.
+    pub config: CaptureConfig,
+}
+
+/// What the policy chose on a capture, for a robot (`act --json`, `serve`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaptureAnswer {
+    /// The task.
+    pub task: String,
+    /// The step (1-based) of the task's `steps`.
+    pub step: usize,
+    /// The task's number of steps.
+    pub steps: usize,
+    /// Where to grasp: on the cloth's surface.
+    pub pick: CapturePoint,
+    /// Where to put it down: on the table or the cloth's surface.
+    pub place: CapturePoint,
+    /// The pick in the robot's base frame (m), where a calibration gives it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pick_base_m: Option<[f64; 3]>,
+    /// The place in the robot's base frame (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub place_base_m: Option<[f64; 3]>,
+    /// The table plane used.
+    pub table_plane: TablePlane,
+    /// The table frame used: capture-camera points from table points, 4 x 4 row-major (m).
+    pub camera_from_table: [[f64; 4]; 4],
+    /// Cloth pixels of the capture reprojected.
+    pub cloth_points: usize,
+    /// Pixels of the view filled from their neighbours.
+    pub filled_px: usize,
+    /// Time of the preprocessing (ms).
+    pub preprocess_ms: f64,
+    /// Time of the policy (ms).
+    pub policy_ms: f64,
+}
+
+/// A transform as 4 x 4 rows.
+pub fn rows_of(t: &Isometry3<f64>) -> [[f64; 4]; 4] {
+    let m = t.to_homogeneous();
+    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
+}
+
+/// A rigid transform from 4 x 4 rows (its rotation re-orthonormalised).
+pub fn isometry_of(rows: &[[f64; 4]; 4]) -> Isometry3<f64> {
+    let r = Matrix3::from_fn(|i, j| rows[i][j]);
+    let rot = UnitQuaternion::from_matrix(&r);
+    Isometry3::from_parts(Translation3::new(rows[0][3], rows[1][3], rows[2][3]), rot)
+}
+
+impl CapturePolicy {
+    /// The decision at `step` (1-based) on `capture`: its table plane is
+    /// `plane` or fitted; its table frame `frame` (a robot loop's first
+    /// step's) or centred on the cloth. Also the view and the decision's
+    /// heatmaps, for archives.
+    pub fn act(
+        &mut self,
+        capture: &Capture<'_>,
+        step: usize,
+        plane: Option<TablePlane>,
+        frame: Option<&Isometry3<f64>>,
+        base_from_camera: Option<&Isometry3<f64>>,
+    ) -> Result<(CaptureAnswer, Rectified, crate::Decision), LabError> {
+        let steps = self.demo.task.steps();
+        if step == 0 || step > steps {
+            return Err(capture_error(
+                "the step",
+                format!("step {step}: {} has steps 1 to {steps} (steps count from 1)", self.demo.task),
+            ));
+        }
+        let started = web_time::Instant::now();
+        let view = match frame {
+            Some(f) => rectify_in(capture, f, self.camera, &self.config)?,
+            None => rectify(capture, plane, self.camera, &self.config)?,
+        };
+        let preprocess_ms = started.elapsed().as_secs_f64() * 1000.0;
+        let obs = crate::Observation { depth_m: &view.depth_m, mask: &view.mask, width_px: view.camera.width_px };
+        let decision = self.policy.decide(step - 1, &obs, &self.demo)?;
+        let (pick, place) = (view.point(decision.pick_px), view.point(decision.place_px));
+        let in_base = |p: &CapturePoint| base_from_camera.map(|b| (b * Point3::from(p.camera_m)).coords.into());
+        let answer = CaptureAnswer {
+            task: self.demo.task.name().to_string(),
+            step,
+            steps,
+            pick_base_m: in_base(&pick),
+            place_base_m: in_base(&place),
+            pick,
+            place,
+            table_plane: view.plane,
+            camera_from_table: rows_of(&view.camera_from_table),
+            cloth_points: view.cloth_points,
+            filled_px: view.filled_px,
+            preprocess_ms,
+            policy_ms: decision.diagnostics.policy_ms,
+        };
+        Ok((answer, view, decision))
+    }
+}
+
+/// A depth camera's imperfections, for synthetic captures (`sim capture`
+/// and the tests): Gaussian noise on every reading and pixels without one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SensorNoise {
+    /// One standard deviation of the depth noise (m) [0.002].
+    pub noise_m: f64,
+    /// The fraction of pixels without a reading, lost in 2 x 2 clusters as a stereo camera loses them [0.03].
+    pub holes: f64,
+    /// The seed of both [0].
+    pub seed: u64,
+}
+
+impl Default for SensorNoise {
+    fn default() -> Self {
+        Self { noise_m: 0.002, holes: 0.03, seed: 0 }
+    }
+}
+
+impl SensorNoise {
+    /// Degrades a `width_px`-wide depth image (m; 0 is no reading) in place.
+    pub fn apply(&self, depth_m: &mut [f32], width_px: usize) {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        for d in depth_m.iter_mut().filter(|d| **d > 0.0) {
+            let (a, b): (f64, f64) = (rng.random_range(1e-12..1.0), rng.random_range(0.0..1.0));
+            let z = (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos();
+            *d = (*d as f64 + self.noise_m * z).max(0.0) as f32;
+        }
+        let h = depth_m.len() / width_px.max(1);
+        if width_px < 2 || h < 2 {
+            return;
+        }
+        let clusters = (depth_m.len() as f64 * self.holes.clamp(0.0, 1.0) / 4.0).round() as usize;
+        for _ in 0..clusters {
+            let (u, v) = (rng.random_range(0..width_px - 1), rng.random_range(0..h - 1));
+            for (du, dv) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                depth_m[(v + dv) * width_px + u + du] = 0.0;
+            }
+        }
     }
 }

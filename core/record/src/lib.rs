@@ -3,6 +3,7 @@
 //! will live here too.
 
 pub mod archive;
+pub mod capture;
 pub mod checkpoint;
 pub mod dataset;
 pub mod demo;
@@ -12,6 +13,7 @@ pub mod files;
 pub mod images;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod plot;
+pub mod ros2;
 pub mod training_data;
 
 pub use demo::{Authored, authored_bytes, make_demo, make_demo_observed, read_demo, write_authored};

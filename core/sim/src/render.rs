@@ -28,6 +28,27 @@ pub struct Frame {
 }
 
 impl Frame {
+    /// A view made from a depth image and its mask alone (a real capture's,
+    /// reprojected): the RGB image colours the cloth by its height above
+    /// the table at `table_depth_m`, unshaded; grey is flat.
+    pub fn from_depth(width_px: u32, depth_m: Vec<f32>, mask: Vec<bool>, table_depth_m: f32) -> Self {
+        let rgb = depth_m
+            .iter()
+            .zip(&mask)
+            .flat_map(|(&d, &m)| {
+                let px = if m {
+                    let t = ((table_depth_m - d) / COLOUR_SPAN_M).clamp(0.0, 1.0);
+                    [0, 1, 2].map(|ch| CLOTH_LOW_RGB[ch] + t * (CLOTH_HIGH_RGB[ch] - CLOTH_LOW_RGB[ch]))
+                } else {
+                    TABLE_RGB
+                };
+                px.map(|x| x.clamp(0.0, 255.0) as u8)
+            })
+            .collect();
+        let grey = vec![200; depth_m.len()];
+        Self { width_px, depth_m, mask, grey, rgb }
+    }
+
     /// Number of cloth pixels.
     pub fn mask_area_px(&self) -> usize {
         self.mask.iter().filter(|&&m| m).count()

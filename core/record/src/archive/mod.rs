@@ -14,6 +14,8 @@
 //! | `/policy/attention` | `foxglove.RawImage` `32FC1` | attention maps; `frame_id` names the map |
 //! | `/actions` | JSON (`foldsformer.Action`) | step, pick and place pixels and table points, grasped particle |
 //! | `/metrics` | JSON (`foldsformer.StepMetrics`) | per-step measures; written last in a step |
+//! | `/capture/calibration`, `/capture/depth`, `/capture/mask` | as above | `act`'s real capture: its camera, depth (m), cloth mask |
+//! | `/capture/answer` | JSON (`foldsformer.CaptureAnswer`) | `act`'s answer: pick and place in the capture and on the table |
 //!
 //! Log times are simulated time since the episode began (ns). Observation
 //! k is the view before action k (observation M after the last one). A
@@ -57,6 +59,14 @@ pub mod topics {
     /// (`foldsformer_sim::SolverState::to_bytes`; no schema): what
     /// continuing from an archived step needs to go on exactly.
     pub const SOLVER_STATE: &str = "/sim/solver_state";
+    /// A real capture's camera (`act`).
+    pub const CAPTURE_CALIBRATION: &str = "/capture/calibration";
+    /// A real capture's depth (m).
+    pub const CAPTURE_DEPTH: &str = "/capture/depth";
+    /// A real capture's cloth mask.
+    pub const CAPTURE_MASK: &str = "/capture/mask";
+    /// `act`'s answer on a capture (JSON).
+    pub const CAPTURE_ANSWER: &str = "/capture/answer";
 }
 
 /// The metadata record's name.

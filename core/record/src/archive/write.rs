@@ -363,6 +363,70 @@ impl EpisodeArchive {
         Ok(())
     }
 
+    /// A real capture that the archived view was made from (`foldsformer
+    /// act`): its depth (m, `32FC1`), mask, intrinsics and the answer (JSON),
+    /// on the `/capture/...` topics.
+    pub fn capture(
+        &mut self,
+        intrinsics: &foldsformer_sim::Intrinsics,
+        depth_m: &[f32],
+        mask: &[bool],
+        answer: &serde_json::Value,
+    ) -> Result<(), RecordError> {
+        let mcap_err = |e: mcap::McapError| RecordError::invalid(&self.part, format!("cannot write MCAP: {e}"));
+        for topic in [topics::CAPTURE_CALIBRATION, topics::CAPTURE_DEPTH, topics::CAPTURE_MASK] {
+            let schema = if topic == topics::CAPTURE_CALIBRATION {
+                CameraCalibration::get_schema()
+            } else {
+                RawImage::get_schema()
+            }
+            .ok_or_else(|| RecordError::invalid(&self.part, "a Foxglove schema is missing"))?;
+            let sid = self.writer.add_schema(&schema.name, &schema.encoding, &schema.data).map_err(mcap_err)?;
+            let cid = self.writer.add_channel(sid, topic, "protobuf", &BTreeMap::new()).map_err(mcap_err)?;
+            self.channels.insert(topic, cid);
+        }
+        let sid = self
+            .writer
+            .add_schema("foldsformer.CaptureAnswer", "jsonschema", b"{\"type\":\"object\"}")
+            .map_err(mcap_err)?;
+        let cid = self.writer.add_channel(sid, topics::CAPTURE_ANSWER, "json", &BTreeMap::new()).map_err(mcap_err)?;
+        self.channels.insert(topics::CAPTURE_ANSWER, cid);
+        let k = intrinsics;
+        let calib = CameraCalibration {
+            timestamp: stamp(0),
+            frame_id: "capture".into(),
+            width: k.width_px,
+            height: k.height_px,
+            distortion_model: String::new(),
+            d: vec![],
+            k: vec![k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0],
+            r: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            p: vec![k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0],
+        };
+        self.proto(topics::CAPTURE_CALIBRATION, 0, &calib)?;
+        let w = k.width_px;
+        self.image(
+            topics::CAPTURE_DEPTH,
+            0,
+            "capture",
+            w,
+            "32FC1",
+            4,
+            depth_m.iter().flat_map(|d| d.to_le_bytes()).collect(),
+        )?;
+        self.image(
+            topics::CAPTURE_MASK,
+            0,
+            "capture",
+            w,
+            "mono8",
+            1,
+            mask.iter().map(|&m| if m { 255 } else { 0 }).collect(),
+        )?;
+        let json = serde_json::to_vec(answer).map_err(|e| RecordError::invalid(&self.part, e.to_string()))?;
+        self.raw(topics::CAPTURE_ANSWER, 0, &json)
+    }
+
     /// Completed steps.
     pub fn steps(&self) -> usize {
         self.steps

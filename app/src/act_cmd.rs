@@ -1,0 +1,399 @@
+//! `foldsformer act`: one decision on a real depth capture. The capture is
+//! turned into the network's view (`foldsformer_lab::capture`), the policy
+//! chooses, and the pick and place come back as pixels of the capture and
+//! points in its camera frame (and a robot's base frame, given one).
+//! docs/ROBOT.md.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use foldsformer_lab::policies::Learned;
+use foldsformer_lab::{Capture, CaptureAnswer, CaptureConfig, CapturePolicy, Setup, TablePlane};
+use foldsformer_record::archive::{ActionRecord, EpisodeArchive, RunInfo};
+use foldsformer_record::capture::{Calibration, DepthImage};
+use foldsformer_sim::{Frame, Intrinsics, PickPlace, Task};
+use nalgebra::{Isometry3, Vector2};
+
+/// The task of `act` and `serve` when none is given.
+pub const DEFAULT_TASK: Task = Task::AllCornersInward;
+
+/// Where the capture comes from and how to read it.
+#[derive(Debug, Args)]
+pub struct CaptureArgs {
+    /// The depth capture: a 16-bit PNG (millimetres, or --depth-scale-m) or a .npy (float32 metres).
+    #[arg(long, required_unless_present = "bag")]
+    pub depth: Option<PathBuf>,
+    /// A ROS 2 bag (.mcap) holding the depth image and its camera info (--depth-topic, --info-topic).
+    #[arg(long, conflicts_with = "depth")]
+    pub bag: Option<PathBuf>,
+    /// The bag's depth topic (sensor_msgs/msg/Image, 16UC1 in mm or 32FC1 in m) [default: the only one].
+    #[arg(long, requires = "bag")]
+    pub depth_topic: Option<String>,
+    /// The bag's camera info topic (sensor_msgs/msg/CameraInfo) [default: the only one].
+    #[arg(long, requires = "bag")]
+    pub info_topic: Option<String>,
+    /// Which depth message of the bag (0-based, in log time order).
+    #[arg(long, default_value_t = 0, requires = "bag")]
+    pub bag_index: usize,
+    /// The camera's intrinsics in pixels: FX,FY,CX,CY.
+    #[arg(long, conflicts_with = "calibration")]
+    pub intrinsics: Option<String>,
+    /// A calibration file (JSON: intrinsics, and optionally the table plane and a robot's base frame; docs/ROBOT.md).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// The cloth's mask: a PNG or .npy of the capture's size, non-zero on the cloth.
+    #[arg(long)]
+    pub mask: PathBuf,
+    /// Metres per unit of a 16-bit depth image [default: the calibration's, or 0.001].
+    #[arg(long)]
+    pub depth_scale_m: Option<f64>,
+}
+
+/// A capture read from its files.
+pub struct ReadCapture {
+    /// The intrinsics.
+    pub intrinsics: Intrinsics,
+    /// The depth (m).
+    pub depth: DepthImage,
+    /// The mask.
+    pub mask: Vec<bool>,
+    /// The calibration file, if one was given.
+    pub calibration: Option<Calibration>,
+    /// Where it came from, for messages.
+    pub source: String,
+}
+
+/// Parses `--intrinsics FX,FY,CX,CY` for an image of `width` x `height`.
+pub fn parse_intrinsics(text: &str, width_px: u32, height_px: u32) -> Result<Intrinsics> {
+    let v: Vec<f64> = text.split(',').map(|s| s.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| {
+        anyhow::anyhow!("--intrinsics {text}: give four numbers of pixels, FX,FY,CX,CY (for example 615,615,320,240)")
+    })?;
+    let [fx, fy, cx, cy] = v[..] else {
+        bail!("--intrinsics {text}: give four numbers, FX,FY,CX,CY (pixels), not {}", v.len());
+    };
+    let k = Intrinsics { width_px, height_px, fx, fy, cx, cy };
+    k.check().with_context(|| format!("--intrinsics {text}"))?;
+    Ok(k)
+}
+
+impl CaptureArgs {
+    /// Reads the capture, its mask and its camera, checked against each other.
+    pub fn read(&self) -> Result<ReadCapture> {
+        let calibration = match &self.calibration {
+            Some(p) => Some(foldsformer_record::capture::read_calibration(p).context("--calibration")?),
+            None => None,
+        };
+        let scale = self.depth_scale_m.or(calibration.as_ref().and_then(|c| c.depth_scale_m)).unwrap_or(0.001);
+        if !(scale.is_finite() && scale > 0.0) {
+            bail!("--depth-scale-m {scale}: give the metres of one unit of the depth image (0.001 for millimetres)");
+        }
+        let (depth, bag_intrinsics, source) = match (&self.depth, &self.bag) {
+            (Some(path), _) => {
+                let d = foldsformer_record::capture::read_depth(path, scale).context("--depth")?;
+                (d, None, path.display().to_string())
+            }
+            (None, Some(bag)) => {
+                let shot = foldsformer_record::ros2::read_depth_bag(
+                    bag,
+                    self.depth_topic.as_deref(),
+                    self.info_topic.as_deref(),
+                    self.bag_index,
+                )
+                .context("--bag")?;
+                let source = format!("{} ({} message {})", bag.display(), shot.depth_topic, self.bag_index);
+                (shot.depth, Some(shot.intrinsics), source)
+            }
+            (None, None) => bail!("give the capture: --depth FILE or --bag FILE.mcap"),
+        };
+        let (w, h) = (depth.width_px, depth.height_px);
+        let intrinsics = match (&self.intrinsics, &calibration, bag_intrinsics) {
+            (Some(text), _, _) => parse_intrinsics(text, w, h)?,
+            (None, Some(c), _) => {
+                if (c.width, c.height) != (w, h) {
+                    bail!(
+                        "--calibration is for {} x {} images, the capture {} is {w} x {h}: give the calibration of \
+                         this camera and resolution",
+                        c.width,
+                        c.height,
+                        source
+                    );
+                }
+                c.intrinsics()
+            }
+            (None, None, Some(k)) => k,
+            (None, None, None) => {
+                bail!("give the camera: --intrinsics FX,FY,CX,CY (pixels) or --calibration FILE.json")
+            }
+        };
+        let (mw, mh, mask) = foldsformer_record::capture::read_mask(&self.mask).context("--mask")?;
+        if (mw, mh) != (w, h) {
+            bail!(
+                "--mask {}: it is {mw} x {mh}, the capture {source} is {w} x {h}; the mask must be the depth image's \
+                 size (aligned to it)",
+                self.mask.display()
+            );
+        }
+        Ok(ReadCapture { intrinsics, depth, mask, calibration, source })
+    }
+}
+
+/// The policy side of `act` and `serve`: the checkpoint and the demonstration.
+#[derive(Debug, Args)]
+pub struct PolicyArgs {
+    /// The task [default: the demonstration's, or all-corners-inward].
+    #[arg(long)]
+    pub task: Option<Task>,
+    /// The general demonstration [default: demos/TASK].
+    #[arg(long)]
+    pub demo: Option<PathBuf>,
+    /// A checkpoint: a run folder of `foldsformer train` [default: demos/model].
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+}
+
+impl PolicyArgs {
+    /// The checkpoint's folder.
+    pub fn checkpoint(&self) -> PathBuf {
+        self.checkpoint.clone().unwrap_or_else(|| PathBuf::from(crate::run_cmd::SHIPPED_MODEL))
+    }
+
+    /// The network, shared, and its name.
+    pub fn load_model(&self) -> Result<(Arc<foldsformer_policy::Foldsformer>, String)> {
+        let ckpt = self.checkpoint();
+        let (model, files) = foldsformer_record::checkpoint::load_model(&ckpt).with_context(|| {
+            format!(
+                "--checkpoint {}{}",
+                ckpt.display(),
+                if self.checkpoint.is_none() { " (the shipped model; run from the repository's root)" } else { "" }
+            )
+        })?;
+        let name = crate::eval_cmd::learned_name(
+            &ckpt.display().to_string(),
+            &files.state.weights_digest,
+            foldsformer_lab::Reading::default(),
+        );
+        Ok((Arc::new(model), name))
+    }
+
+    /// The demonstration of `task` (this one's, or `--demo`'s task), and its folder.
+    pub fn demo(&self, task: Option<Task>) -> Result<(foldsformer_lab::Demonstration, PathBuf)> {
+        match (task.or(self.task), &self.demo) {
+            (Some(t), demo) => crate::eval_cmd::read_task_demo(t, demo.as_deref()),
+            (None, Some(dir)) => {
+                let demo = foldsformer_record::read_demo(dir).with_context(|| format!("--demo {}", dir.display()))?;
+                Ok((demo, dir.clone()))
+            }
+            (None, None) => crate::eval_cmd::read_task_demo(DEFAULT_TASK, None),
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct ActArgs {
+    #[command(flatten)]
+    capture: CaptureArgs,
+    #[command(flatten)]
+    policy: PolicyArgs,
+    /// The step of the task, counted from 1.
+    #[arg(long, default_value_t = 1)]
+    step: usize,
+    /// Print the answer as one JSON object (what `serve` answers).
+    #[arg(long)]
+    json: bool,
+    /// Folder for the MCAP archive of the decision: the capture, the network's view, the heatmaps and
+    /// the action (`off`: none) [default: recordings/RUN-ID/].
+    #[arg(long)]
+    archive: Option<String>,
+}
+
+/// The robot's base frame of a calibration, if it has one.
+pub fn base_from_camera(cal: Option<&Calibration>) -> Option<Isometry3<f64>> {
+    cal.and_then(|c| c.base_from_camera.as_ref()).map(foldsformer_lab::capture::isometry_of)
+}
+
+pub fn run(args: ActArgs) -> Result<()> {
+    let shot = args.capture.read()?;
+    let (model, name) = args.policy.load_model()?;
+    let (demo, demo_dir) = args.policy.demo(None)?;
+    let mut policy = CapturePolicy {
+        policy: Learned::new(model, name.clone()),
+        demo,
+        camera: Setup::default().camera,
+        config: CaptureConfig::default(),
+    };
+    let capture = Capture { intrinsics: shot.intrinsics, depth_m: &shot.depth.depth_m, mask: &shot.mask };
+    let plane: Option<TablePlane> = shot.calibration.as_ref().and_then(|c| c.table_plane);
+    let base = base_from_camera(shot.calibration.as_ref());
+    let (answer, view, decision) = policy
+        .act(&capture, args.step, plane, None, base.as_ref())
+        .with_context(|| format!("act on {} (--mask {})", shot.source, args.capture.mask.display()))?;
+    let task = policy.demo.task;
+    let run_id = crate::recording::run_id("act", task.name());
+    let archive_dir = match args.archive.as_deref() {
+        Some("off") => None,
+        Some(dir) => Some(PathBuf::from(dir)),
+        None => Some(PathBuf::from("recordings").join(&run_id)),
+    };
+    let archived = match &archive_dir {
+        Some(dir) => {
+            let path = dir.join(format!("{}.mcap", task.name()));
+            let info = RunInfo {
+                command: "act".into(),
+                task: Some(task.name().into()),
+                cloth: String::new(),
+                seed: 0,
+                policy: name.clone(),
+                checkpoint: None,
+                program_version: env!("CARGO_PKG_VERSION").into(),
+                extra: [
+                    ("run_id".to_string(), run_id.clone()),
+                    ("demonstration".to_string(), demo_dir.display().to_string()),
+                    ("capture".to_string(), shot.source.clone()),
+                    ("step".to_string(), args.step.to_string()),
+                ]
+                .into(),
+            };
+            write_archive(&path, &info, &shot, &view, &decision, &answer)?;
+            Some(path)
+        }
+        None => None,
+    };
+    if args.json {
+        say!("{}", serde_json::to_string(&answer)?);
+        return Ok(());
+    }
+    say!(
+        "{run_id}: {task} step {} of {} by {name} on {} ({} x {} px)",
+        answer.step,
+        answer.steps,
+        shot.source,
+        shot.intrinsics.width_px,
+        shot.intrinsics.height_px
+    );
+    let n = answer.table_plane.normal;
+    say!(
+        "  table plane: camera {:.3} m above it, normal ({:.3}, {:.3}, {:.3}) in the camera frame ({})",
+        answer.table_plane.height_m,
+        n[0],
+        n[1],
+        n[2],
+        if plane.is_some() { "the calibration's" } else { "fitted" }
+    );
+    say!(
+        "  cloth: {} points reprojected into the network's {} px view, {} pixels filled",
+        answer.cloth_points,
+        view.camera.width_px,
+        answer.filled_px
+    );
+    for (what, p, b) in [("pick", &answer.pick, answer.pick_base_m), ("place", &answer.place, answer.place_base_m)] {
+        say!(
+            "  {what:5}: capture px ({:.1}, {:.1}), camera ({:.4}, {:.4}, {:.4}) m{}",
+            p.capture_px[0],
+            p.capture_px[1],
+            p.camera_m[0],
+            p.camera_m[1],
+            p.camera_m[2],
+            b.map_or(String::new(), |b| format!(", base ({:.4}, {:.4}, {:.4}) m", b[0], b[1], b[2]))
+        );
+    }
+    say!("  time: preprocessing {:.1} ms, policy {:.1} ms", answer.preprocess_ms, answer.policy_ms);
+    if let Some(p) = archived {
+        say!("  archive: {}", p.display());
+    }
+    Ok(())
+}
+
+/// The decision as a one-step archive: the network's view as observation 0
+/// with the heatmaps and the action, and the capture on `/capture/...`.
+pub fn write_archive(
+    path: &Path,
+    info: &RunInfo,
+    shot: &ReadCapture,
+    view: &foldsformer_lab::Rectified,
+    decision: &foldsformer_lab::Decision,
+    answer: &CaptureAnswer,
+) -> Result<()> {
+    let mut archive = EpisodeArchive::create(path, info, &view.camera)?;
+    let frame = Frame::from_depth(view.camera.width_px, view.depth_m.clone(), view.mask.clone(), view.camera.height_m);
+    archive.observation(0, 0.0, &frame, &[])?;
+    let (pick, place) = (answer.pick.table_m, answer.place.table_m);
+    let action = ActionRecord {
+        step: answer.step - 1,
+        pick_px: decision.pick_px,
+        place_px: decision.place_px,
+        action: PickPlace::new(
+            Vector2::new(pick[0] as f32, pick[1] as f32),
+            Vector2::new(place[0] as f32, place[1] as f32),
+        ),
+        grasped: None,
+    };
+    let d = &decision.diagnostics;
+    archive.action(0.0, &action, [d.pick_heatmap.as_deref(), d.place_heatmap.as_deref()], &[])?;
+    archive.capture(&shot.intrinsics, &shot.depth.depth_m, &shot.mask, &serde_json::to_value(answer)?)?;
+    archive.end_step(
+        0,
+        0.0,
+        serde_json::json!({ "preprocess_ms": answer.preprocess_ms, "policy_ms": answer.policy_ms }),
+    )?;
+    archive.finish()?;
+    Ok(())
+}
+
+/// `bench act`: medians of the preprocessing and the policy on a synthetic
+/// RealSense capture of `task`'s demonstration cloth.
+pub fn bench(runs: usize, task: Task) -> Result<()> {
+    if runs < 5 {
+        bail!("--runs {runs}: give at least 5");
+    }
+    let shot = crate::capture_sim::Shot {
+        task,
+        cloth: None,
+        rotate_deg: 20.0,
+        steps: 0,
+        height_m: 0.8,
+        tilt_deg: 8.0,
+        tilt_towards_deg: 30.0,
+        intrinsics: Intrinsics::realsense_640x480(),
+        noise_mm: 2.0,
+        holes_percent: 3.0,
+        seed: 0,
+    };
+    let made = crate::capture_sim::make(&shot)?;
+    let policy_args = PolicyArgs { task: Some(task), demo: None, checkpoint: None };
+    let (model, name) = policy_args.load_model()?;
+    let (demo, _) = policy_args.demo(None)?;
+    let mut policy = CapturePolicy {
+        policy: Learned::new(model, name),
+        demo,
+        camera: Setup::default().camera,
+        config: CaptureConfig::default(),
+    };
+    let capture = Capture { intrinsics: shot.intrinsics, depth_m: &made.depth.depth_m, mask: &made.mask };
+    let mut pre = Vec::new();
+    let mut pol = Vec::new();
+    let mut total = Vec::new();
+    for k in 0..=runs {
+        let t = std::time::Instant::now();
+        let (answer, _, _) = policy.act(&capture, 1, None, None, None)?;
+        let all_ms = t.elapsed().as_secs_f64() * 1000.0;
+        if k > 0 {
+            pre.push(answer.preprocess_ms);
+            pol.push(answer.policy_ms);
+            total.push(all_ms);
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (pre, pol, total) = (median(&mut pre), median(&mut pol), median(&mut total));
+    say!(
+        "act on a 640 x 480 capture ({task}, {} cloth points): preprocessing {pre:.1} ms, policy {pol:.1} ms, all {total:.1} ms, \
+         so {:.1} ms over the policy's own time (medians of {runs})",
+        made.mask.iter().filter(|&&m| m).count(),
+        total - pol
+    );
+    Ok(())
+}
