@@ -23,6 +23,7 @@ mod recipe_cmd;
 mod recording;
 mod replay_cmd;
 mod run_cmd;
+mod serve_cmd;
 mod sim_cmd;
 mod train_cmd;
 
@@ -67,6 +68,8 @@ pub(crate) enum Command {
     },
     /// One decision on a real depth capture: where to grasp and where to put it down (docs/ROBOT.md).
     Act(act_cmd::ActArgs),
+    /// The policy as an HTTP server for a robot's loop: captures in, picks and places out (docs/ROBOT.md#serve).
+    Serve(serve_cmd::ServeArgs),
     /// Prints an MCAP archive's channels, message counts and configuration.
     Inspect(inspect_cmd::InspectArgs),
     /// Streams episode archives (.mcap) to Rerun.
@@ -137,6 +140,7 @@ pub(crate) fn execute(command: Command) -> anyhow::Result<()> {
         Command::Train(args) => train_cmd::run(args),
         Command::Average(args) => average_cmd::run(args),
         Command::Act(args) => act_cmd::run(args),
+        Command::Serve(args) => serve_cmd::run(args),
         Command::Inspect(args) => inspect_cmd::run(args),
         Command::Replay(args) => replay_cmd::run(args),
         Command::Gui { demos, model, eval, report, screenshot } => {

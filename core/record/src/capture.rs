@@ -114,61 +114,63 @@ fn is_npy(path: &Path) -> bool {
 /// unit of a 16-bit file.
 pub fn read_depth(path: &Path, depth_scale_m: f64) -> Result<DepthImage, RecordError> {
     let bytes = std::fs::read(path).map_err(RecordError::io(path))?;
-    if is_npy(path) {
-        let npy = Npy::parse(&bytes).map_err(|why| RecordError::invalid(path, why))?;
-        let (h, w) = npy.image_shape().map_err(|why| RecordError::invalid(path, why))?;
+    depth_from_bytes(&bytes, is_npy(path), depth_scale_m).map_err(|why| RecordError::invalid(path, why))
+}
+
+/// A 16-bit depth value in units of `depth_scale_m`, in metres: the one conversion of every reader.
+pub fn depth_of_units(units: u16, depth_scale_m: f64) -> f32 {
+    (units as f64 * depth_scale_m) as f32
+}
+
+/// A depth capture from a file's bytes: a .npy where `npy`, else a PNG.
+pub fn depth_from_bytes(bytes: &[u8], npy: bool, depth_scale_m: f64) -> Result<DepthImage, String> {
+    if npy {
+        let npy = Npy::parse(bytes)?;
+        let (h, w) = npy.image_shape()?;
         let depth_m = match npy.dtype.as_str() {
             "<f4" => npy.f32s().map(|d| if d.is_finite() && d > 0.0 { d } else { 0.0 }).collect(),
-            "<u2" => npy.u16s().map(|d| (d as f64 * depth_scale_m) as f32).collect(),
-            other => {
-                return Err(RecordError::invalid(
-                    path,
-                    format!("a depth array must be float32 in metres or uint16, this one is {other}"),
-                ));
-            }
+            "<u2" => npy.u16s().map(|d| depth_of_units(d, depth_scale_m)).collect(),
+            other => return Err(format!("a depth array must be float32 in metres or uint16, this one is {other}")),
         };
         return Ok(DepthImage { width_px: w, height_px: h, depth_m });
     }
-    let img = image::load_from_memory(&bytes).map_err(|e| {
-        RecordError::invalid(path, format!("not a readable PNG or .npy ({e}): give a 16-bit depth PNG or a .npy array"))
-    })?;
+    let img = image::load_from_memory(bytes)
+        .map_err(|e| format!("not a readable PNG or .npy ({e}): give a 16-bit depth PNG or a .npy array"))?;
     if img.color() != image::ColorType::L16 {
-        return Err(RecordError::invalid(
-            path,
-            format!(
-                "a depth PNG must be one 16-bit grey channel (depth in millimetres), this one is {:?}; a colour or \
+        return Err(format!(
+            "a depth PNG must be one 16-bit grey channel (depth in millimetres), this one is {:?}; a colour or \
                  8-bit image is not a depth capture",
-                img.color()
-            ),
+            img.color()
         ));
     }
     let img = img.to_luma16();
     let (w, h) = img.dimensions();
-    let depth_m = img.into_raw().into_iter().map(|d| (d as f64 * depth_scale_m) as f32).collect();
+    let depth_m = img.into_raw().into_iter().map(|d| depth_of_units(d, depth_scale_m)).collect();
     Ok(DepthImage { width_px: w, height_px: h, depth_m })
 }
 
 /// Reads a cloth mask (module docs): its size and pixels.
 pub fn read_mask(path: &Path) -> Result<(u32, u32, Vec<bool>), RecordError> {
     let bytes = std::fs::read(path).map_err(RecordError::io(path))?;
-    if is_npy(path) {
-        let npy = Npy::parse(&bytes).map_err(|why| RecordError::invalid(path, why))?;
-        let (h, w) = npy.image_shape().map_err(|why| RecordError::invalid(path, why))?;
+    mask_from_bytes(&bytes, is_npy(path)).map_err(|why| RecordError::invalid(path, why))
+}
+
+/// A cloth mask from a file's bytes: a .npy where `npy`, else a PNG (a
+/// pixel is cloth where any colour channel is non-zero).
+pub fn mask_from_bytes(bytes: &[u8], npy: bool) -> Result<(u32, u32, Vec<bool>), String> {
+    if npy {
+        let npy = Npy::parse(bytes)?;
+        let (h, w) = npy.image_shape()?;
         let mask: Vec<bool> = match npy.dtype.as_str() {
             "|b1" | "|u1" => npy.data.iter().map(|&b| b != 0).collect(),
             "<u2" => npy.u16s().map(|v| v != 0).collect(),
             "<f4" => npy.f32s().map(|v| v != 0.0 && v.is_finite()).collect(),
-            other => {
-                return Err(RecordError::invalid(
-                    path,
-                    format!("a mask array must be bool, uint8, uint16 or float32, not {other}"),
-                ));
-            }
+            other => return Err(format!("a mask array must be bool, uint8, uint16 or float32, not {other}")),
         };
         return Ok((w, h, mask));
     }
-    let img = image::load_from_memory(&bytes)
-        .map_err(|e| RecordError::invalid(path, format!("not a readable PNG or .npy ({e}): give the cloth's mask")))?;
+    let img = image::load_from_memory(bytes)
+        .map_err(|e| format!("not a readable PNG or .npy ({e}): give the cloth's mask"))?;
     let (w, h) = (img.width(), img.height());
     let rgba = img.to_rgba16();
     let mask = rgba.pixels().map(|p| p.0[..3].iter().any(|&c| c != 0)).collect();

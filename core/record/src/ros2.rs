@@ -132,7 +132,7 @@ fn decode_image(message: &[u8]) -> Result<DepthImage, String> {
         for px in row.chunks_exact(bpp) {
             let d = if bpp == 2 {
                 let b = [px[0], px[1]];
-                (if big { u16::from_be_bytes(b) } else { u16::from_le_bytes(b) }) as f32 * 0.001
+                crate::capture::depth_of_units(if big { u16::from_be_bytes(b) } else { u16::from_le_bytes(b) }, 0.001)
             } else {
                 let b = [px[0], px[1], px[2], px[3]];
                 let d = if big { f32::from_be_bytes(b) } else { f32::from_le_bytes(b) };

@@ -29,7 +29,8 @@ mod write;
 
 pub use observer::ArchiveObserver;
 pub use read::{
-    ArchivedEpisode, ArchivedObservation, AttentionMap, Heatmap, Inspection, inspect, read_archive, read_archive_bytes,
+    ArchivedCapture, ArchivedEpisode, ArchivedObservation, AttentionMap, Heatmap, Inspection, inspect, read_archive,
+    read_archive_bytes,
 };
 pub use write::{ActionRecord, EpisodeArchive, RunInfo};
 

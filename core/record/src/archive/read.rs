@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use foxglove::Decode;
-use foxglove::messages::{PointCloud, RawImage};
+use foxglove::messages::{CameraCalibration, PointCloud, RawImage};
 use nalgebra::Vector3;
 
 use super::write::{ActionRecord, RunInfo};
@@ -47,9 +47,30 @@ pub struct ArchivedEpisode {
     /// The attention maps of each completed step, as archived (empty where
     /// the policy captured none): name, side (px) and values.
     pub attention: Vec<Vec<AttentionMap>>,
+    /// The real capture the view was made from (`foldsformer act`'s
+    /// archives): then `observations` holds the view each step was chosen
+    /// on, with no view after the last (nothing was executed).
+    pub capture: Option<ArchivedCapture>,
     /// `None` for a whole file; otherwise why it ends early (it was cut, or
     /// its writer stopped): the steps above are the ones before the break.
     pub truncated: Option<String>,
+}
+
+/// `act`'s capture, as archived.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArchivedCapture {
+    /// Columns (px).
+    pub width_px: u32,
+    /// Rows (px).
+    pub height_px: u32,
+    /// The capture's camera matrix K, row-major (px).
+    pub k: [f64; 9],
+    /// z-depth (m); 0 where there is no reading.
+    pub depth_m: Vec<f32>,
+    /// The cloth mask.
+    pub mask: Vec<bool>,
+    /// `act`'s answer (`foldsformer_lab::CaptureAnswer` as JSON).
+    pub answer: serde_json::Value,
 }
 
 /// A heatmap as archived: its side (px) and mono8 values (probability x 255).
@@ -162,6 +183,7 @@ pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, 
     let mut current_heat: [Option<Heatmap>; 2] = [None, None];
     let mut attention: Vec<Vec<AttentionMap>> = Vec::new();
     let mut current_attention: Vec<AttentionMap> = Vec::new();
+    let mut capture: Option<ArchivedCapture> = None;
     let broke = records(&bytes, |r| {
         match r {
             mcap::records::Record::Channel(c) => {
@@ -175,6 +197,39 @@ pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, 
                     |d: &[u8]| RawImage::decode(d).map_err(|e| format!("a {topic} message does not decode: {e}"));
                 match topic {
                     topics::CALIBRATION => {}
+                    topics::CAPTURE_CALIBRATION
+                    | topics::CAPTURE_DEPTH
+                    | topics::CAPTURE_MASK
+                    | topics::CAPTURE_ANSWER => {
+                        let c = capture.get_or_insert_with(|| ArchivedCapture {
+                            width_px: 0,
+                            height_px: 0,
+                            k: [0.0; 9],
+                            depth_m: Vec::new(),
+                            mask: Vec::new(),
+                            answer: serde_json::Value::Null,
+                        });
+                        match topic {
+                            topics::CAPTURE_CALIBRATION => {
+                                let cal = CameraCalibration::decode(&data[..])
+                                    .map_err(|e| format!("the capture's calibration does not decode: {e}"))?;
+                                c.k = cal
+                                    .k
+                                    .get(..9)
+                                    .and_then(|k| k.try_into().ok())
+                                    .ok_or("the capture's K is not 3 x 3")?;
+                            }
+                            topics::CAPTURE_DEPTH => {
+                                let img = image(&data)?;
+                                (c.width_px, c.height_px, c.depth_m) = (img.width, img.height, f32s(&img.data));
+                            }
+                            topics::CAPTURE_MASK => c.mask = image(&data)?.data.iter().map(|&b| b > 127).collect(),
+                            _ => {
+                                c.answer = serde_json::from_slice(&data)
+                                    .map_err(|e| format!("the capture's answer is not valid JSON: {e}"))?;
+                            }
+                        }
+                    }
                     topics::DEPTH => {
                         let img = image(&data)?;
                         if img.encoding != "32FC1" {
@@ -241,13 +296,15 @@ pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, 
             ));
         }
     };
-    // Only completed steps: step k needs its action, its metrics and observation k + 1.
-    let steps = metrics.len().min(actions.len()).min(obs.len().saturating_sub(1));
-    let cut = steps < metrics.len() || steps < actions.len() || obs.len() > steps + 1;
+    // Only completed steps: step k needs its action, its metrics and observation k + 1
+    // (a capture's archive: observation k, the view it was chosen on).
+    let after = usize::from(capture.is_none());
+    let steps = metrics.len().min(actions.len()).min(obs.len().saturating_sub(after));
+    let cut = steps < metrics.len() || steps < actions.len() || obs.len() > steps + after;
     if obs.is_empty() {
         return Err(RecordError::invalid(path, broke.unwrap_or_else(|| "the archive holds no observation".into())));
     }
-    obs.truncate(steps + 1);
+    obs.truncate(steps + after);
     actions.truncate(steps);
     metrics.truncate(steps);
     heatmaps.truncate(steps);
@@ -257,5 +314,5 @@ pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, 
         None if cut => Some("the last step is incomplete".into()),
         None => None,
     };
-    Ok(ArchivedEpisode { run, width_px, observations: obs, actions, metrics, heatmaps, attention, truncated })
+    Ok(ArchivedEpisode { run, width_px, observations: obs, actions, metrics, heatmaps, attention, capture, truncated })
 }
