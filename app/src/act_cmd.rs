@@ -4,17 +4,17 @@
 //! points in its camera frame (and a robot's base frame, given one).
 //! docs/ROBOT.md.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use foldsformer_lab::policies::Learned;
-use foldsformer_lab::{Capture, CaptureAnswer, CaptureConfig, CapturePolicy, Setup, TablePlane};
-use foldsformer_record::archive::{ActionRecord, EpisodeArchive, RunInfo};
+use foldsformer_lab::{Capture, CaptureConfig, CapturePolicy, Setup, TablePlane};
+use foldsformer_record::archive::RunInfo;
 use foldsformer_record::capture::{Calibration, DepthImage};
-use foldsformer_sim::{Frame, Intrinsics, PickPlace, Task};
-use nalgebra::{Isometry3, Vector2};
+use foldsformer_sim::{Intrinsics, Task};
+use nalgebra::Isometry3;
 
 /// The task of `act` and `serve` when none is given.
 pub const DEFAULT_TASK: Task = Task::AllCornersInward;
@@ -255,7 +255,16 @@ pub fn run(args: ActArgs) -> Result<()> {
                 ]
                 .into(),
             };
-            write_archive(&path, &info, &shot, &view, &decision, &answer)?;
+            foldsformer_record::archive::write_act(
+                &path,
+                &info,
+                &shot.intrinsics,
+                &shot.depth.depth_m,
+                &shot.mask,
+                &view,
+                &decision,
+                &answer,
+            )?;
             Some(path)
         }
         None => None,
@@ -302,42 +311,6 @@ pub fn run(args: ActArgs) -> Result<()> {
     if let Some(p) = archived {
         say!("  archive: {}", p.display());
     }
-    Ok(())
-}
-
-/// The decision as a one-step archive: the network's view as observation 0
-/// with the heatmaps and the action, and the capture on `/capture/...`.
-pub fn write_archive(
-    path: &Path,
-    info: &RunInfo,
-    shot: &ReadCapture,
-    view: &foldsformer_lab::Rectified,
-    decision: &foldsformer_lab::Decision,
-    answer: &CaptureAnswer,
-) -> Result<()> {
-    let mut archive = EpisodeArchive::create(path, info, &view.camera)?;
-    let frame = Frame::from_depth(view.camera.width_px, view.depth_m.clone(), view.mask.clone(), view.camera.height_m);
-    archive.observation(0, 0.0, &frame, &[])?;
-    let (pick, place) = (answer.pick.table_m, answer.place.table_m);
-    let action = ActionRecord {
-        step: answer.step - 1,
-        pick_px: decision.pick_px,
-        place_px: decision.place_px,
-        action: PickPlace::new(
-            Vector2::new(pick[0] as f32, pick[1] as f32),
-            Vector2::new(place[0] as f32, place[1] as f32),
-        ),
-        grasped: None,
-    };
-    let d = &decision.diagnostics;
-    archive.action(0.0, &action, [d.pick_heatmap.as_deref(), d.place_heatmap.as_deref()], &[])?;
-    archive.capture(&shot.intrinsics, &shot.depth.depth_m, &shot.mask, &serde_json::to_value(answer)?)?;
-    archive.end_step(
-        0,
-        0.0,
-        serde_json::json!({ "preprocess_ms": answer.preprocess_ms, "policy_ms": answer.policy_ms }),
-    )?;
-    archive.finish()?;
     Ok(())
 }
 

@@ -94,6 +94,10 @@ pub(crate) enum Command {
         /// The report of each `--eval` in order, where it is not DIR/report.json or the one report in DIR.
         #[arg(long, requires = "eval")]
         report: Vec<std::path::PathBuf>,
+        /// An archive of `foldsformer act` to open in the Capture view: the capture, the network's
+        /// view of it, the heatmaps and the chosen action.
+        #[arg(long)]
+        capture: Option<std::path::PathBuf>,
         /// Writes a picture of the window to this PNG once the files are loaded, then exits (headless
         /// under xvfb-run: pictures of an evaluation for CI's logs).
         #[arg(long)]
@@ -143,7 +147,7 @@ pub(crate) fn execute(command: Command) -> anyhow::Result<()> {
         Command::Serve(args) => serve_cmd::run(args),
         Command::Inspect(args) => inspect_cmd::run(args),
         Command::Replay(args) => replay_cmd::run(args),
-        Command::Gui { demos, model, eval, report, screenshot } => {
+        Command::Gui { demos, model, eval, report, capture, screenshot } => {
             if report.len() > eval.len() {
                 anyhow::bail!(
                     "--report: {} reports for {} --eval folders; give one --eval for each",
@@ -157,7 +161,7 @@ pub(crate) fn execute(command: Command) -> anyhow::Result<()> {
                 .map(|(k, dir)| foldsformer_gui::browser::RunPaths { dir, report: report.get(k).cloned() })
                 .collect();
             let paths = foldsformer_gui::app::Paths { demos, model, ..Default::default() };
-            foldsformer_gui::app::run_native_with(paths, &runs, screenshot).map_err(anyhow::Error::msg)
+            foldsformer_gui::app::run_native_with(paths, &runs, capture, screenshot).map_err(anyhow::Error::msg)
         }
         Command::Plot { command } => plot_cmd::run(command),
         Command::Recipe { command } => recipe_cmd::run(command),

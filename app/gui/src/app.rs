@@ -10,6 +10,7 @@ use foldsformer_sim::{Camera, ClothShape, ClothSpec, Garment, Task};
 
 use crate::attention::AttentionPanel;
 use crate::browser::{EvalBrowser, RunPaths};
+use crate::capture_view::CaptureView;
 use crate::drop::{Dropped, Drops};
 use crate::images;
 use crate::recording::{RecordingSettings, Target};
@@ -98,6 +99,9 @@ pub struct Workbench {
     drop_as_b: bool,
     // The episode the Evaluation view's player showed last frame.
     playing: Option<usize>,
+    // The Capture view (`act`'s archives), and whether it is the view shown.
+    capture: CaptureView,
+    capture_shown: bool,
 }
 
 impl std::fmt::Debug for Workbench {
@@ -154,6 +158,8 @@ impl Workbench {
             drops: Drops::default(),
             drop_as_b: false,
             playing: None,
+            capture: CaptureView::default(),
+            capture_shown: false,
         })
     }
 
@@ -164,15 +170,39 @@ impl Workbench {
         self.evaluation = true;
     }
 
+    /// Opens an archive of `foldsformer act` in the Capture view and shows it.
+    pub fn open_capture(&mut self, path: &std::path::Path) {
+        let _ = self.capture.open(path);
+        self.capture_shown = true;
+        self.message = self.capture.status();
+    }
+
+    /// The Capture view.
+    pub fn capture(&self) -> &CaptureView {
+        &self.capture
+    }
+
+    /// The Capture view, to drive it (tests).
+    pub fn capture_mut(&mut self) -> &mut CaptureView {
+        &mut self.capture
+    }
+
+    /// Whether the Capture view is the one shown.
+    pub fn capture_shown(&self) -> bool {
+        self.capture_shown
+    }
+
     /// Opens what a drop on the window became: an evaluation run in the
     /// Evaluation view (beside the open one, as B, when "as B" is ticked).
     fn open_dropped(&mut self, dropped: Dropped) {
         match dropped {
+            Dropped::Capture(path) => self.open_capture(&path),
             Dropped::Failed(e) => {
                 self.evaluation = true;
                 self.message = format!("could not open the dropped files: {e}");
             }
             Dropped::Runs(mut runs) => {
+                self.capture_shown = false;
                 if let [a] = self.browser.sources().as_slice()
                     && self.drop_as_b
                     && runs.len() == 1
@@ -230,6 +260,7 @@ impl Workbench {
     /// Shows the Evaluation view (`true`) or the workbench's.
     pub fn show_evaluation(&mut self, on: bool) {
         self.evaluation = on;
+        self.capture_shown = false;
     }
 
     /// The worker (tests wait on it).
@@ -408,11 +439,21 @@ impl Workbench {
         }
         egui::Panel::top("modes").show(ui, |ui| {
             ui.horizontal(|ui| {
-                ui.selectable_value(&mut self.evaluation, false, "Workbench");
-                ui.selectable_value(&mut self.evaluation, true, "Evaluation");
+                let mut mode = if self.capture_shown { 2 } else { usize::from(self.evaluation) };
+                ui.selectable_value(&mut mode, 0, "Workbench");
+                ui.selectable_value(&mut mode, 1, "Evaluation");
+                ui.selectable_value(&mut mode, 2, "Capture");
+                self.capture_shown = mode == 2;
+                if mode < 2 {
+                    self.evaluation = mode == 1;
+                }
             });
         });
-        if self.evaluation {
+        if self.capture_shown {
+            egui::CentralPanel::default().show(ui, |ui| {
+                egui::ScrollArea::both().show(ui, |ui| self.capture.ui(ui));
+            });
+        } else if self.evaluation {
             egui::CentralPanel::default().show(ui, |ui| {
                 self.evaluation_controls(ui);
                 ui.separator();
@@ -817,15 +858,21 @@ pub fn open_window<A: eframe::App + 'static>(
 /// Opens the workbench (blocks until it is closed).
 #[cfg(not(target_arch = "wasm32"))]
 pub fn run_native(paths: Paths) -> Result<(), String> {
-    run_native_with(paths, &[], None)
+    run_native_with(paths, &[], None, None)
 }
 
 /// Opens the workbench with evaluation runs in its Evaluation view (one, or
 /// two for A/B). With `screenshot`: once the runs are open and the first
 /// episode chosen, writes a picture of the window to that PNG file and
-/// closes (headless under `xvfb-run`).
+/// closes (headless under `xvfb-run`). With `capture`, an archive of
+/// `foldsformer act` opens in the Capture view.
 #[cfg(not(target_arch = "wasm32"))]
-pub fn run_native_with(paths: Paths, runs: &[RunPaths], screenshot: Option<PathBuf>) -> Result<(), String> {
+pub fn run_native_with(
+    paths: Paths,
+    runs: &[RunPaths],
+    capture: Option<PathBuf>,
+    screenshot: Option<PathBuf>,
+) -> Result<(), String> {
     let runs = runs.to_vec();
     let result = std::sync::Arc::new(std::sync::Mutex::new(None::<Result<(), String>>));
     let written = result.clone();
@@ -836,6 +883,9 @@ pub fn run_native_with(paths: Paths, runs: &[RunPaths], screenshot: Option<PathB
             if let Some(k) = wb.browser().order().first().copied() {
                 wb.browser_mut().select(k);
             }
+        }
+        if let Some(path) = &capture {
+            wb.open_capture(path);
         }
         Screenshotting { wb, out: shot, frames: 0, asked: false, result: written }
     })?;

@@ -19,6 +19,8 @@ use crate::browser::RunPaths;
 pub enum Dropped {
     /// Runs to open (two folders dropped at once are A and B).
     Runs(Vec<RunPaths>),
+    /// An archive of `foldsformer act`, for the Capture view.
+    Capture(PathBuf),
     /// The files could not be read.
     Failed(String),
 }
@@ -41,8 +43,22 @@ fn unreadable(path: &Path, e: &str) -> String {
     format!("cannot read the dropped {}: {e}", path.display())
 }
 
-/// Provides `files` (names and bytes) under a new folder; the run there.
+/// Whether `bytes` are an archive of `foldsformer act` (one with a capture).
+fn is_capture(bytes: &[u8], path: &Path) -> bool {
+    foldsformer_record::archive::read_archive_bytes(bytes, path).is_ok_and(|e| e.capture.is_some())
+}
+
+/// Provides `files` (names and bytes) under a new folder; the run there,
+/// or the capture archive that is the one file dropped.
 fn provide(dir: &Path, files: Vec<(PathBuf, Vec<u8>)>) -> Dropped {
+    if let [(name, bytes)] = files.as_slice()
+        && name.extension().is_some_and(|e| e == "mcap")
+        && is_capture(bytes, name)
+    {
+        let path = dir.join(name.file_name().map(PathBuf::from).unwrap_or_else(|| name.clone()));
+        foldsformer_record::files::provide(&path, bytes.clone());
+        return Dropped::Capture(path);
+    }
     if !files.iter().any(|(name, _)| name.extension().is_some_and(|e| e == "json")) {
         return Dropped::Failed(format!(
             "the {} dropped files hold no report (a .json): drop an evaluation's report.json together with its \
@@ -72,8 +88,13 @@ impl Drops {
             let (on_disk, in_memory): (Vec<_>, Vec<_>) =
                 files.into_iter().partition(|f| f.path().is_absolute() && f.path().exists());
             let mut runs: Vec<RunPaths> = Vec::new();
+            let mut out = Vec::new();
             for f in &on_disk {
                 let p = f.path();
+                if p.extension().is_some_and(|e| e == "mcap") && std::fs::read(p).is_ok_and(|b| is_capture(&b, p)) {
+                    out.push(Dropped::Capture(p.to_path_buf()));
+                    continue;
+                }
                 let run = if p.is_dir() {
                     RunPaths { dir: p.to_path_buf(), report: None }
                 } else {
@@ -86,7 +107,6 @@ impl Drops {
                     None => runs.push(run),
                 }
             }
-            let mut out = Vec::new();
             if !runs.is_empty() {
                 out.push(Dropped::Runs(runs));
             }

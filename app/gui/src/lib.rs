@@ -9,6 +9,7 @@ pub mod attention;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod bench;
 pub mod browser;
+pub mod capture_view;
 #[cfg(target_arch = "wasm32")]
 mod download;
 pub mod drop;

@@ -32,7 +32,7 @@ pub use read::{
     ArchivedCapture, ArchivedEpisode, ArchivedObservation, AttentionMap, Heatmap, Inspection, inspect, read_archive,
     read_archive_bytes,
 };
-pub use write::{ActionRecord, EpisodeArchive, RunInfo};
+pub use write::{ActionRecord, EpisodeArchive, RunInfo, write_act};
 
 /// Topic names.
 pub mod topics {

@@ -460,3 +460,44 @@ impl EpisodeArchive {
         }
     }
 }
+
+/// `foldsformer act`'s decision as a one-step archive at `path`: the
+/// network's view as observation 0 with the heatmaps and the action (no
+/// view after it: nothing was executed), and the real capture on the
+/// `/capture/...` topics.
+#[allow(clippy::too_many_arguments)]
+pub fn write_act(
+    path: &Path,
+    run: &RunInfo,
+    intrinsics: &foldsformer_sim::Intrinsics,
+    depth_m: &[f32],
+    mask: &[bool],
+    view: &foldsformer_lab::Rectified,
+    decision: &foldsformer_lab::Decision,
+    answer: &foldsformer_lab::CaptureAnswer,
+) -> Result<PathBuf, RecordError> {
+    let mut archive = EpisodeArchive::create(path, run, &view.camera)?;
+    let frame = Frame::from_depth(view.camera.width_px, view.depth_m.clone(), view.mask.clone(), view.camera.height_m);
+    archive.observation(0, 0.0, &frame, &[])?;
+    let (pick, place) = (answer.pick.table_m, answer.place.table_m);
+    let action = ActionRecord {
+        step: answer.step.saturating_sub(1),
+        pick_px: decision.pick_px,
+        place_px: decision.place_px,
+        action: PickPlace::new(
+            nalgebra::Vector2::new(pick[0] as f32, pick[1] as f32),
+            nalgebra::Vector2::new(place[0] as f32, place[1] as f32),
+        ),
+        grasped: None,
+    };
+    let d = &decision.diagnostics;
+    archive.action(0.0, &action, [d.pick_heatmap.as_deref(), d.place_heatmap.as_deref()], &[])?;
+    let answer_json = serde_json::to_value(answer).map_err(|e| RecordError::invalid(path, e.to_string()))?;
+    archive.capture(intrinsics, depth_m, mask, &answer_json)?;
+    archive.end_step(
+        0,
+        0.0,
+        serde_json::json!({ "preprocess_ms": answer.preprocess_ms, "policy_ms": answer.policy_ms }),
+    )?;
+    archive.finish()
+}
