@@ -44,8 +44,15 @@ pub struct CaptureArgs {
     #[arg(long)]
     pub calibration: Option<PathBuf>,
     /// The cloth's mask: a PNG or .npy of the capture's size, non-zero on the cloth.
-    #[arg(long)]
-    pub mask: PathBuf,
+    #[arg(long, required_unless_present = "colour")]
+    pub mask: Option<PathBuf>,
+    /// Instead of --mask: a colour image aligned to the depth, the cloth found by its colour against
+    /// the table's (docs/ROBOT.md#the-mask-from-a-colour-image).
+    #[arg(long, conflicts_with = "mask")]
+    pub colour: Option<PathBuf>,
+    /// How far a cloth pixel's colour lies from the table's (Euclidean, RGB 0 to 255 a channel).
+    #[arg(long, default_value_t = 60.0, requires = "colour")]
+    pub colour_threshold: f64,
     /// Metres per unit of a 16-bit depth image [default: the calibration's, or 0.001].
     #[arg(long)]
     pub depth_scale_m: Option<f64>,
@@ -63,6 +70,8 @@ pub struct ReadCapture {
     pub calibration: Option<Calibration>,
     /// Where it came from, for messages.
     pub source: String,
+    /// Where the mask came from, for messages.
+    pub mask_source: String,
 }
 
 /// Parses `--intrinsics FX,FY,CX,CY` for an image of `width` x `height`.
@@ -127,15 +136,37 @@ impl CaptureArgs {
                 bail!("give the camera: --intrinsics FX,FY,CX,CY (pixels) or --calibration FILE.json")
             }
         };
-        let (mw, mh, mask) = foldsformer_record::capture::read_mask(&self.mask).context("--mask")?;
+        let (flag, file) = match (&self.mask, &self.colour) {
+            (Some(m), _) => ("--mask", m),
+            (None, Some(c)) => ("--colour", c),
+            (None, None) => {
+                bail!("give the cloth: --mask FILE, or --colour FILE (a colour image aligned to the depth)")
+            }
+        };
+        let (mw, mh, mask) = if self.mask.is_some() {
+            foldsformer_record::capture::read_mask(file).context("--mask")?
+        } else {
+            let img = image::open(file)
+                .with_context(|| format!("--colour {}: not a readable image", file.display()))?
+                .to_rgb8();
+            let (cw, ch) = img.dimensions();
+            let mask = if (cw, ch) == (w, h) {
+                foldsformer_lab::mask_from_colour(img.as_raw(), cw, ch, self.colour_threshold)
+                    .with_context(|| format!("--colour {}", file.display()))?
+            } else {
+                Vec::new()
+            };
+            (cw, ch, mask)
+        };
         if (mw, mh) != (w, h) {
             bail!(
-                "--mask {}: it is {mw} x {mh}, the capture {source} is {w} x {h}; the mask must be the depth image's \
-                 size (aligned to it)",
-                self.mask.display()
+                "{flag} {}: it is {mw} x {mh}, the capture {source} is {w} x {h}; it must be the depth image's size \
+                 (aligned to it)",
+                file.display()
             );
         }
-        Ok(ReadCapture { intrinsics, depth, mask, calibration, source })
+        let mask_source = format!("{flag} {}", file.display());
+        Ok(ReadCapture { intrinsics, depth, mask, calibration, source, mask_source })
     }
 }
 
@@ -202,6 +233,10 @@ pub struct ActArgs {
     /// Print the answer as one JSON object (what `serve` answers).
     #[arg(long)]
     json: bool,
+    /// Writes pick_heatmap.png and place_heatmap.png here: each heatmap over the capture, as the
+    /// capture's pixels see the network's view, with the chosen pixel marked.
+    #[arg(long)]
+    heatmaps: Option<PathBuf>,
     /// Folder for the MCAP archive of the decision: the capture, the network's view, the heatmaps and
     /// the action (`off`: none) [default: recordings/RUN-ID/].
     #[arg(long)]
@@ -228,7 +263,7 @@ pub fn run(args: ActArgs) -> Result<()> {
     let base = base_from_camera(shot.calibration.as_ref());
     let (answer, view, decision) = policy
         .act(&capture, args.step, plane, None, base.as_ref())
-        .with_context(|| format!("act on {} (--mask {})", shot.source, args.capture.mask.display()))?;
+        .with_context(|| format!("act on {} ({})", shot.source, shot.mask_source))?;
     let task = policy.demo.task;
     let run_id = crate::recording::run_id("act", task.name());
     let archive_dir = match args.archive.as_deref() {
@@ -269,6 +304,9 @@ pub fn run(args: ActArgs) -> Result<()> {
         }
         None => None,
     };
+    if let Some(dir) = &args.heatmaps {
+        write_heatmaps(dir, &shot, &view, &decision, &answer)?;
+    }
     if args.json {
         say!("{}", serde_json::to_string(&answer)?);
         return Ok(());
@@ -307,9 +345,68 @@ pub fn run(args: ActArgs) -> Result<()> {
             b.map_or(String::new(), |b| format!(", base ({:.4}, {:.4}, {:.4}) m", b[0], b[1], b[2]))
         );
     }
-    say!("  time: preprocessing {:.1} ms, policy {:.1} ms", answer.preprocess_ms, answer.policy_ms);
+    say!(
+        "  confidence: pick {:.2}, place {:.2} (the heatmaps' peaks)",
+        answer.pick_confidence,
+        answer.place_confidence
+    );
+    say!(
+        "  time: preprocessing {:.1} ms, policy {:.1} ms, in all {:.1} ms",
+        answer.preprocess_ms,
+        answer.policy_ms,
+        answer.total_ms
+    );
+    if let Some(dir) = &args.heatmaps {
+        say!("  heatmaps: {}", dir.display());
+    }
     if let Some(p) = archived {
         say!("  archive: {}", p.display());
+    }
+    Ok(())
+}
+
+/// `--heatmaps DIR`: each heatmap over the capture's depth (grey, near
+/// light, the cloth tinted blue), the chosen pixel ringed.
+fn write_heatmaps(
+    dir: &std::path::Path,
+    shot: &ReadCapture,
+    view: &foldsformer_lab::Rectified,
+    decision: &foldsformer_lab::Decision,
+    answer: &foldsformer_lab::CaptureAnswer,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("--heatmaps {}", dir.display()))?;
+    let (w, h) = (shot.intrinsics.width_px, shot.intrinsics.height_px);
+    let depth = &shot.depth.depth_m;
+    let (lo, hi) = depth.iter().filter(|d| **d > 0.0).fold((f32::INFINITY, 0.0f32), |(l, h), &d| (l.min(d), h.max(d)));
+    let span = (hi - lo).max(1e-3);
+    let d = &decision.diagnostics;
+    for (name, map, px) in [
+        ("pick_heatmap.png", &d.pick_heatmap, answer.pick_px),
+        ("place_heatmap.png", &d.place_heatmap, answer.place_px),
+    ] {
+        let Some(map) = map else { continue };
+        let peak = map.iter().copied().fold(0.0, f32::max);
+        let seen = view.to_capture(map, depth);
+        let mut img = image::RgbImage::new(w, h);
+        for (i, p) in img.pixels_mut().enumerate() {
+            let g = if depth[i] > 0.0 { 50.0 + 170.0 * ((hi - depth[i]) / span).clamp(0.0, 1.0) } else { 0.0 };
+            // The cloth tinted blue, so that it shows on a tilted table.
+            let base = if shot.mask[i] { [g * 0.55, g * 0.75, g] } else { [g, g, g] };
+            let [r, gg, b, a] = seen[i].map_or([0, 0, 0, 0], |v| foldsformer_lab::colour::heat(v, peak));
+            let t = f32::from(a) / 255.0;
+            let heat = [r, gg, b];
+            p.0 = std::array::from_fn(|ch| (base[ch] * (1.0 - t) + f32::from(heat[ch]) * t).round() as u8);
+        }
+        // A ring of 8 px around the chosen pixel.
+        for k in 0..360 {
+            let a = (k as f64).to_radians();
+            let (u, v) = ((px[0] + 8.0 * a.cos()).round(), (px[1] + 8.0 * a.sin()).round());
+            if u >= 0.0 && v >= 0.0 && (u as u32) < w && (v as u32) < h {
+                img.put_pixel(u as u32, v as u32, image::Rgb([0, 220, 255]));
+            }
+        }
+        let path = dir.join(name);
+        img.save(&path).with_context(|| format!("--heatmaps: cannot write {}", path.display()))?;
     }
     Ok(())
 }
@@ -320,7 +417,7 @@ pub fn bench(runs: usize, task: Task) -> Result<()> {
     if runs < 5 {
         bail!("--runs {runs}: give at least 5");
     }
-    let shot = crate::capture_sim::Shot {
+    let args = crate::capture_sim::ShotArgs {
         task,
         cloth: None,
         rotate_deg: 20.0,
@@ -328,11 +425,11 @@ pub fn bench(runs: usize, task: Task) -> Result<()> {
         height_m: 0.8,
         tilt_deg: 8.0,
         tilt_towards_deg: 30.0,
-        intrinsics: Intrinsics::realsense_640x480(),
         noise_mm: 2.0,
         holes_percent: 3.0,
         seed: 0,
     };
+    let shot = crate::capture_sim::Shot { args, intrinsics: Intrinsics::realsense_640x480() };
     let made = crate::capture_sim::make(&shot)?;
     let policy_args = PolicyArgs { task: Some(task), demo: None, checkpoint: None };
     let (model, name) = policy_args.load_model()?;

@@ -37,45 +37,17 @@ pub enum SimCommand {
     },
     /// A synthetic real capture: the cloth (after the task's expert's first --steps folds) seen by a
     /// RealSense-like depth camera, tilted, with noise and holes. Writes depth.png (16-bit, mm),
-    /// depth.npy (float32, m), mask.png, calibration.json (the simulator's table as the robot's base)
+    /// depth.npy (float32, m), mask.png, colour.png (aligned to the depth), calibration.json (the simulator's table as the robot's base)
     /// and truth.json (the camera's pose, the expert's next pick and place). docs/ROBOT.md.
     Capture {
-        /// The task whose expert folds the cloth first, and whose next action truth.json gives.
-        #[arg(long, default_value = "all-corners-inward")]
-        task: foldsformer_sim::Task,
-        /// The cloth [default: the task's demonstration cloth].
-        #[arg(long)]
-        cloth: Option<ClothShape>,
-        /// Rotation of the cloth about the vertical axis (deg).
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-        rotate_deg: f32,
-        /// Folds of the task's expert before the capture.
-        #[arg(long, default_value_t = 0)]
-        steps: usize,
-        /// The camera's height above the table (m).
-        #[arg(long, default_value_t = 0.8)]
-        height_m: f64,
-        /// The camera's tilt from looking straight down (deg).
-        #[arg(long, default_value_t = 8.0)]
-        tilt_deg: f64,
-        /// The direction it is tilted towards, about the vertical from the table's x axis (deg).
-        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
-        tilt_towards_deg: f64,
-        /// The camera's intrinsics, FX,FY,CX,CY (px), and size below [default: a RealSense D435's at 640 x 480].
+        #[command(flatten)]
+        shot: crate::capture_sim::ShotArgs,
+        /// The camera's intrinsics, FX,FY,CX,CY (px), for --size [default: a RealSense D435's at 640 x 480].
         #[arg(long)]
         intrinsics: Option<String>,
         /// Image size, WIDTHxHEIGHT (px).
         #[arg(long, default_value = "640x480")]
         size: String,
-        /// Depth noise, one standard deviation (mm).
-        #[arg(long, default_value_t = 2.0)]
-        noise_mm: f64,
-        /// Pixels without a reading (per cent), in 2 x 2 clusters.
-        #[arg(long, default_value_t = 3.0)]
-        holes_percent: f64,
-        /// Seed of the noise and holes.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
         /// Output folder (created if missing).
         #[arg(long)]
         out: PathBuf,
@@ -97,21 +69,7 @@ pub fn run(command: SimCommand) -> Result<()> {
             fold(cloth, rotate_deg, &actions, &out, resolution, &rerun)
         }
         SimCommand::Bench { json, runs } => bench(json, runs),
-        SimCommand::Capture {
-            task,
-            cloth,
-            rotate_deg,
-            steps,
-            height_m,
-            tilt_deg,
-            tilt_towards_deg,
-            intrinsics,
-            size,
-            noise_mm,
-            holes_percent,
-            seed,
-            out,
-        } => {
+        SimCommand::Capture { shot, intrinsics, size, out } => {
             let (w, h) = size
                 .split_once('x')
                 .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
@@ -121,20 +79,7 @@ pub fn run(command: SimCommand) -> Result<()> {
                 None if (w, h) == (640, 480) => foldsformer_sim::Intrinsics::realsense_640x480(),
                 None => bail!("--size {size}: give the camera's --intrinsics FX,FY,CX,CY for this size"),
             };
-            let shot = crate::capture_sim::Shot {
-                task,
-                cloth,
-                rotate_deg,
-                steps,
-                height_m,
-                tilt_deg,
-                tilt_towards_deg,
-                intrinsics: k,
-                noise_mm,
-                holes_percent,
-                seed,
-            };
-            crate::capture_sim::write(&shot, &out)
+            crate::capture_sim::write(&crate::capture_sim::Shot { args: shot, intrinsics: k }, &out)
         }
     }
 }

@@ -96,6 +96,34 @@ fn act_picks_a_captured_cloth_where_the_expert_would_and_archives_the_capture() 
     let mask = image::open(dir.join("mask.png")).unwrap().to_luma8();
     assert!(mask.get_pixel(px[0].round() as u32, px[1].round() as u32).0[0] > 0, "pick at {px:?} is off the cloth");
 
+    // The pixels, the confidences and the times are in the answer.
+    assert_eq!(a["pick_px"], a["pick"]["capture_px"]);
+    assert_eq!(a["place_px"], a["place"]["capture_px"]);
+    for c in ["pick_confidence", "place_confidence"] {
+        let c = a[c].as_f64().unwrap();
+        assert!(c > 0.0 && c <= 1.0, "{a}");
+    }
+    assert!(a["total_ms"].as_f64().unwrap() >= a["policy_ms"].as_f64().unwrap());
+
+    // The mask from the colour image by the documented rule: the same grasp within 2 mm.
+    let mut args = vec!["act", "--depth"];
+    let (depth, colour) = (path(&dir, "depth.png"), path(&dir, "colour.png"));
+    args.extend_from_slice(&[
+        &depth,
+        "--colour",
+        &colour,
+        "--calibration",
+        &cal,
+        "--task",
+        "double-triangle",
+        "--json",
+        "--archive",
+        "off",
+    ]);
+    let by_colour: Value = serde_json::from_str(&stdout(&foldsformer(&args))).unwrap();
+    let d = dist_mm(xy(&a["pick"]["camera_m"]), xy(&by_colour["pick"]["camera_m"]));
+    assert!(d < 2.0, "the colour rule's pick is {d:.2} mm from the mask's");
+
     // The same capture as float metres with the intrinsics on the command line: the same grasp within 2 mm.
     let b = act_json(&dir, &path(&dir, "depth.npy"), &["--intrinsics", "615,615,319.5,239.5"]);
     let d = dist_mm(xy(&a["pick"]["camera_m"]), xy(&b["pick"]["camera_m"]));
@@ -115,9 +143,18 @@ fn act_picks_a_captured_cloth_where_the_expert_would_and_archives_the_capture() 
         "double-triangle",
         "--archive",
         rec.to_str().unwrap(),
+        "--heatmaps",
+        rec.to_str().unwrap(),
     ]);
     let text = stdout(&o);
-    assert!(text.contains("pick :") && text.contains("base ("), "{text}");
+    assert!(text.contains("pick :") && text.contains("base (") && text.contains("confidence: pick"), "{text}");
+    // The heatmaps over the capture: its size, hot at the chosen pixel.
+    for (name, at) in [("pick_heatmap.png", xy(&a["pick_px"])), ("place_heatmap.png", xy(&a["place_px"]))] {
+        let img = image::open(rec.join(name)).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), (640, 480));
+        let p = img.get_pixel(at[0].round() as u32, at[1].round() as u32).0;
+        assert!(p[0] > 200 && p[0] > p[2], "{name} at the chosen pixel is {p:?}, not hot");
+    }
     let mcap = rec.join("double-triangle.mcap");
     let inspect = stdout(&foldsformer(&["inspect", mcap.to_str().unwrap()]));
     for topic in
@@ -383,10 +420,19 @@ fn serve_answers_concurrent_clients_as_act_does_and_refuses_bad_requests() {
     let mut short = good.clone();
     short["depth"] =
         serde_json::json!({ "format": "f32_m", "width": 640, "height": 480, "data_base64": b64(&[0; 12]) });
+    let mut no_intrinsics = good.clone();
+    no_intrinsics.as_object_mut().unwrap().remove("intrinsics");
+    let mut nan_fx = good.clone();
+    nan_fx["intrinsics"]["fx"] = "NaN".into();
+    let mut zero_fx = good.clone();
+    zero_fx["intrinsics"]["fx"] = 0.0.into();
     let huge = format!("{{\"client\": \"{}\"}}", "x".repeat(2_100_000));
     for (body, method, url, status, says) in [
         ("{not json".to_string(), "POST", "/v1/act", 400, "not an act request"),
         (wrong_task.to_string(), "POST", "/v1/act", 400, "unknown task"),
+        (no_intrinsics.to_string(), "POST", "/v1/act", 400, "missing field `intrinsics`"),
+        (nan_fx.to_string(), "POST", "/v1/act", 400, "not an act request"),
+        (zero_fx.to_string(), "POST", "/v1/act", 400, "focal lengths are positive"),
         (small_mask.to_string(), "POST", "/v1/act", 400, "must match"),
         (short.to_string(), "POST", "/v1/act", 400, "do not hold 640 x 480"),
         (no_cloth.to_string(), "POST", "/v1/act", 422, "there is no cloth"),

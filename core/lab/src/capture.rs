@@ -463,6 +463,44 @@ fn smooth(heights: &[Option<f64>], w: usize) -> Vec<Option<f64>> {
 }
 
 impl Rectified {
+    /// A map of the network's view (`camera.width_px` square: a heatmap)
+    /// seen from the capture: each capture pixel takes the value of the
+    /// view pixel its point falls in (its reading's point; without a
+    /// reading, where its ray meets the table). `None` outside the view.
+    pub fn to_capture(&self, map: &[f32], depth_m: &[f32]) -> Vec<Option<f32>> {
+        let k = self.intrinsics;
+        let w = self.camera.width_px as usize;
+        if map.len() != w * w || depth_m.len() != k.pixels() {
+            return vec![None; k.pixels()];
+        }
+        let (f, c, height) =
+            (self.camera.focal_px() as f64, self.camera.center_px() as f64, self.camera.height_m as f64);
+        let table_from_camera = self.camera_from_table.inverse();
+        let up = Vector3::from(self.plane.normal);
+        (0..k.pixels())
+            .map(|i| {
+                let uv = Vector2::new((i % k.width_px as usize) as f64, (i / k.width_px as usize) as f64);
+                let p = match reading(depth_m[i]) {
+                    Some(d) => k.camera_from_pixel(uv, d),
+                    None => {
+                        // The ray through the pixel meets the table where up . (t r) + h = 0.
+                        let r = k.camera_from_pixel(uv, 1.0);
+                        let t = -self.plane.height_m / up.dot(&r);
+                        if !(t.is_finite() && t > 0.0) {
+                            return None;
+                        }
+                        r * t
+                    }
+                };
+                let q = table_from_camera * Point3::from(p);
+                let depth = height - q.z;
+                let (u, v) = ((c + f * q.x / depth + 0.5).floor(), (c + f * q.y / depth + 0.5).floor());
+                (depth > 0.0 && u >= 0.0 && v >= 0.0 && u < w as f64 && v < w as f64)
+                    .then(|| map[v as usize * w + u as usize])
+            })
+            .collect()
+    }
+
     /// Where pixel `view_px` of the network's view is: on the cloth's
     /// surface where the view shows cloth, on the table elsewhere.
     pub fn point(&self, view_px: [f32; 2]) -> CapturePoint {
@@ -507,6 +545,14 @@ pub struct CaptureAnswer {
     pub step: usize,
     /// The task's number of steps.
     pub steps: usize,
+    /// The pick pixel in the capture (column, row; continuous px).
+    pub pick_px: [f64; 2],
+    /// The place pixel in the capture.
+    pub place_px: [f64; 2],
+    /// The network's confidence in the pick: the pick heatmap's peak probability.
+    pub pick_confidence: f32,
+    /// The place heatmap's peak probability.
+    pub place_confidence: f32,
     /// Where to grasp: on the cloth's surface.
     pub pick: CapturePoint,
     /// Where to put it down: on the table or the cloth's surface.
@@ -529,6 +575,8 @@ pub struct CaptureAnswer {
     pub preprocess_ms: f64,
     /// Time of the policy (ms).
     pub policy_ms: f64,
+    /// Time of the whole decision (ms).
+    pub total_ms: f64,
 }
 
 /// A transform as 4 x 4 rows.
@@ -574,10 +622,15 @@ impl CapturePolicy {
         let decision = self.policy.decide(step - 1, &obs, &self.demo)?;
         let (pick, place) = (view.point(decision.pick_px), view.point(decision.place_px));
         let in_base = |p: &CapturePoint| base_from_camera.map(|b| (b * Point3::from(p.camera_m)).coords.into());
+        let peak = |map: &Option<Vec<f32>>| map.as_ref().map_or(0.0, |m| m.iter().copied().fold(0.0, f32::max));
         let answer = CaptureAnswer {
             task: self.demo.task.name().to_string(),
             step,
             steps,
+            pick_px: pick.capture_px,
+            place_px: place.capture_px,
+            pick_confidence: peak(&decision.diagnostics.pick_heatmap),
+            place_confidence: peak(&decision.diagnostics.place_heatmap),
             pick_base_m: in_base(&pick),
             place_base_m: in_base(&place),
             pick,
@@ -588,6 +641,7 @@ impl CapturePolicy {
             filled_px: view.filled_px,
             preprocess_ms,
             policy_ms: decision.diagnostics.policy_ms,
+            total_ms: started.elapsed().as_secs_f64() * 1000.0,
         };
         Ok((answer, view, decision))
     }
@@ -632,4 +686,90 @@ impl SensorNoise {
             }
         }
     }
+}
+
+/// The documented rule for a cloth mask from a colour image aligned to the
+/// depth (`act --colour`): the table's colour is the per-channel median of
+/// a band along the image's edge (5 % of its smaller side wide); a pixel is
+/// cloth where its colour lies more than `threshold` (0 to 441, Euclidean
+/// in RGB) from it; then only the largest 4-connected region of cloth is
+/// kept (specks of the table go), and the table pixels it encloses become
+/// cloth (a pattern on the cloth that matches the table does not punch
+/// holes). `rgb` is row-major, 3 bytes a pixel.
+pub fn mask_from_colour(rgb: &[u8], width_px: u32, height_px: u32, threshold: f64) -> Result<Vec<bool>, LabError> {
+    let (w, h) = (width_px as usize, height_px as usize);
+    if rgb.len() != 3 * w * h || w < 8 || h < 8 {
+        return Err(capture_error(
+            "the colour image",
+            format!("{} bytes for {w} x {h} RGB pixels: it must be the depth image's size", rgb.len()),
+        ));
+    }
+    let band = (w.min(h) / 20).max(1);
+    let mut border: [Vec<u8>; 3] = Default::default();
+    for v in 0..h {
+        for u in 0..w {
+            if u < band || v < band || u + band >= w || v + band >= h {
+                for ch in 0..3 {
+                    border[ch].push(rgb[3 * (v * w + u) + ch]);
+                }
+            }
+        }
+    }
+    let table: [f64; 3] = std::array::from_fn(|ch| {
+        let b = &mut border[ch];
+        b.sort_unstable();
+        b[b.len() / 2] as f64
+    });
+    let far: Vec<bool> = rgb
+        .chunks_exact(3)
+        .map(|p| ((0..3).map(|ch| (p[ch] as f64 - table[ch]).powi(2)).sum::<f64>()).sqrt() > threshold)
+        .collect();
+    // The largest 4-connected region of cloth.
+    let mut label = vec![0u32; w * h];
+    let (mut best, mut best_size, mut next) = (0u32, 0usize, 0u32);
+    let mut stack = Vec::new();
+    let neighbours4 = |j: usize| {
+        let (u, v) = (j % w, j / w);
+        [(u > 0).then(|| j - 1), (u + 1 < w).then(|| j + 1), (v > 0).then(|| j - w), (v + 1 < h).then(|| j + w)]
+    };
+    for start in 0..w * h {
+        if !far[start] || label[start] != 0 {
+            continue;
+        }
+        next += 1;
+        let mut size = 0;
+        label[start] = next;
+        stack.push(start);
+        while let Some(j) = stack.pop() {
+            size += 1;
+            for n in neighbours4(j).into_iter().flatten() {
+                if far[n] && label[n] == 0 {
+                    label[n] = next;
+                    stack.push(n);
+                }
+            }
+        }
+        if size > best_size {
+            (best, best_size) = (next, size);
+        }
+    }
+    let cloth: Vec<bool> = label.iter().map(|&l| best != 0 && l == best).collect();
+    // Table pixels reachable from the edge without crossing the cloth stay table; the rest are enclosed.
+    let mut outside = vec![false; w * h];
+    for j in (0..w * h).filter(|&j| {
+        let (u, v) = (j % w, j / w);
+        (u == 0 || v == 0 || u + 1 == w || v + 1 == h) && !cloth[j]
+    }) {
+        outside[j] = true;
+        stack.push(j);
+    }
+    while let Some(j) = stack.pop() {
+        for n in neighbours4(j).into_iter().flatten() {
+            if !cloth[n] && !outside[n] {
+                outside[n] = true;
+                stack.push(n);
+            }
+        }
+    }
+    Ok(outside.iter().map(|o| !o).collect())
 }

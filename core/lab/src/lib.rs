@@ -37,7 +37,7 @@ pub mod symmetry;
 pub use attention::{AttentionWeights, BlockWeights, Head};
 pub use capture::{
     Capture, CaptureAnswer, CaptureConfig, CapturePoint, CapturePolicy, Rectified, SensorNoise, TablePlane, fit_table,
-    rectify, rectify_in, table_frame,
+    mask_from_colour, rectify, rectify_in, table_frame,
 };
 pub use compare::{
     Band, Generalisation, POSE_SIZE_BANDS, Paired, RotationRow, by_rotation, by_rotation_band, by_size_band,

@@ -193,6 +193,29 @@ pub fn write_mask_png(path: &Path, width_px: u32, height_px: u32, mask: &[bool])
     img.save(path).map_err(|e| RecordError::invalid(path, format!("cannot write the PNG: {e}")))
 }
 
+/// The bytes of a NumPy .npy file (format 1.0) of `descr` (`<f4`, ...),
+/// `shape` (a Python tuple, `(2, 3)`) and the values' little-endian bytes.
+pub fn npy_bytes(descr: &str, shape: &str, data: &[u8]) -> Vec<u8> {
+    let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
+    // The header ends in a newline at a multiple of 64 bytes from the file's start.
+    while (10 + header.len() + 1) % 64 != 0 {
+        header.push(' ');
+    }
+    header.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend((header.len() as u16).to_le_bytes());
+    out.extend(header.as_bytes());
+    out.extend(data);
+    out
+}
+
+/// Writes a depth capture as a float32 .npy in metres (0: no reading).
+pub fn write_depth_npy(path: &Path, depth: &DepthImage) -> Result<(), RecordError> {
+    let data: Vec<u8> = depth.depth_m.iter().flat_map(|d| d.to_le_bytes()).collect();
+    let bytes = npy_bytes("<f4", &format!("({}, {})", depth.height_px, depth.width_px), &data);
+    std::fs::write(path, bytes).map_err(RecordError::io(path))
+}
+
 /// A NumPy array file (format 1.0 to 3.0), little-endian, C order.
 struct Npy<'a> {
     dtype: String,
@@ -280,16 +303,7 @@ mod tests {
     use super::*;
 
     fn npy(descr: &str, shape: &str, data: &[u8]) -> Vec<u8> {
-        let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
-        while (10 + header.len() + 1) % 64 != 0 {
-            header.push(' ');
-        }
-        header.push('\n');
-        let mut out = b"\x93NUMPY\x01\x00".to_vec();
-        out.extend((header.len() as u16).to_le_bytes());
-        out.extend(header.as_bytes());
-        out.extend(data);
-        out
+        npy_bytes(descr, shape, data)
     }
 
     #[test]
