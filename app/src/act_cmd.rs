@@ -10,7 +10,7 @@ use std::sync::Arc;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use foldsformer_lab::policies::Learned;
-use foldsformer_lab::{Capture, CaptureConfig, CapturePolicy, Setup, TablePlane};
+use foldsformer_lab::{Capture, CapturePolicy, TablePlane};
 use foldsformer_record::archive::RunInfo;
 use foldsformer_record::capture::{Calibration, DepthImage};
 use foldsformer_sim::{Intrinsics, Task};
@@ -112,6 +112,13 @@ impl CaptureArgs {
                 )
                 .context("--bag")?;
                 let source = format!("{} ({} message {})", bag.display(), shot.depth_topic, self.bag_index);
+                if shot.distorted {
+                    eprintln!(
+                        "warning: {} has distortion coefficients, which act does not apply: record the rectified \
+                         depth stream",
+                        shot.info_topic
+                    );
+                }
                 (shot.depth, Some(shot.intrinsics), source)
             }
             (None, None) => bail!("give the capture: --depth FILE or --bag FILE.mcap"),
@@ -244,23 +251,22 @@ pub struct ActArgs {
 }
 
 /// The robot's base frame of a calibration, if it has one.
-pub fn base_from_camera(cal: Option<&Calibration>) -> Option<Isometry3<f64>> {
-    cal.and_then(|c| c.base_from_camera.as_ref()).map(foldsformer_lab::capture::isometry_of)
+pub fn base_from_camera(cal: Option<&Calibration>) -> Result<Option<Isometry3<f64>>> {
+    Ok(cal
+        .and_then(|c| c.base_from_camera.as_ref())
+        .map(foldsformer_lab::capture::isometry_of)
+        .transpose()
+        .context("--calibration")?)
 }
 
 pub fn run(args: ActArgs) -> Result<()> {
     let shot = args.capture.read()?;
     let (model, name) = args.policy.load_model()?;
     let (demo, demo_dir) = args.policy.demo(None)?;
-    let mut policy = CapturePolicy {
-        policy: Learned::new(model, name.clone()),
-        demo,
-        camera: Setup::default().camera,
-        config: CaptureConfig::default(),
-    };
+    let mut policy = CapturePolicy::new(Learned::new(model, name.clone()), demo);
     let capture = Capture { intrinsics: shot.intrinsics, depth_m: &shot.depth.depth_m, mask: &shot.mask };
     let plane: Option<TablePlane> = shot.calibration.as_ref().and_then(|c| c.table_plane);
-    let base = base_from_camera(shot.calibration.as_ref());
+    let base = base_from_camera(shot.calibration.as_ref())?;
     let (answer, view, decision) = policy
         .act(&capture, args.step, plane, None, base.as_ref())
         .with_context(|| format!("act on {} ({})", shot.source, shot.mask_source))?;
@@ -434,12 +440,7 @@ pub fn bench(runs: usize, task: Task) -> Result<()> {
     let policy_args = PolicyArgs { task: Some(task), demo: None, checkpoint: None };
     let (model, name) = policy_args.load_model()?;
     let (demo, _) = policy_args.demo(None)?;
-    let mut policy = CapturePolicy {
-        policy: Learned::new(model, name),
-        demo,
-        camera: Setup::default().camera,
-        config: CaptureConfig::default(),
-    };
+    let mut policy = CapturePolicy::new(Learned::new(model, name), demo);
     let capture = Capture { intrinsics: shot.intrinsics, depth_m: &made.depth.depth_m, mask: &made.mask };
     let mut pre = Vec::new();
     let mut pol = Vec::new();

@@ -17,8 +17,8 @@ use anyhow::{Context, Result, bail};
 use base64::Engine;
 use clap::Args;
 use foldsformer_lab::policies::Learned;
-use foldsformer_lab::{Capture, CaptureConfig, CapturePolicy, LabError, Setup, TablePlane};
-use foldsformer_record::capture::{depth_from_bytes, depth_of_units, mask_from_bytes};
+use foldsformer_lab::{Capture, CapturePolicy, LabError, TablePlane};
+use foldsformer_record::capture::{depth_from_bytes, depth_of_metres, depth_of_units, mask_from_bytes};
 use foldsformer_sim::{Intrinsics, Task};
 use nalgebra::Isometry3;
 use serde::Deserialize;
@@ -66,6 +66,7 @@ struct Server {
     max_per_minute: usize,
     max_clients: usize,
     sessions: Mutex<BTreeMap<(String, &'static str), (Instant, Arc<Mutex<Session>>)>>,
+    demo_cache: Mutex<BTreeMap<&'static str, foldsformer_lab::Demonstration>>,
     recent: Mutex<BTreeMap<IpAddr, VecDeque<Instant>>>,
 }
 
@@ -158,12 +159,11 @@ impl ImageJson {
                     }
                     "f32_m" => bytes
                         .chunks_exact(4)
-                        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                        .map(|d| if d.is_finite() && d > 0.0 { d } else { 0.0 })
+                        .map(|c| depth_of_metres(f32::from_le_bytes([c[0], c[1], c[2], c[3]])))
                         .collect(),
                     other => return Err(refuse(400, format!("depth.format {other}: give u16_mm or f32_m"))),
                 };
-                Self::sized("depth", w, h, values, bytes.len())
+                Self::sized("depth", w, h, values, bytes.len(), if format == "u16_mm" { 2 } else { 4 })
             }
             _ => Err(refuse(400, "depth: give exactly one of png_base64 and data_base64")),
         }
@@ -182,7 +182,7 @@ impl ImageJson {
                     return Err(refuse(400, format!("mask.format {format}: give u8")));
                 }
                 let values: Vec<bool> = bytes.iter().map(|&b| b != 0).collect();
-                Self::sized("mask", w, h, values, bytes.len())
+                Self::sized("mask", w, h, values, bytes.len(), 1)
             }
             _ => Err(refuse(400, "mask: give exactly one of png_base64 and data_base64")),
         }
@@ -197,8 +197,15 @@ impl ImageJson {
         Ok((w, h, format, decode_base64(&format!("{field}.data_base64"), data)?))
     }
 
-    fn sized<T>(field: &str, w: u32, h: u32, values: Vec<T>, bytes: usize) -> Result<(u32, u32, Vec<T>), Refusal> {
-        if values.len() != w as usize * h as usize || bytes % values.len().max(1) != 0 {
+    fn sized<T>(
+        field: &str,
+        w: u32,
+        h: u32,
+        values: Vec<T>,
+        bytes: usize,
+        per_value: usize,
+    ) -> Result<(u32, u32, Vec<T>), Refusal> {
+        if bytes != w as usize * h as usize * per_value || values.len() != w as usize * h as usize {
             return Err(refuse(
                 400,
                 format!("{field}: {bytes} bytes do not hold {w} x {h} values of its format; they must match"),
@@ -234,33 +241,43 @@ impl Server {
             return Err(wait.max(1));
         }
         times.push_back(now);
+        // Addresses idle for a minute are forgotten (the map stays small).
+        if recent.len() > 1024 {
+            recent.retain(|_, t| t.back().is_some_and(|last| now.duration_since(*last) <= Duration::from_secs(60)));
+        }
         Ok(())
     }
 
+    /// The demonstration of `task`, read once.
+    fn demo(&self, task: Task) -> Result<foldsformer_lab::Demonstration, Refusal> {
+        if let Some(d) = self.demo_cache.lock().unwrap_or_else(|p| p.into_inner()).get(task.name()) {
+            return Ok(d.clone());
+        }
+        let demo = foldsformer_record::read_demo(&self.demos.join(task.name()))
+            .map_err(|e| refuse(500, format!("the server's demonstration of {task} cannot be read: {e}")))?;
+        self.demo_cache.lock().unwrap_or_else(|p| p.into_inner()).insert(task.name(), demo.clone());
+        Ok(demo)
+    }
+
+    /// The client's state for `task`, made on its first request (outside
+    /// the map's lock, so other clients are not held up).
     fn session(&self, client: &str, task: Task) -> Result<Arc<Mutex<Session>>, Refusal> {
-        let mut sessions = self.sessions.lock().unwrap_or_else(|p| p.into_inner());
         let key = (client.to_string(), task.name());
-        if let Some((seen, s)) = sessions.get_mut(&key) {
+        if let Some((seen, s)) = self.sessions.lock().unwrap_or_else(|p| p.into_inner()).get_mut(&key) {
             *seen = Instant::now();
             return Ok(s.clone());
         }
-        let demo_dir = self.demos.join(task.name());
-        let demo = foldsformer_record::read_demo(&demo_dir)
-            .map_err(|e| refuse(500, format!("the server's demonstration of {task} cannot be read: {e}")))?;
-        let policy = CapturePolicy {
-            policy: Learned::new(self.model.clone(), self.name.clone()),
-            demo,
-            camera: Setup::default().camera,
-            config: CaptureConfig::default(),
-        };
-        if sessions.len() >= self.max_clients
+        let policy = CapturePolicy::new(Learned::new(self.model.clone(), self.name.clone()), self.demo(task)?);
+        let fresh = Arc::new(Mutex::new(Session { policy, frame: None }));
+        let mut sessions = self.sessions.lock().unwrap_or_else(|p| p.into_inner());
+        if !sessions.contains_key(&key)
+            && sessions.len() >= self.max_clients
             && let Some(oldest) = sessions.iter().min_by_key(|(_, (seen, _))| *seen).map(|(k, _)| k.clone())
         {
             sessions.remove(&oldest);
         }
-        let s = Arc::new(Mutex::new(Session { policy, frame: None }));
-        sessions.insert(key, (Instant::now(), s.clone()));
-        Ok(s)
+        let (_, s) = sessions.entry(key).or_insert((Instant::now(), fresh));
+        Ok(s.clone())
     }
 
     fn act(&self, body: &[u8]) -> Result<String, Refusal> {
@@ -287,12 +304,29 @@ impl Server {
             .map(|p| TablePlane::new(p.normal, p.height_m))
             .transpose()
             .map_err(|e| refuse(400, format!("table_plane: {e}")))?;
-        let base = req.base_from_camera.as_ref().map(foldsformer_lab::capture::isometry_of);
+        let base = req
+            .base_from_camera
+            .as_ref()
+            .map(foldsformer_lab::capture::isometry_of)
+            .transpose()
+            .map_err(|e| refuse(400, e.to_string()))?;
         let capture = Capture { intrinsics, depth_m: &depth, mask: &mask };
         let session = self.session(&client, task)?;
         let mut s = session.lock().unwrap_or_else(|p| p.into_inner());
         let step = req.step.unwrap_or(1);
-        let frame = if req.keep_frame && step > 1 { s.frame } else { None };
+        let frame = if req.keep_frame && step > 1 {
+            Some(s.frame.ok_or_else(|| {
+                refuse(
+                    409,
+                    format!(
+                        "keep_frame: no table frame is kept for client {client} and {task} (its step 1 was not seen \
+                         since the server started, or the client was forgotten): send step 1 first, or keep_frame false"
+                    ),
+                )
+            })?)
+        } else {
+            None
+        };
         let (answer, view, _) =
             s.policy.act(&capture, step, plane, frame.as_ref(), base.as_ref()).map_err(|e| match e {
                 LabError::Capture { .. } => refuse(422, e.to_string()),
@@ -322,11 +356,12 @@ impl Server {
 
     fn handle(&self, request: &mut tiny_http::Request) -> Result<String, Refusal> {
         let ip = request.remote_addr().map_or(IpAddr::from([127, 0, 0, 1]), SocketAddr::ip);
-        if !self.authorised(request) {
-            return Err(refuse(401, "missing or wrong token: send the header `Authorization: Bearer TOKEN`"));
-        }
+        // The rate first, so that guessing the token is limited too.
         if let Err(wait) = self.admit(ip) {
             return Err(refuse(429, format!("more than {} requests a minute: wait {wait} s", self.max_per_minute)));
+        }
+        if !self.authorised(request) {
+            return Err(refuse(401, "missing or wrong token: send the header `Authorization: Bearer TOKEN`"));
         }
         let url = request.url().split('?').next().unwrap_or("").to_string();
         let method = request.method().clone();
@@ -382,8 +417,12 @@ pub fn run(args: ServeArgs) -> Result<()> {
         Some(t) if t.len() < 16 => bail!("--token: use at least 16 characters (a random one: `openssl rand -hex 16`)"),
         _ => {}
     }
-    if !(args.max_request_mb.is_finite() && args.max_request_mb > 0.0) || args.threads == 0 || args.max_clients == 0 {
-        bail!("--max-request-mb, --threads and --max-clients must be positive");
+    if !(args.max_request_mb.is_finite() && args.max_request_mb > 0.0)
+        || args.threads == 0
+        || args.max_clients == 0
+        || args.max_per_minute == 0
+    {
+        bail!("--max-request-mb, --threads, --max-clients and --max-per-minute must be positive");
     }
     let policy_args = crate::act_cmd::PolicyArgs { task: None, demo: None, checkpoint: args.checkpoint.clone() };
     let (model, name) = policy_args.load_model()?;
@@ -405,6 +444,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
         max_per_minute: args.max_per_minute,
         max_clients: args.max_clients,
         sessions: Mutex::new(BTreeMap::new()),
+        demo_cache: Mutex::new(BTreeMap::new()),
         recent: Mutex::new(BTreeMap::new()),
     });
     say!(

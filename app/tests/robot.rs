@@ -124,6 +124,31 @@ fn act_picks_a_captured_cloth_where_the_expert_would_and_archives_the_capture() 
     let d = dist_mm(xy(&a["pick"]["camera_m"]), xy(&by_colour["pick"]["camera_m"]));
     assert!(d < 2.0, "the colour rule's pick is {d:.2} mm from the mask's");
 
+    // The plane in a calibration, of any length and either sign: the fitted one's grasp.
+    let plane = &a["table_plane"];
+    let n: Vec<f64> = plane["normal"].as_array().unwrap().iter().map(|v| -2.0 * v.as_f64().unwrap()).collect();
+    let mut with_plane: Value = serde_json::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
+    with_plane["table_plane"] =
+        serde_json::json!({ "normal": n, "height_m": -2.0 * plane["height_m"].as_f64().unwrap() });
+    let cal_plane = path(&dir, "calibration-plane.json");
+    std::fs::write(&cal_plane, with_plane.to_string()).unwrap();
+    let c = act_json(&dir, &path(&dir, "depth.png"), &["--calibration", &cal_plane]);
+    let d = dist_mm(xy(&a["pick"]["camera_m"]), xy(&c["pick"]["camera_m"]));
+    assert!(d < 2.0, "the calibration's plane gives a pick {d:.2} mm from the fitted plane's");
+    // A base frame that is not a rigid transform is refused, naming it.
+    with_plane["base_from_camera"] = serde_json::json!([[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1]]);
+    std::fs::write(&cal_plane, with_plane.to_string()).unwrap();
+    let err = refused(&foldsformer(&[
+        "act",
+        "--depth",
+        &path(&dir, "depth.png"),
+        "--calibration",
+        &cal_plane,
+        "--mask",
+        &path(&dir, "mask.png"),
+    ]));
+    assert!(err.contains("base_from_camera") && err.contains("not a rotation"), "{err}");
+
     // The same capture as float metres with the intrinsics on the command line: the same grasp within 2 mm.
     let b = act_json(&dir, &path(&dir, "depth.npy"), &["--intrinsics", "615,615,319.5,239.5"]);
     let d = dist_mm(xy(&a["pick"]["camera_m"]), xy(&b["pick"]["camera_m"]));
@@ -380,6 +405,15 @@ fn serve_answers_concurrent_clients_as_act_does_and_refuses_bad_requests() {
         assert_eq!((&a["pick"], &a["place"]), (&want["pick"], &want["place"]));
     }
 
+    // A robot's loop keeps its first step's table frame for the next.
+    let mut first = act_request(&dir, "loop");
+    first["keep_frame"] = true.into();
+    assert_eq!(http(&addr, "POST", "/v1/act", &first.to_string(), None).0, 200);
+    first["step"] = 2.into();
+    let (status, second) = http(&addr, "POST", "/v1/act", &first.to_string(), None);
+    assert_eq!(status, 200, "{second}");
+    assert_eq!(second["camera_from_table"], answers[0]["camera_from_table"]);
+
     // The client example a robot script copies.
     let py = Command::new("python3")
         .args([
@@ -426,6 +460,11 @@ fn serve_answers_concurrent_clients_as_act_does_and_refuses_bad_requests() {
     nan_fx["intrinsics"]["fx"] = "NaN".into();
     let mut zero_fx = good.clone();
     zero_fx["intrinsics"]["fx"] = 0.0.into();
+    let mut not_rigid = good.clone();
+    not_rigid["base_from_camera"] = serde_json::json!([[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 1]]);
+    let mut step2_no_frame = good.clone();
+    step2_no_frame["step"] = 2.into();
+    step2_no_frame["keep_frame"] = true.into();
     let huge = format!("{{\"client\": \"{}\"}}", "x".repeat(2_100_000));
     for (body, method, url, status, says) in [
         ("{not json".to_string(), "POST", "/v1/act", 400, "not an act request"),
@@ -436,6 +475,8 @@ fn serve_answers_concurrent_clients_as_act_does_and_refuses_bad_requests() {
         (small_mask.to_string(), "POST", "/v1/act", 400, "must match"),
         (short.to_string(), "POST", "/v1/act", 400, "do not hold 640 x 480"),
         (no_cloth.to_string(), "POST", "/v1/act", 422, "there is no cloth"),
+        (not_rigid.to_string(), "POST", "/v1/act", 400, "not a rotation"),
+        (step2_no_frame.to_string(), "POST", "/v1/act", 409, "send step 1 first"),
         (huge, "POST", "/v1/act", 413, "--max-request-mb"),
         (String::new(), "GET", "/v1/act", 405, "takes POST"),
         (String::new(), "GET", "/v1/fold", 404, "/v1/act"),
@@ -456,7 +497,7 @@ fn serve_off_loopback_needs_a_token_and_limits_the_rate() {
         .unwrap();
     assert!(refused(&o).contains("--token"));
     let token = "0123456789abcdef0123";
-    let server = serve(&["--bind", "0.0.0.0:0", "--token", token, "--max-per-minute", "3"]);
+    let server = serve(&["--bind", "0.0.0.0:0", "--token", token, "--max-per-minute", "5"]);
     let port = server.addr.rsplit(':').next().unwrap();
     let addr = format!("127.0.0.1:{port}");
     let (status, v) = http(&addr, "GET", "/v1/health", "", None);
@@ -464,6 +505,7 @@ fn serve_off_loopback_needs_a_token_and_limits_the_rate() {
     assert!(v["error"].as_str().unwrap().contains("Authorization: Bearer"));
     let (status, _) = http(&addr, "GET", "/v1/health", "", Some("0123456789abcdef0124"));
     assert_eq!(status, 401);
+    // The two refused requests count against the rate too (guessing the token is limited).
     for _ in 0..3 {
         assert_eq!(http(&addr, "GET", "/v1/health", "", Some(token)).0, 200);
     }

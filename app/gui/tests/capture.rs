@@ -11,7 +11,7 @@ use egui_kittest::kittest::Queryable;
 use foldsformer_gui::Workbench;
 use foldsformer_gui::app::Paths;
 use foldsformer_lab::policies::Learned;
-use foldsformer_lab::{Capture, CaptureConfig, CapturePolicy, SensorNoise, Setup};
+use foldsformer_lab::{Capture, CapturePolicy, SensorNoise, Setup};
 use foldsformer_record::archive::RunInfo;
 use foldsformer_sim::{ClothSpec, Intrinsics, Pinhole, Sim, Task};
 use nalgebra::Point3;
@@ -36,12 +36,7 @@ fn act_archive(path: &Path) -> foldsformer_lab::CaptureAnswer {
     SensorNoise::default().apply(&mut shot.depth_m, 640);
     let (model, _) = foldsformer_record::checkpoint::load_model(&root().join("demos/model")).unwrap();
     let demo = foldsformer_record::read_demo(&root().join("demos/double-triangle")).unwrap();
-    let mut policy = CapturePolicy {
-        policy: Learned::new(Arc::new(model), "demos/model"),
-        demo,
-        camera: setup.camera,
-        config: CaptureConfig::default(),
-    };
+    let mut policy = CapturePolicy::new(Learned::new(Arc::new(model), "demos/model"), demo);
     let capture = Capture { intrinsics: k, depth_m: &shot.depth_m, mask: &shot.mask };
     let (answer, view, decision) = policy.act(&capture, 1, None, None, None).unwrap();
     let run = RunInfo {

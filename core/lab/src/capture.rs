@@ -585,14 +585,37 @@ pub fn rows_of(t: &Isometry3<f64>) -> [[f64; 4]; 4] {
     std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
 }
 
-/// A rigid transform from 4 x 4 rows (its rotation re-orthonormalised).
-pub fn isometry_of(rows: &[[f64; 4]; 4]) -> Isometry3<f64> {
+/// A rigid transform from 4 x 4 rows (a calibration's `base_from_camera`),
+/// checked: finite, a rotation block that is a rotation (orthonormal within
+/// 1e-3, determinant +1), the last row 0 0 0 1.
+pub fn isometry_of(rows: &[[f64; 4]; 4]) -> Result<Isometry3<f64>, LabError> {
+    let bad = |why: &str| {
+        capture_error(
+            "the base frame",
+            format!("base_from_camera {rows:?}: {why}; give the 4 x 4 rigid transform, row-major, in metres"),
+        )
+    };
+    if rows.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(bad("a value is not finite"));
+    }
+    if rows[3] != [0.0, 0.0, 0.0, 1.0] {
+        return Err(bad("its last row is not 0 0 0 1"));
+    }
     let r = Matrix3::from_fn(|i, j| rows[i][j]);
-    let rot = UnitQuaternion::from_matrix(&r);
-    Isometry3::from_parts(Translation3::new(rows[0][3], rows[1][3], rows[2][3]), rot)
+    if (r.transpose() * r - Matrix3::identity()).abs().max() > 1e-3 || r.determinant() < 0.0 {
+        return Err(bad("its rotation block is not a rotation (orthonormal, determinant +1)"));
+    }
+    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
+    Ok(Isometry3::from_parts(Translation3::new(rows[0][3], rows[1][3], rows[2][3]), rot))
 }
 
 impl CapturePolicy {
+    /// `policy` prompted by `demo`, through the simulator's camera and the
+    /// default preprocessing.
+    pub fn new(policy: crate::policies::Learned, demo: crate::Demonstration) -> Self {
+        Self { policy, demo, camera: crate::Setup::default().camera, config: CaptureConfig::default() }
+    }
+
     /// The decision at `step` (1-based) on `capture`: its table plane is
     /// `plane` or fitted; its table frame `frame` (a robot loop's first
     /// step's) or centred on the cloth. Also the view and the decision's
@@ -621,6 +644,14 @@ impl CapturePolicy {
         let obs = crate::Observation { depth_m: &view.depth_m, mask: &view.mask, width_px: view.camera.width_px };
         let decision = self.policy.decide(step - 1, &obs, &self.demo)?;
         let (pick, place) = (view.point(decision.pick_px), view.point(decision.place_px));
+        for (what, p) in [("pick", &pick), ("place", &place)] {
+            if !p.capture_px.iter().all(|v| v.is_finite()) {
+                return Err(capture_error(
+                    "the capture",
+                    format!("the {what} lies behind the capture's camera: check the table plane and the intrinsics"),
+                ));
+            }
+        }
         let in_base = |p: &CapturePoint| base_from_camera.map(|b| (b * Point3::from(p.camera_m)).coords.into());
         let peak = |map: &Option<Vec<f32>>| map.as_ref().map_or(0.0, |m| m.iter().copied().fold(0.0, f32::max));
         let answer = CaptureAnswer {

@@ -77,9 +77,12 @@ pub fn read_calibration(path: &Path) -> Result<Calibration, RecordError> {
             ),
         )
     })?;
+    let mut cal = cal;
     cal.intrinsics().check().map_err(|e| RecordError::invalid(path, e.to_string()))?;
-    if let Some(p) = &cal.table_plane {
-        TablePlane::new(p.normal, p.height_m).map_err(|e| RecordError::invalid(path, e.to_string()))?;
+    // The plane as given may be of any length and either sign: unit, the camera above it.
+    if let Some(p) = cal.table_plane {
+        cal.table_plane =
+            Some(TablePlane::new(p.normal, p.height_m).map_err(|e| RecordError::invalid(path, e.to_string()))?);
     }
     if let Some(s) = cal.depth_scale_m
         && !(s.is_finite() && s > 0.0)
@@ -89,13 +92,8 @@ pub fn read_calibration(path: &Path) -> Result<Calibration, RecordError> {
             format!("depth_scale_m = {s}: give metres per unit, 0.001 for millimetres"),
         ));
     }
-    if let Some(m) = &cal.base_from_camera
-        && (m.iter().flatten().any(|v| !v.is_finite()) || m[3] != [0.0, 0.0, 0.0, 1.0])
-    {
-        return Err(RecordError::invalid(
-            path,
-            "base_from_camera must be a rigid 4 x 4 transform, row-major, its last row 0 0 0 1".to_string(),
-        ));
+    if let Some(m) = &cal.base_from_camera {
+        foldsformer_lab::capture::isometry_of(m).map_err(|e| RecordError::invalid(path, e.to_string()))?;
     }
     Ok(cal)
 }
@@ -117,6 +115,30 @@ pub fn read_depth(path: &Path, depth_scale_m: f64) -> Result<DepthImage, RecordE
     depth_from_bytes(&bytes, is_npy(path), depth_scale_m).map_err(|why| RecordError::invalid(path, why))
 }
 
+/// A float depth value (m) as read: itself where finite and positive, else 0 (no reading).
+pub fn depth_of_metres(d: f32) -> f32 {
+    if d.is_finite() && d > 0.0 { d } else { 0.0 }
+}
+
+/// The largest side of an image read (px).
+pub const MAX_SIDE_PX: u32 = 8192;
+
+/// Decodes a PNG, refusing one with a side over `MAX_SIDE_PX` before decoding its pixels.
+fn decode_png(bytes: &[u8], what: &str) -> Result<image::DynamicImage, String> {
+    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| format!("not a readable PNG or .npy ({e}): give {what}"))?;
+    let (w, h) = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| format!("not a readable PNG or .npy ({e}): give {what}"))?
+        .into_dimensions()
+        .map_err(|e| format!("not a readable PNG or .npy ({e}): give {what}"))?;
+    if w > MAX_SIDE_PX || h > MAX_SIDE_PX {
+        return Err(format!("the image is {w} x {h} px: at most {MAX_SIDE_PX} a side"));
+    }
+    reader.decode().map_err(|e| format!("not a readable PNG or .npy ({e}): give {what}"))
+}
+
 /// A 16-bit depth value in units of `depth_scale_m`, in metres: the one conversion of every reader.
 pub fn depth_of_units(units: u16, depth_scale_m: f64) -> f32 {
     (units as f64 * depth_scale_m) as f32
@@ -128,14 +150,13 @@ pub fn depth_from_bytes(bytes: &[u8], npy: bool, depth_scale_m: f64) -> Result<D
         let npy = Npy::parse(bytes)?;
         let (h, w) = npy.image_shape()?;
         let depth_m = match npy.dtype.as_str() {
-            "<f4" => npy.f32s().map(|d| if d.is_finite() && d > 0.0 { d } else { 0.0 }).collect(),
+            "<f4" => npy.f32s().map(depth_of_metres).collect(),
             "<u2" => npy.u16s().map(|d| depth_of_units(d, depth_scale_m)).collect(),
             other => return Err(format!("a depth array must be float32 in metres or uint16, this one is {other}")),
         };
         return Ok(DepthImage { width_px: w, height_px: h, depth_m });
     }
-    let img = image::load_from_memory(bytes)
-        .map_err(|e| format!("not a readable PNG or .npy ({e}): give a 16-bit depth PNG or a .npy array"))?;
+    let img = decode_png(bytes, "a 16-bit depth PNG or a .npy array")?;
     if img.color() != image::ColorType::L16 {
         return Err(format!(
             "a depth PNG must be one 16-bit grey channel (depth in millimetres), this one is {:?}; a colour or \
@@ -269,12 +290,13 @@ impl<'a> Npy<'a> {
                 ));
             }
         };
-        let data = &bytes[start + header_len..];
-        let count: usize = shape.iter().product();
-        if data.len() != count * item {
+        let data = bytes.get(start + header_len..).ok_or("the .npy header is cut short")?;
+        let too_big = || format!("the array's shape {shape:?} is too large for an image");
+        let count = shape.iter().try_fold(1usize, |a, &n| a.checked_mul(n)).ok_or_else(too_big)?;
+        let size = count.checked_mul(item).ok_or_else(too_big)?;
+        if data.len() != size {
             return Err(format!(
-                "the array of shape {shape:?} needs {} bytes of data, the file holds {}",
-                count * item,
+                "the array of shape {shape:?} needs {size} bytes of data, the file holds {}",
                 data.len()
             ));
         }
@@ -284,7 +306,10 @@ impl<'a> Npy<'a> {
     /// (rows, columns) of a 2-D array, or of a 3-D one with one channel.
     fn image_shape(&self) -> Result<(u32, u32), String> {
         match self.shape.as_slice() {
-            [h, w] | [h, w, 1] => Ok((*h as u32, *w as u32)),
+            [h, w] | [h, w, 1] if *h <= MAX_SIDE_PX as usize && *w <= MAX_SIDE_PX as usize => {
+                Ok((*h as u32, *w as u32))
+            }
+            [h, w] | [h, w, 1] => Err(format!("the image is {w} x {h} px: at most {MAX_SIDE_PX} a side")),
             s => Err(format!("the array's shape is {s:?}: give a 2-D image (rows, columns)")),
         }
     }

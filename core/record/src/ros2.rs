@@ -49,9 +49,11 @@ struct Cdr<'a> {
 impl<'a> Cdr<'a> {
     fn new(message: &'a [u8]) -> Result<Self, String> {
         let little = match message.get(..2) {
-            Some([0, 1]) | Some([0, 3]) => true,
-            Some([0, 0]) | Some([0, 2]) => false,
-            _ => return Err("the message is not CDR (its encapsulation header is unknown)".into()),
+            Some([0, 1]) => true,
+            Some([0, 0]) => false,
+            _ => {
+                return Err("the message is not plain CDR (its encapsulation header is not 00 00 or 00 01)".into());
+            }
         };
         Ok(Self { data: &message[4.min(message.len())..], at: 0, little })
     }
@@ -135,8 +137,7 @@ fn decode_image(message: &[u8]) -> Result<DepthImage, String> {
                 crate::capture::depth_of_units(if big { u16::from_be_bytes(b) } else { u16::from_le_bytes(b) }, 0.001)
             } else {
                 let b = [px[0], px[1], px[2], px[3]];
-                let d = if big { f32::from_be_bytes(b) } else { f32::from_le_bytes(b) };
-                if d.is_finite() && d > 0.0 { d } else { 0.0 }
+                crate::capture::depth_of_metres(if big { f32::from_be_bytes(b) } else { f32::from_le_bytes(b) })
             };
             depth_m.push(d);
         }
@@ -202,21 +203,28 @@ pub fn read_depth_bag(
     };
     let (depth_topic, depth_id) = choose(IMAGE, depth_topic, "--depth-topic")?;
     let (info_topic, info_id) = choose(CAMERA_INFO, info_topic, "--info-topic")?;
-    let mut depths = Vec::new();
+    // First the depth messages' times (not their bytes: a bag holds many), then the one chosen.
+    let stream = || mcap::MessageStream::new(&bytes).map_err(|e| bad(format!("not a readable MCAP file ({e})")));
+    let mut times = Vec::new();
     let mut infos = Vec::new();
-    for m in mcap::MessageStream::new(&bytes).map_err(|e| bad(format!("not a readable MCAP file ({e})")))? {
+    for (k, m) in stream()?.enumerate() {
         let m = m.map_err(|e| bad(format!("the bag breaks off ({e})")))?;
         if m.channel.id == depth_id {
-            depths.push((m.log_time, m.data.into_owned()));
+            times.push((m.log_time, k));
         } else if m.channel.id == info_id {
             infos.push((m.log_time, m.data.into_owned()));
         }
     }
-    depths.sort_by_key(|(t, _)| *t);
-    let count = depths.len();
-    let (t, data) = depths.into_iter().nth(index).ok_or_else(|| {
+    times.sort();
+    let count = times.len();
+    let (t, at) = *times.get(index).ok_or_else(|| {
         bad(format!("--bag-index {index}: {depth_topic} has {count} messages (0 to {})", count.saturating_sub(1)))
     })?;
+    let data = stream()?
+        .nth(at)
+        .ok_or_else(|| bad("the bag changed while it was read".into()))?
+        .map_err(|e| bad(format!("the bag breaks off ({e})")))?
+        .data;
     let depth = decode_image(&data).map_err(|why| bad(format!("{depth_topic} message {index}: {why}")))?;
     let (_, info) = infos
         .iter()

@@ -221,7 +221,18 @@ pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, 
                             }
                             topics::CAPTURE_DEPTH => {
                                 let img = image(&data)?;
-                                (c.width_px, c.height_px, c.depth_m) = (img.width, img.height, f32s(&img.data));
+                                let depth_m = f32s(&img.data);
+                                if img.encoding != "32FC1" || depth_m.len() != img.width as usize * img.height as usize
+                                {
+                                    return Err(format!(
+                                        "the capture's depth is {} values of {} for {} x {} pixels (expected 32FC1, one a pixel)",
+                                        depth_m.len(),
+                                        img.encoding,
+                                        img.width,
+                                        img.height
+                                    ));
+                                }
+                                (c.width_px, c.height_px, c.depth_m) = (img.width, img.height, depth_m);
                             }
                             topics::CAPTURE_MASK => c.mask = image(&data)?.data.iter().map(|&b| b > 127).collect(),
                             _ => {
@@ -287,6 +298,18 @@ pub fn read_archive_bytes(bytes: &[u8], path: &Path) -> Result<ArchivedEpisode, 
         }
         Ok(())
     });
+    if let Some(c) = &capture
+        && (c.depth_m.is_empty() || c.mask.len() != c.depth_m.len())
+    {
+        return Err(RecordError::invalid(
+            path,
+            format!(
+                "the capture's mask has {} pixels, its depth {}: the archive is damaged",
+                c.mask.len(),
+                c.depth_m.len()
+            ),
+        ));
+    }
     let run = match run {
         Some(r) => r,
         None => {
