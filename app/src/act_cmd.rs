@@ -252,11 +252,10 @@ pub struct ActArgs {
 
 /// The robot's base frame of a calibration, if it has one.
 pub fn base_from_camera(cal: Option<&Calibration>) -> Result<Option<Isometry3<f64>>> {
-    Ok(cal
-        .and_then(|c| c.base_from_camera.as_ref())
+    cal.and_then(|c| c.base_from_camera.as_ref())
         .map(foldsformer_lab::capture::isometry_of)
         .transpose()
-        .context("--calibration")?)
+        .context("--calibration")
 }
 
 pub fn run(args: ActArgs) -> Result<()> {

@@ -95,9 +95,8 @@ pub struct Made {
 
 /// Makes the capture of `shot`.
 pub fn make(shot: &Shot) -> Result<Made> {
-    if !(shot.args.noise_mm.is_finite() && shot.args.noise_mm >= 0.0)
-        || !(0.0..=50.0).contains(&shot.args.holes_percent)
-    {
+    let noise_ok = shot.args.noise_mm.is_finite() && shot.args.noise_mm >= 0.0;
+    if !noise_ok || !(0.0..=50.0).contains(&shot.args.holes_percent) {
         bail!(
             "--noise-mm {} --holes-percent {}: give noise of 0 mm or more and 0 to 50 % holes",
             shot.args.noise_mm,

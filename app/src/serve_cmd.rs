@@ -51,6 +51,9 @@ pub struct ServeArgs {
     max_clients: usize,
 }
 
+/// A client's name and the task it folds.
+type SessionKey = (String, &'static str);
+
 /// One client's state: its policy (with the demonstration's encoding) and table frame.
 struct Session {
     policy: CapturePolicy,
@@ -65,7 +68,7 @@ struct Server {
     max_body: usize,
     max_per_minute: usize,
     max_clients: usize,
-    sessions: Mutex<BTreeMap<(String, &'static str), (Instant, Arc<Mutex<Session>>)>>,
+    sessions: Mutex<BTreeMap<SessionKey, (Instant, Arc<Mutex<Session>>)>>,
     demo_cache: Mutex<BTreeMap<&'static str, foldsformer_lab::Demonstration>>,
     recent: Mutex<BTreeMap<IpAddr, VecDeque<Instant>>>,
 }

@@ -3,7 +3,8 @@
 //! code's names: `blocks.3.temporal_attn.qkv.weight`, ...).
 //!
 //! LayerNorm and attention are written from primitives: candle 0.11's own
-//! `LayerNorm`, `softmax_last_dim` and `sdpa` pass no gradient.
+//! `LayerNorm`, `softmax_last_dim` and `sdpa` pass no gradient. Their
+//! backward passes are one op each (`fused`).
 
 use candle_core::{D, Tensor};
 use candle_nn::VarBuilder;
@@ -69,16 +70,10 @@ impl LayerNorm {
         })
     }
 
-    /// Normalises the last dimension.
+    /// Normalises the last dimension (`fused::layer_norm`: these
+    /// primitives' value, one backward op).
     pub fn forward(&self, x: &Tensor) -> Result<Tensor, PolicyError> {
-        let mean = x.mean_keepdim(D::Minus1).ctx("layernorm")?;
-        let xc = x.broadcast_sub(&mean).ctx("layernorm")?;
-        let var = xc.sqr().and_then(|v| v.mean_keepdim(D::Minus1)).ctx("layernorm")?;
-        let inv = (var + self.eps).and_then(|v| v.sqrt()).and_then(|v| v.recip()).ctx("layernorm")?;
-        xc.broadcast_mul(&inv)
-            .and_then(|y| y.broadcast_mul(&self.weight))
-            .and_then(|y| y.broadcast_add(&self.bias))
-            .ctx("layernorm")
+        crate::fused::layer_norm(x, &self.weight, &self.bias, self.eps).ctx("layernorm")
     }
 }
 
@@ -98,7 +93,7 @@ fn unheads(x: &Tensor) -> Result<Tensor, PolicyError> {
 fn attend(q: &Tensor, k: &Tensor, v: &Tensor, scale: f64) -> Result<(Tensor, Tensor), PolicyError> {
     let kt = k.transpose(2, 3).and_then(|k| k.contiguous()).ctx("attention")?;
     let logits = q.matmul(&kt).and_then(|a| a * scale).ctx("attention logits")?;
-    let weights = candle_nn::ops::softmax(&logits, D::Minus1).ctx("attention softmax")?;
+    let weights = crate::fused::softmax_last_dim(&logits).ctx("attention softmax")?;
     let out = weights.matmul(v).ctx("attention values")?;
     Ok((out, weights))
 }

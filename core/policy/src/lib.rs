@@ -5,6 +5,7 @@
 pub mod config;
 pub mod device;
 pub mod error;
+pub mod fused;
 pub mod inference;
 pub mod init;
 pub mod layers;
