@@ -54,6 +54,9 @@ pub struct ServeArgs {
 /// A client's name and the task it folds.
 type SessionKey = (String, &'static str);
 
+/// Each client's state, and when it was last seen.
+type Sessions = BTreeMap<SessionKey, (Instant, Arc<Mutex<Session>>)>;
+
 /// One client's state: its policy (with the demonstration's encoding) and table frame.
 struct Session {
     policy: CapturePolicy,
@@ -68,7 +71,7 @@ struct Server {
     max_body: usize,
     max_per_minute: usize,
     max_clients: usize,
-    sessions: Mutex<BTreeMap<SessionKey, (Instant, Arc<Mutex<Session>>)>>,
+    sessions: Mutex<Sessions>,
     demo_cache: Mutex<BTreeMap<&'static str, foldsformer_lab::Demonstration>>,
     recent: Mutex<BTreeMap<IpAddr, VecDeque<Instant>>>,
 }
