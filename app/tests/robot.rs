@@ -12,6 +12,8 @@ use std::process::{Child, Command, Stdio};
 use base64::Engine;
 use serde_json::Value;
 
+mod common;
+
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
@@ -190,6 +192,17 @@ fn act_picks_a_captured_cloth_where_the_expert_would_and_archives_the_capture() 
     let episode = foldsformer_record::archive::read_archive(&mcap).unwrap();
     assert_eq!((episode.observations.len(), episode.actions.len(), episode.truncated.as_deref()), (1, 1, None));
     assert!(episode.heatmaps[0][0].is_some());
+    // Rerun reads it: `rerun mcap convert`, then `rerun rrd verify` (common::rerun_verifies).
+    if Command::new("rerun").arg("--version").output().is_ok_and(|o| o.status.success()) {
+        let rrd = rec.join("act.rrd");
+        let o = Command::new("rerun")
+            .args(["mcap", "convert", mcap.to_str().unwrap(), "-o", rrd.to_str().unwrap()])
+            .env("RERUN_ANALYTICS", "0")
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "rerun mcap convert: {}", String::from_utf8_lossy(&o.stderr));
+    }
+    common::rerun_verifies(&rec.join("act.rrd"));
     let cap = episode.capture.expect("the archive holds the capture");
     assert_eq!((cap.width_px, cap.height_px, cap.k[0], cap.k[2]), (640, 480, 615.0, 319.5));
     assert_eq!(cap.depth_m, foldsformer_record::capture::read_depth(&dir.join("depth.png"), 0.001).unwrap().depth_m);
