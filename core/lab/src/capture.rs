@@ -367,8 +367,8 @@ pub fn rectify_in(
     let up_cam = camera_from_table.rotation * Vector3::z();
     let origin = camera_from_table.translation.vector;
     let plane = TablePlane::new(up_cam.into(), -up_cam.dot(&origin))?;
-    let w = camera.width_px as usize;
-    let (f, c, height) = (camera.focal_px() as f64, camera.center_px() as f64, camera.height_m as f64);
+    let view = View::of(&camera);
+    let (w, height) = (view.w, view.height);
     let mut sum = vec![0.0f64; w * w];
     let mut count = vec![0u32; w * w];
     let mut cloth_points = 0usize;
@@ -381,17 +381,15 @@ pub fn rectify_in(
             continue;
         }
         cloth_points += 1;
-        let (u, v) = ((c + f * q.x / depth + 0.5).floor(), (c + f * q.y / depth + 0.5).floor());
-        if u < 0.0 || v < 0.0 || u >= w as f64 || v >= w as f64 {
+        let Some(j) = view.pixel(&q) else {
             outside += 1;
             continue;
-        }
-        let j = v as usize * w + u as usize;
+        };
         sum[j] += q.z;
         count[j] += 1;
     }
     if outside > 0 {
-        let half_m = height * c / f;
+        let half_m = height * view.c / view.f;
         return Err(capture_error(
             "the capture",
             format!(
@@ -428,6 +426,40 @@ pub fn rectify_in(
         cloth_points,
         filled_px,
     })
+}
+
+/// The network's virtual camera over the table frame: the one projection
+/// of table points into its pixels, and its inverse.
+#[derive(Debug, Clone, Copy)]
+struct View {
+    f: f64,
+    c: f64,
+    height: f64,
+    w: usize,
+}
+
+impl View {
+    fn of(camera: &Camera) -> Self {
+        Self {
+            f: camera.focal_px() as f64,
+            c: camera.center_px() as f64,
+            height: camera.height_m as f64,
+            w: camera.width_px as usize,
+        }
+    }
+
+    /// The index of the pixel table point `q` (m) falls in; `None` outside the image or not below the camera.
+    fn pixel(&self, q: &Point3<f64>) -> Option<usize> {
+        let depth = self.height - q.z;
+        let (u, v) = ((self.c + self.f * q.x / depth + 0.5).floor(), (self.c + self.f * q.y / depth + 0.5).floor());
+        let w = self.w as f64;
+        (depth > 0.0 && u >= 0.0 && v >= 0.0 && u < w && v < w).then(|| v as usize * self.w + u as usize)
+    }
+
+    /// The table point seen at continuous pixel `(u, v)` at `depth` (m) below the camera.
+    fn table_point(&self, u: f64, v: f64, depth: f64) -> Vector3<f64> {
+        Vector3::new((u - self.c) * depth / self.f, (v - self.c) * depth / self.f, self.height - depth)
+    }
 }
 
 /// The 8 neighbours of pixel `j` of a `w`-square image that are inside it.
@@ -473,8 +505,7 @@ impl Rectified {
         if map.len() != w * w || depth_m.len() != k.pixels() {
             return vec![None; k.pixels()];
         }
-        let (f, c, height) =
-            (self.camera.focal_px() as f64, self.camera.center_px() as f64, self.camera.height_m as f64);
+        let view = View::of(&self.camera);
         let table_from_camera = self.camera_from_table.inverse();
         let up = Vector3::from(self.plane.normal);
         (0..k.pixels())
@@ -492,11 +523,7 @@ impl Rectified {
                         r * t
                     }
                 };
-                let q = table_from_camera * Point3::from(p);
-                let depth = height - q.z;
-                let (u, v) = ((c + f * q.x / depth + 0.5).floor(), (c + f * q.y / depth + 0.5).floor());
-                (depth > 0.0 && u >= 0.0 && v >= 0.0 && u < w as f64 && v < w as f64)
-                    .then(|| map[v as usize * w + u as usize])
+                view.pixel(&(table_from_camera * Point3::from(p))).map(|j| map[j])
             })
             .collect()
     }
@@ -504,17 +531,16 @@ impl Rectified {
     /// Where pixel `view_px` of the network's view is: on the cloth's
     /// surface where the view shows cloth, on the table elsewhere.
     pub fn point(&self, view_px: [f32; 2]) -> CapturePoint {
-        let w = self.camera.width_px as usize;
-        let (f, c, height) =
-            (self.camera.focal_px() as f64, self.camera.center_px() as f64, self.camera.height_m as f64);
+        let view = View::of(&self.camera);
+        let w = view.w;
         let (u, v) = (view_px[0] as f64, view_px[1] as f64);
         let (iu, iv) = ((u + 0.5).floor(), (v + 0.5).floor());
         let depth = if iu >= 0.0 && iv >= 0.0 && (iu as usize) < w && (iv as usize) < w {
             self.depth_m[iv as usize * w + iu as usize] as f64
         } else {
-            height
+            view.height
         };
-        let table = Vector3::new((u - c) * depth / f, (v - c) * depth / f, height - depth);
+        let table = view.table_point(u, v, depth);
         let cam = self.camera_from_table * Point3::from(table);
         let px = self.intrinsics.pixel_from_camera(cam.coords).unwrap_or_else(|| Vector2::new(f64::NAN, f64::NAN));
         CapturePoint { view_px, table_m: table.into(), camera_m: cam.coords.into(), capture_px: [px.x, px.y] }
