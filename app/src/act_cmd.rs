@@ -244,10 +244,9 @@ pub struct ActArgs {
     /// capture's pixels see the network's view, with the chosen pixel marked.
     #[arg(long)]
     heatmaps: Option<PathBuf>,
-    /// Folder for the MCAP archive of the decision: the capture, the network's view, the heatmaps and
-    /// the action (`off`: none) [default: recordings/RUN-ID/].
-    #[arg(long)]
-    archive: Option<String>,
+    /// The MCAP archive of the decision: the capture, the network's view, the heatmaps and the action.
+    #[command(flatten)]
+    archive: crate::recording::ArchiveArgs,
 }
 
 /// The robot's base frame of a calibration, if it has one.
@@ -271,12 +270,7 @@ pub fn run(args: ActArgs) -> Result<()> {
         .with_context(|| format!("act on {} ({})", shot.source, shot.mask_source))?;
     let task = policy.demo.task;
     let run_id = crate::recording::run_id("act", task.name());
-    let archive_dir = match args.archive.as_deref() {
-        Some("off") => None,
-        Some(dir) => Some(PathBuf::from(dir)),
-        None => Some(PathBuf::from("recordings").join(&run_id)),
-    };
-    let archived = match &archive_dir {
+    let archived = match &args.archive.dir(&run_id) {
         Some(dir) => {
             let path = dir.join(format!("{}.mcap", task.name()));
             let info = RunInfo {
@@ -441,17 +435,14 @@ pub fn bench(runs: usize, task: Task) -> Result<()> {
     let (demo, _) = policy_args.demo(None)?;
     let mut policy = CapturePolicy::new(Learned::new(model, name), demo);
     let capture = Capture { intrinsics: shot.intrinsics, depth_m: &made.depth.depth_m, mask: &made.mask };
-    let mut pre = Vec::new();
-    let mut pol = Vec::new();
-    let mut total = Vec::new();
+    let (mut pre, mut pol, mut total) = (Vec::new(), Vec::new(), Vec::new());
     for k in 0..=runs {
-        let t = std::time::Instant::now();
         let (answer, _, _) = policy.act(&capture, 1, None, None, None)?;
-        let all_ms = t.elapsed().as_secs_f64() * 1000.0;
+        // The first run warms up (the demonstration's encoding).
         if k > 0 {
             pre.push(answer.preprocess_ms);
             pol.push(answer.policy_ms);
-            total.push(all_ms);
+            total.push(answer.total_ms);
         }
     }
     let median = |v: &mut Vec<f64>| {

@@ -18,7 +18,9 @@ use base64::Engine;
 use clap::Args;
 use foldsformer_lab::policies::Learned;
 use foldsformer_lab::{Capture, CapturePolicy, LabError, TablePlane};
-use foldsformer_record::capture::{depth_from_bytes, depth_of_metres, depth_of_units, mask_from_bytes};
+use foldsformer_record::capture::{
+    depth_from_bytes, depth_of_metres, depth_of_units, le_f32s, le_u16s, mask_from_bytes,
+};
 use foldsformer_sim::{Intrinsics, Task};
 use nalgebra::Isometry3;
 use serde::Deserialize;
@@ -158,18 +160,19 @@ impl ImageJson {
                 Ok((d.width_px, d.height_px, d.depth_m))
             }
             (None, Some(_)) => {
-                let (w, h, format, bytes) = self.raw("depth")?;
-                let values: Vec<f32> = match format {
-                    "u16_mm" => {
-                        bytes.chunks_exact(2).map(|c| depth_of_units(u16::from_le_bytes([c[0], c[1]]), 0.001)).collect()
-                    }
-                    "f32_m" => bytes
-                        .chunks_exact(4)
-                        .map(|c| depth_of_metres(f32::from_le_bytes([c[0], c[1], c[2], c[3]])))
-                        .collect(),
+                let (w, h, format) = self.raw_header("depth")?;
+                let per_value = match format {
+                    "u16_mm" => 2,
+                    "f32_m" => 4,
                     other => return Err(refuse(400, format!("depth.format {other}: give u16_mm or f32_m"))),
                 };
-                Self::sized("depth", w, h, values, bytes.len(), if format == "u16_mm" { 2 } else { 4 })
+                let bytes = self.raw_bytes("depth", w, h, per_value)?;
+                let values: Vec<f32> = if per_value == 2 {
+                    le_u16s(&bytes).map(|d| depth_of_units(d, 0.001)).collect()
+                } else {
+                    le_f32s(&bytes).map(depth_of_metres).collect()
+                };
+                Ok((w, h, values))
             }
             _ => Err(refuse(400, "depth: give exactly one of png_base64 and data_base64")),
         }
@@ -183,41 +186,35 @@ impl ImageJson {
                 mask_from_bytes(&bytes, false).map_err(|why| refuse(400, format!("mask: {why}")))
             }
             (None, Some(_)) => {
-                let (w, h, format, bytes) = self.raw("mask")?;
+                let (w, h, format) = self.raw_header("mask")?;
                 if format != "u8" {
                     return Err(refuse(400, format!("mask.format {format}: give u8")));
                 }
-                let values: Vec<bool> = bytes.iter().map(|&b| b != 0).collect();
-                Self::sized("mask", w, h, values, bytes.len(), 1)
+                let bytes = self.raw_bytes("mask", w, h, 1)?;
+                Ok((w, h, bytes.iter().map(|&b| b != 0).collect()))
             }
             _ => Err(refuse(400, "mask: give exactly one of png_base64 and data_base64")),
         }
     }
 
-    fn raw(&self, field: &str) -> Result<(u32, u32, &str, Vec<u8>), Refusal> {
-        let (Some(w), Some(h), Some(format), Some(data)) =
-            (self.width, self.height, self.format.as_deref(), self.data_base64.as_deref())
-        else {
+    /// The size and format of raw values.
+    fn raw_header(&self, field: &str) -> Result<(u32, u32, &str), Refusal> {
+        let (Some(w), Some(h), Some(format)) = (self.width, self.height, self.format.as_deref()) else {
             return Err(refuse(400, format!("{field}: data_base64 needs format, width and height")));
         };
-        Ok((w, h, format, decode_base64(&format!("{field}.data_base64"), data)?))
+        Ok((w, h, format))
     }
 
-    fn sized<T>(
-        field: &str,
-        w: u32,
-        h: u32,
-        values: Vec<T>,
-        bytes: usize,
-        per_value: usize,
-    ) -> Result<(u32, u32, Vec<T>), Refusal> {
-        if bytes != w as usize * h as usize * per_value || values.len() != w as usize * h as usize {
+    /// The raw bytes, which must hold `w` x `h` values of `per_value` bytes.
+    fn raw_bytes(&self, field: &str, w: u32, h: u32, per_value: usize) -> Result<Vec<u8>, Refusal> {
+        let bytes = decode_base64(&format!("{field}.data_base64"), self.data_base64.as_deref().unwrap_or(""))?;
+        if bytes.len() != w as usize * h as usize * per_value {
             return Err(refuse(
                 400,
-                format!("{field}: {bytes} bytes do not hold {w} x {h} values of its format; they must match"),
+                format!("{field}: {} bytes do not hold {w} x {h} values of its format; they must match", bytes.len()),
             ));
         }
-        Ok((w, h, values))
+        Ok(bytes)
     }
 }
 

@@ -50,6 +50,14 @@ enum Kind {
     Shorts,
 }
 
+/// Which view the window shows (its tabs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Shown {
+    Workbench,
+    Evaluation,
+    Capture,
+}
+
 /// The window's state; `show` draws it.
 pub struct Workbench {
     session: Session,
@@ -90,18 +98,18 @@ pub struct Workbench {
     // Messages.
     message: String,
     error: Option<String>,
-    // The Evaluation browser, and whether it is the view shown.
+    // The view shown.
+    shown: Shown,
+    // The Evaluation browser.
     browser: EvalBrowser,
-    evaluation: bool,
     eval_dirs: String,
     // Files dropped on the window, and whether the next drop opens as B.
     drops: Drops,
     drop_as_b: bool,
     // The episode the Evaluation view's player showed last frame.
     playing: Option<usize>,
-    // The Capture view (`act`'s archives), and whether it is the view shown.
+    // The Capture view (`act`'s archives).
     capture: CaptureView,
-    capture_shown: bool,
 }
 
 impl std::fmt::Debug for Workbench {
@@ -153,13 +161,12 @@ impl Workbench {
             message: "click a pick point on the cloth, then a place point".into(),
             error: None,
             browser: EvalBrowser::default(),
-            evaluation: false,
+            shown: Shown::Workbench,
             eval_dirs: String::new(),
             drops: Drops::default(),
             drop_as_b: false,
             playing: None,
             capture: CaptureView::default(),
-            capture_shown: false,
         })
     }
 
@@ -167,13 +174,13 @@ impl Workbench {
     pub fn open_evaluation(&mut self, runs: &[RunPaths]) {
         self.eval_dirs = runs.iter().map(|r| r.dir.display().to_string()).collect::<Vec<_>>().join(", ");
         self.browser.open(runs);
-        self.evaluation = true;
+        self.shown = Shown::Evaluation;
     }
 
     /// Opens an archive of `foldsformer act` in the Capture view and shows it.
     pub fn open_capture(&mut self, path: &std::path::Path) {
         let _ = self.capture.open(path);
-        self.capture_shown = true;
+        self.shown = Shown::Capture;
         self.message = self.capture.status();
     }
 
@@ -182,27 +189,28 @@ impl Workbench {
         &self.capture
     }
 
-    /// The Capture view, to drive it (tests).
-    pub fn capture_mut(&mut self) -> &mut CaptureView {
-        &mut self.capture
-    }
-
     /// Whether the Capture view is the one shown.
     pub fn capture_shown(&self) -> bool {
-        self.capture_shown
+        self.shown == Shown::Capture
     }
 
     /// Opens what a drop on the window became: an evaluation run in the
     /// Evaluation view (beside the open one, as B, when "as B" is ticked).
     fn open_dropped(&mut self, dropped: Dropped) {
         match dropped {
-            Dropped::Capture(path) => self.open_capture(&path),
+            Dropped::Capture(path, episode) => {
+                let _ = self.capture.show(&path, *episode);
+                self.shown = Shown::Capture;
+                self.message = self.capture.status();
+            }
             Dropped::Failed(e) => {
-                self.evaluation = true;
+                // The message shows in the Evaluation view, or in the Capture view if that is open.
+                if self.shown != Shown::Capture {
+                    self.shown = Shown::Evaluation;
+                }
                 self.message = format!("could not open the dropped files: {e}");
             }
             Dropped::Runs(mut runs) => {
-                self.capture_shown = false;
                 if let [a] = self.browser.sources().as_slice()
                     && self.drop_as_b
                     && runs.len() == 1
@@ -249,7 +257,7 @@ impl Workbench {
         }
         self.task = request.task;
         self.submit(Job::Continue(Box::new(request.branch)));
-        self.evaluation = false;
+        self.shown = Shown::Workbench;
     }
 
     /// Whether the next drop of files opens as B, beside the open run.
@@ -259,8 +267,7 @@ impl Workbench {
 
     /// Shows the Evaluation view (`true`) or the workbench's.
     pub fn show_evaluation(&mut self, on: bool) {
-        self.evaluation = on;
-        self.capture_shown = false;
+        self.shown = if on { Shown::Evaluation } else { Shown::Workbench };
     }
 
     /// The worker (tests wait on it).
@@ -439,21 +446,16 @@ impl Workbench {
         }
         egui::Panel::top("modes").show(ui, |ui| {
             ui.horizontal(|ui| {
-                let mut mode = if self.capture_shown { 2 } else { usize::from(self.evaluation) };
-                ui.selectable_value(&mut mode, 0, "Workbench");
-                ui.selectable_value(&mut mode, 1, "Evaluation");
-                ui.selectable_value(&mut mode, 2, "Capture");
-                self.capture_shown = mode == 2;
-                if mode < 2 {
-                    self.evaluation = mode == 1;
-                }
+                ui.selectable_value(&mut self.shown, Shown::Workbench, "Workbench");
+                ui.selectable_value(&mut self.shown, Shown::Evaluation, "Evaluation");
+                ui.selectable_value(&mut self.shown, Shown::Capture, "Capture");
             });
         });
-        if self.capture_shown {
+        if self.shown == Shown::Capture {
             egui::CentralPanel::default().show(ui, |ui| {
                 egui::ScrollArea::both().show(ui, |ui| self.capture.ui(ui));
             });
-        } else if self.evaluation {
+        } else if self.shown == Shown::Evaluation {
             egui::CentralPanel::default().show(ui, |ui| {
                 self.evaluation_controls(ui);
                 ui.separator();

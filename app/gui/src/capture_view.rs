@@ -85,22 +85,26 @@ impl CaptureView {
         let read = foldsformer_record::files::read(path)
             .map_err(|e| format!("{}: {e}", path.display()))
             .and_then(|b| foldsformer_record::archive::read_archive_bytes(&b, path).map_err(|e| e.to_string()));
-        let episode = match read {
-            Ok(e) if e.capture.is_some() && !e.actions.is_empty() => e,
-            Ok(_) => {
-                let why = format!(
-                    "{} holds no capture: it is an episode's archive, not one of `foldsformer act` (open an \
-                     evaluation's archives with its report.json in the Evaluation view)",
-                    path.display()
-                );
-                self.error = Some(why.clone());
-                return Err(why);
-            }
+        match read {
+            Ok(episode) => self.show(path, episode),
             Err(e) => {
                 self.error = Some(e.clone());
-                return Err(e);
+                Err(e)
             }
-        };
+        }
+    }
+
+    /// Shows `act`'s archive `episode`, read from `path` (a drop reads it once, to know what it is).
+    pub fn show(&mut self, path: &Path, episode: ArchivedEpisode) -> Result<(), String> {
+        if episode.capture.is_none() || episode.actions.is_empty() {
+            let why = format!(
+                "{} holds no capture: it is an episode's archive, not one of `foldsformer act` (open an \
+                 evaluation's archives with its report.json in the Evaluation view)",
+                path.display()
+            );
+            self.error = Some(why.clone());
+            return Err(why);
+        }
         self.open = Some((path.to_path_buf(), episode));
         self.textures = None;
         self.error = None;
@@ -110,11 +114,6 @@ impl CaptureView {
     /// The open archive.
     pub fn episode(&self) -> Option<&ArchivedEpisode> {
         self.open.as_ref().map(|(_, e)| e)
-    }
-
-    /// Chooses the heatmap over the network's view.
-    pub fn set_overlay(&mut self, overlay: Overlay) {
-        self.overlay = overlay;
     }
 
     /// One line on what is open.

@@ -19,8 +19,8 @@ use crate::browser::RunPaths;
 pub enum Dropped {
     /// Runs to open (two folders dropped at once are A and B).
     Runs(Vec<RunPaths>),
-    /// An archive of `foldsformer act`, for the Capture view.
-    Capture(PathBuf),
+    /// An archive of `foldsformer act` (its path, and the archive as read), for the Capture view.
+    Capture(PathBuf, Box<foldsformer_record::archive::ArchivedEpisode>),
     /// The files could not be read.
     Failed(String),
 }
@@ -43,9 +43,9 @@ fn unreadable(path: &Path, e: &str) -> String {
     format!("cannot read the dropped {}: {e}", path.display())
 }
 
-/// Whether `bytes` are an archive of `foldsformer act` (one with a capture).
-fn is_capture(bytes: &[u8], path: &Path) -> bool {
-    foldsformer_record::archive::read_archive_bytes(bytes, path).is_ok_and(|e| e.capture.is_some())
+/// `bytes` as an archive of `foldsformer act` (one with a capture), if they are one.
+fn capture_archive(bytes: &[u8], path: &Path) -> Option<Box<foldsformer_record::archive::ArchivedEpisode>> {
+    foldsformer_record::archive::read_archive_bytes(bytes, path).ok().filter(|e| e.capture.is_some()).map(Box::new)
 }
 
 /// Provides `files` (names and bytes) under a new folder; the run there,
@@ -53,11 +53,10 @@ fn is_capture(bytes: &[u8], path: &Path) -> bool {
 fn provide(dir: &Path, files: Vec<(PathBuf, Vec<u8>)>) -> Dropped {
     if let [(name, bytes)] = files.as_slice()
         && name.extension().is_some_and(|e| e == "mcap")
-        && is_capture(bytes, name)
+        && let Some(episode) = capture_archive(bytes, name)
     {
         let path = dir.join(name.file_name().map(PathBuf::from).unwrap_or_else(|| name.clone()));
-        foldsformer_record::files::provide(&path, bytes.clone());
-        return Dropped::Capture(path);
+        return Dropped::Capture(path, episode);
     }
     if !files.iter().any(|(name, _)| name.extension().is_some_and(|e| e == "json")) {
         return Dropped::Failed(format!(
@@ -91,8 +90,10 @@ impl Drops {
             let mut out = Vec::new();
             for f in &on_disk {
                 let p = f.path();
-                if p.extension().is_some_and(|e| e == "mcap") && std::fs::read(p).is_ok_and(|b| is_capture(&b, p)) {
-                    out.push(Dropped::Capture(p.to_path_buf()));
+                if p.extension().is_some_and(|e| e == "mcap")
+                    && let Some(episode) = std::fs::read(p).ok().and_then(|b| capture_archive(&b, p))
+                {
+                    out.push(Dropped::Capture(p.to_path_buf(), episode));
                     continue;
                 }
                 let run = if p.is_dir() {

@@ -83,11 +83,6 @@ impl TablePlane {
         }
         Ok(Self { normal: n.into(), height_m: h })
     }
-
-    /// Height of camera-frame point `p` above the table (m).
-    pub fn height_of(&self, p: Vector3<f64>) -> f64 {
-        Vector3::from(self.normal).dot(&p) + self.height_m
-    }
 }
 
 /// How a capture is turned into the network's view. Defaults in brackets.
@@ -245,6 +240,11 @@ fn point_of(k: &Intrinsics, i: usize, d: f32) -> Option<Vector3<f64>> {
 /// Fits the table's plane to the capture's pixels outside the cloth.
 pub fn fit_table(capture: &Capture<'_>, cfg: &CaptureConfig) -> Result<TablePlane, LabError> {
     check(capture, cfg)?;
+    fit_checked(capture, cfg)
+}
+
+/// `fit_table` on a capture `check` has passed.
+fn fit_checked(capture: &Capture<'_>, cfg: &CaptureConfig) -> Result<TablePlane, LabError> {
     let k = capture.intrinsics;
     let table: Vec<Vector3<f64>> =
         (0..k.pixels()).filter(|&i| !capture.mask[i]).filter_map(|i| point_of(&k, i, capture.depth_m[i])).collect();
@@ -305,6 +305,11 @@ pub fn fit_table(capture: &Capture<'_>, cfg: &CaptureConfig) -> Result<TablePlan
 /// the centroid of the cloth's area on the table.
 pub fn table_frame(capture: &Capture<'_>, plane: &TablePlane, cfg: &CaptureConfig) -> Result<Isometry3<f64>, LabError> {
     check(capture, cfg)?;
+    frame_checked(capture, plane)
+}
+
+/// `table_frame` of a capture `check` has passed.
+fn frame_checked(capture: &Capture<'_>, plane: &TablePlane) -> Result<Isometry3<f64>, LabError> {
     let up = Vector3::from(plane.normal);
     let x0 = Vector3::x() - up * up.x;
     if x0.norm() < 1e-3 {
@@ -345,12 +350,13 @@ pub fn rectify(
     camera: Camera,
     cfg: &CaptureConfig,
 ) -> Result<Rectified, LabError> {
+    check(capture, cfg)?;
     let plane = match plane {
         Some(p) => p,
-        None => fit_table(capture, cfg)?,
+        None => fit_checked(capture, cfg)?,
     };
-    let frame = table_frame(capture, &plane, cfg)?;
-    rectify_in(capture, &frame, camera, cfg)
+    let frame = frame_checked(capture, &plane)?;
+    rectify_checked(capture, &frame, camera, cfg)
 }
 
 /// The capture in the network's view over a given table frame (a robot
@@ -362,6 +368,16 @@ pub fn rectify_in(
     cfg: &CaptureConfig,
 ) -> Result<Rectified, LabError> {
     check(capture, cfg)?;
+    rectify_checked(capture, camera_from_table, camera, cfg)
+}
+
+/// `rectify_in` on a capture `check` has passed (each public entry checks once).
+fn rectify_checked(
+    capture: &Capture<'_>,
+    camera_from_table: &Isometry3<f64>,
+    camera: Camera,
+    cfg: &CaptureConfig,
+) -> Result<Rectified, LabError> {
     let k = capture.intrinsics;
     let table_from_camera = camera_from_table.inverse();
     let up_cam = camera_from_table.rotation * Vector3::z();

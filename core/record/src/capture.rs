@@ -68,7 +68,7 @@ impl Calibration {
 /// Reads a calibration file, checked.
 pub fn read_calibration(path: &Path) -> Result<Calibration, RecordError> {
     let text = std::fs::read_to_string(path).map_err(RecordError::io(path))?;
-    let cal: Calibration = serde_json::from_str(&text).map_err(|e| {
+    let mut cal: Calibration = serde_json::from_str(&text).map_err(|e| {
         RecordError::invalid(
             path,
             format!(
@@ -77,7 +77,6 @@ pub fn read_calibration(path: &Path) -> Result<Calibration, RecordError> {
             ),
         )
     })?;
-    let mut cal = cal;
     cal.intrinsics().check().map_err(|e| RecordError::invalid(path, e.to_string()))?;
     // The plane as given may be of any length and either sign: unit, the camera above it.
     if let Some(p) = cal.table_plane {
@@ -123,20 +122,20 @@ pub fn depth_of_metres(d: f32) -> f32 {
 /// The largest side of an image read (px).
 pub const MAX_SIDE_PX: u32 = 8192;
 
-/// Decodes a PNG, refusing one with a side over `MAX_SIDE_PX` before decoding its pixels.
+/// Decodes a PNG, refusing one with a side over `MAX_SIDE_PX` before
+/// decoding its pixels (the decoder's own strict limits).
 fn decode_png(bytes: &[u8], what: &str) -> Result<image::DynamicImage, String> {
-    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| format!("not a readable PNG or .npy ({e}): give {what}"))?;
-    let (w, h) = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| format!("not a readable PNG or .npy ({e}): give {what}"))?
-        .into_dimensions()
-        .map_err(|e| format!("not a readable PNG or .npy ({e}): give {what}"))?;
-    if w > MAX_SIDE_PX || h > MAX_SIDE_PX {
-        return Err(format!("the image is {w} x {h} px: at most {MAX_SIDE_PX} a side"));
-    }
-    reader.decode().map_err(|e| format!("not a readable PNG or .npy ({e}): give {what}"))
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_SIDE_PX);
+    limits.max_image_height = Some(MAX_SIDE_PX);
+    reader.limits(limits);
+    reader.decode().map_err(|e| match e {
+        image::ImageError::Limits(_) => format!("the image is too large: at most {MAX_SIDE_PX} px a side"),
+        e => format!("not a readable PNG or .npy ({e}): give {what}"),
+    })
 }
 
 /// A 16-bit depth value in units of `depth_scale_m`, in metres: the one conversion of every reader.
@@ -190,11 +189,17 @@ pub fn mask_from_bytes(bytes: &[u8], npy: bool) -> Result<(u32, u32, Vec<bool>),
         };
         return Ok((w, h, mask));
     }
-    let img = image::load_from_memory(bytes)
-        .map_err(|e| format!("not a readable PNG or .npy ({e}): give the cloth's mask"))?;
+    let img = decode_png(bytes, "the cloth's mask")?;
     let (w, h) = (img.width(), img.height());
-    let rgba = img.to_rgba16();
-    let mask = rgba.pixels().map(|p| p.0[..3].iter().any(|&c| c != 0)).collect();
+    // Non-zero in any colour channel, read at the file's own depth (no 16-bit RGBA copy).
+    let mask = match img {
+        image::DynamicImage::ImageLuma8(g) => g.into_raw().into_iter().map(|v| v != 0).collect(),
+        image::DynamicImage::ImageLuma16(g) => g.into_raw().into_iter().map(|v| v != 0).collect(),
+        image::DynamicImage::ImageRgb8(_)
+        | image::DynamicImage::ImageRgba8(_)
+        | image::DynamicImage::ImageLumaA8(_) => img.to_rgb8().pixels().map(|p| p.0.iter().any(|&c| c != 0)).collect(),
+        other => other.to_rgb16().pixels().map(|p| p.0.iter().any(|&c| c != 0)).collect(),
+    };
     Ok((w, h, mask))
 }
 
@@ -235,6 +240,16 @@ pub fn write_depth_npy(path: &Path, depth: &DepthImage) -> Result<(), RecordErro
     let data: Vec<u8> = depth.depth_m.iter().flat_map(|d| d.to_le_bytes()).collect();
     let bytes = npy_bytes("<f4", &format!("({}, {})", depth.height_px, depth.width_px), &data);
     std::fs::write(path, bytes).map_err(RecordError::io(path))
+}
+
+/// Little-endian float32 values (an .npy's, or a request's raw bytes).
+pub fn le_f32s(bytes: &[u8]) -> impl Iterator<Item = f32> + '_ {
+    bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+}
+
+/// Little-endian uint16 values.
+pub fn le_u16s(bytes: &[u8]) -> impl Iterator<Item = u16> + '_ {
+    bytes.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]]))
 }
 
 /// A NumPy array file (format 1.0 to 3.0), little-endian, C order.
@@ -315,11 +330,11 @@ impl<'a> Npy<'a> {
     }
 
     fn f32s(&self) -> impl Iterator<Item = f32> + '_ {
-        self.data.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        le_f32s(self.data)
     }
 
     fn u16s(&self) -> impl Iterator<Item = u16> + '_ {
-        self.data.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]]))
+        le_u16s(self.data)
     }
 }
 
