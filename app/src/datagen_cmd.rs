@@ -93,7 +93,7 @@ pub struct Common {
     #[arg(long, value_name = "MIN,MAX", default_value = "-45,45", allow_hyphen_values = true)]
     rotate_deg: String,
     /// Whose corners the demonstrator acts on (expert and on-policy data): pose-canonical relabels
-    /// a square by quarter turns, a rectangle by half turns, into the window around 30 deg, so that
+    /// a square by quarter turns, a rectangle by half turns, into the window around 22.5 deg, so that
     /// one picture always gets one label and any window, the full circle included, can be trained
     /// on; particles is the label-based demonstrator of the shipped lineage. Random data names no
     /// corners and ignores it.

@@ -3,11 +3,13 @@
 //!
 //! Written from candle's primitives, each of these is about ten ops
 //! forward, and autograd runs about twenty more backward, each allocating
-//! a tensor and the broadcasts reducing over strided dimensions. Here the
-//! forward value is computed by exactly the same primitives, on detached
-//! inputs, so inference and the forward pass are bit for bit what they
-//! were; a custom op then carries that value into the graph with the
-//! analytic gradient, computed in one pass over contiguous rows:
+//! a tensor and the broadcasts reducing over strided dimensions. Here each
+//! is one custom op. Its forward pass repeats the primitives' arithmetic
+//! row by row, operation for operation (the same reductions, candle's
+//! `vec_reduce_sum`, the same roundings in the same order), so inference
+//! and the forward pass are bit for bit what the primitives give
+//! (`tests/fused.rs` checks it on every shape the network uses); its
+//! backward pass is the analytic gradient, one pass over contiguous rows:
 //!
 //! - LayerNorm, y = (x - mean) / sqrt(var + eps) * w + b over the last
 //!   dimension: with xhat = (x - mean) * rstd and g = dy * w,
@@ -18,31 +20,56 @@
 //! The gradients are the same mathematics as autograd's through the
 //! primitives, summed in another order: equal within float rounding, not
 //! bit for bit (`tests/fused.rs` checks them against finite differences
-//! and against autograd). Only f32 tensors on the CPU take this path;
-//! others (CUDA, the f64 of the whole network's finite-difference test)
-//! keep the primitives and their autograd.
+//! and against autograd). Only contiguous f32 tensors on the CPU take this
+//! path; others (CUDA, the f64 of the whole network's finite-difference
+//! test) keep the primitives and their autograd.
 
-use candle_core::{CpuStorage, CustomOp1, CustomOp3, D, DType, Layout, Shape, Storage, Tensor};
+use candle_core::cpu::kernels::sum_f32 as candle_sum;
+use candle_core::{CpuStorage, CustomOp1, CustomOp3, D, DType, Layout, Shape, Tensor};
 
 /// The f32 values of a tensor, contiguous (copied only when it is not).
 fn values(t: &Tensor) -> candle_core::Result<Vec<f32>> {
     t.flatten_all()?.to_vec1::<f32>()
 }
 
-/// The storage of a computed value, for a custom op's forward to hand on.
-fn storage_of(t: &Tensor) -> candle_core::Result<(CpuStorage, Shape)> {
-    let t = t.contiguous()?;
-    let (storage, layout) = t.storage_and_layout();
-    match &*storage {
-        Storage::Cpu(cpu) => {
-            let v = cpu.as_slice::<f32>()?;
-            let (start, end) = layout
-                .contiguous_offsets()
-                .ok_or_else(|| candle_core::Error::Msg("fused op: a contiguous tensor has no offsets".into()))?;
-            Ok((CpuStorage::F32(v[start..end].to_vec()), t.shape().clone()))
+/// The contiguous f32 values behind a custom op's input.
+fn slice_of<'a>(storage: &'a CpuStorage, layout: &Layout) -> candle_core::Result<&'a [f32]> {
+    let (start, end) = layout
+        .contiguous_offsets()
+        .ok_or_else(|| candle_core::Error::Msg("fused op: given a strided tensor".into()))?;
+    Ok(&storage.as_slice::<f32>()?[start..end])
+}
+
+/// candle's maximum of a row (`max_keepdim`'s scan: the first value, then
+/// each larger one).
+fn candle_max(xs: &[f32]) -> f32 {
+    let mut max = xs[0];
+    for &v in xs {
+        if max < v {
+            max = v;
         }
-        _ => Err(candle_core::Error::Msg("fused op: a CPU-only op was given a tensor on another device".into())),
     }
+    max
+}
+
+/// Runs `row(r, out's row r, scratch of d values)` over all rows, shared
+/// among the threads of the rayon pool it is called from (each row's
+/// arithmetic is the same on any thread).
+fn for_rows(out: &mut [f32], d: usize, row: impl Fn(usize, &mut [f32], &mut [f32]) + Sync) {
+    use rayon::prelude::*;
+    // About 16k values a task: small enough to share, large enough to pay.
+    let rows_per_task = ((1 << 14) / d).max(1);
+    out.par_chunks_mut(rows_per_task * d).enumerate().for_each(|(task, chunk)| {
+        let mut scratch = vec![0f32; d];
+        for (k, y) in chunk.chunks_exact_mut(d).enumerate() {
+            row(task * rows_per_task + k, y, &mut scratch);
+        }
+    });
+}
+
+/// Whether the fused ops can take these tensors: f32 on the CPU.
+fn f32_on_cpu(ts: &[&Tensor]) -> bool {
+    ts.iter().all(|t| t.device().is_cpu() && t.dtype() == DType::F32)
 }
 
 /// LayerNorm's value, from primitives (as `layers::LayerNorm` always computed it).
@@ -56,18 +83,28 @@ pub fn layer_norm_value(x: &Tensor, w: &Tensor, b: &Tensor, eps: f64) -> candle_
 
 /// LayerNorm over the last dimension with its analytic gradient (module docs).
 pub fn layer_norm(x: &Tensor, w: &Tensor, b: &Tensor, eps: f64) -> candle_core::Result<Tensor> {
-    let tracked = x.track_op() || w.track_op() || b.track_op();
-    let f32s = [x, w, b].iter().all(|t| t.dtype() == DType::F32);
-    if !tracked || !x.device().is_cpu() || !f32s {
+    let d = x.dim(D::Minus1)?;
+    let shapes = w.dims() == [d] && b.dims() == [d] && d > 0;
+    if !shapes || !f32_on_cpu(&[x, w, b]) || !w.is_contiguous() || !b.is_contiguous() {
         return layer_norm_value(x, w, b, eps);
     }
-    let y = layer_norm_value(&x.detach(), &w.detach(), &b.detach(), eps)?;
-    x.apply_op3(w, b, LayerNormOp { y, eps })
+    if x.is_contiguous() {
+        return x.apply_op3(w, b, LayerNormOp { eps, value: None });
+    }
+    // A strided x (a narrowed view, in training): candle's reductions sum
+    // it in another order than a contiguous row, so its value stays the
+    // primitives' own, carried into the graph by the op.
+    if !(x.track_op() || w.track_op() || b.track_op()) {
+        return layer_norm_value(x, w, b, eps);
+    }
+    let value = layer_norm_value(&x.detach(), &w.detach(), &b.detach(), eps)?.contiguous()?;
+    x.apply_op3(w, b, LayerNormOp { eps, value: Some(value) })
 }
 
 struct LayerNormOp {
-    y: Tensor,
     eps: f64,
+    /// The value when it was computed by the primitives (a strided x).
+    value: Option<Tensor>,
 }
 
 impl CustomOp3 for LayerNormOp {
@@ -75,16 +112,47 @@ impl CustomOp3 for LayerNormOp {
         "foldsformer-layer-norm"
     }
 
+    /// `layer_norm_value`'s primitives, one row at a time: mean_keepdim is
+    /// candle's sum times (1 / d) plus 0 (an affine op), var the same of the
+    /// squares, then (var * 1 + eps), sqrt, recip, and the three broadcasts
+    /// in their order.
     fn cpu_fwd(
         &self,
-        _: &CpuStorage,
-        _: &Layout,
-        _: &CpuStorage,
-        _: &Layout,
-        _: &CpuStorage,
-        _: &Layout,
+        xs: &CpuStorage,
+        xl: &Layout,
+        ws: &CpuStorage,
+        wl: &Layout,
+        bs: &CpuStorage,
+        bl: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        storage_of(&self.y)
+        if let Some(value) = &self.value {
+            let (storage, layout) = value.storage_and_layout();
+            return match &*storage {
+                candle_core::Storage::Cpu(cpu) => {
+                    Ok((CpuStorage::F32(slice_of(cpu, layout)?.to_vec()), value.shape().clone()))
+                }
+                _ => Err(candle_core::Error::Msg("fused op: a CPU op was given a tensor on another device".into())),
+            };
+        }
+        let (x, w, b) = (slice_of(xs, xl)?, slice_of(ws, wl)?, slice_of(bs, bl)?);
+        let d = w.len();
+        let scale = (1f64 / d as f64) as f32;
+        let eps = self.eps as f32;
+        let mut out = vec![0f32; x.len()];
+        for_rows(&mut out, d, |r, y, sq| {
+            let xr = &x[r * d..(r + 1) * d];
+            let mean = candle_sum(xr) * scale + 0.0;
+            for j in 0..d {
+                y[j] = xr[j] - mean;
+                sq[j] = y[j] * y[j];
+            }
+            let var = candle_sum(sq) * scale + 0.0;
+            let inv = (var * 1.0 + eps).sqrt().recip();
+            for j in 0..d {
+                y[j] = y[j] * inv * w[j] + b[j];
+            }
+        });
+        Ok((CpuStorage::F32(out), xl.shape().clone()))
     }
 
     fn bwd(
@@ -134,24 +202,38 @@ impl CustomOp3 for LayerNormOp {
 /// Softmax over the last dimension with its analytic gradient (module docs);
 /// the value is `candle_nn::ops::softmax`'s.
 pub fn softmax_last_dim(x: &Tensor) -> candle_core::Result<Tensor> {
-    if !x.track_op() || !x.device().is_cpu() || x.dtype() != DType::F32 {
+    // Attention's logits are always contiguous; anything else keeps the primitives.
+    if x.rank() == 0 || x.dim(D::Minus1)? == 0 || !f32_on_cpu(&[x]) || !x.is_contiguous() {
         return candle_nn::ops::softmax(x, D::Minus1);
     }
-    let y = candle_nn::ops::softmax(&x.detach(), D::Minus1)?;
-    x.apply_op1(SoftmaxOp { y })
+    x.apply_op1(SoftmaxOp)
 }
 
-struct SoftmaxOp {
-    y: Tensor,
-}
+struct SoftmaxOp;
 
 impl CustomOp1 for SoftmaxOp {
     fn name(&self) -> &'static str {
         "foldsformer-softmax"
     }
 
-    fn cpu_fwd(&self, _: &CpuStorage, _: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        storage_of(&self.y)
+    /// `candle_nn::ops::softmax`'s primitives, one row at a time: the
+    /// maximum, exp of the difference, candle's sum, the division.
+    fn cpu_fwd(&self, xs: &CpuStorage, xl: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+        let x = slice_of(xs, xl)?;
+        let d = xl.dims()[xl.dims().len() - 1];
+        let mut out = vec![0f32; x.len()];
+        for_rows(&mut out, d, |r, y, _| {
+            let xr = &x[r * d..(r + 1) * d];
+            let max = candle_max(xr);
+            for j in 0..d {
+                y[j] = (xr[j] - max).exp();
+            }
+            let den = candle_sum(y);
+            for v in y.iter_mut() {
+                *v /= den;
+            }
+        });
+        Ok((CpuStorage::F32(out), xl.shape().clone()))
     }
 
     fn bwd(&self, _arg: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<Option<Tensor>> {

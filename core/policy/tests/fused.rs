@@ -101,3 +101,56 @@ fn softmax_matches_the_primitives_and_finite_differences() -> candle_core::Resul
     }
     Ok(())
 }
+
+fn bits(t: &Tensor) -> candle_core::Result<Vec<u32>> {
+    Ok(t.flatten_all()?.to_vec1::<f32>()?.iter().map(|v| v.to_bits()).collect())
+}
+
+/// The fused forward passes repeat the primitives' arithmetic: bit for bit
+/// on every shape the network uses (the `cpu` and `paper` presets' rows,
+/// the training batch's, large enough to be shared among threads) and on
+/// odd widths, with and without a gradient being tracked.
+#[test]
+fn fused_forwards_are_the_primitives_bit_for_bit() -> candle_core::Result<()> {
+    for (k, shape) in [
+        vec![1960, 128],
+        vec![8, 49, 128],
+        vec![4, 5, 49, 256],
+        vec![3, 1, 7],
+        vec![5, 33],
+        vec![2, 1],
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let d = shape[shape.len() - 1];
+        let x = (rand(&shape, 10 + k as u64)? * 3.0)?;
+        let (w, b) = (rand(&[d], 20 + k as u64)?, rand(&[d], 30 + k as u64)?);
+        let want = fused::layer_norm_value(&x, &w, &b, 1e-6)?;
+        assert_eq!(bits(&fused::layer_norm(&x, &w, &b, 1e-6)?)?, bits(&want)?, "LayerNorm of {shape:?}");
+        let xv = Var::from_tensor(&x)?;
+        let tracked = fused::layer_norm(xv.as_tensor(), &w, &b, 1e-6)?;
+        assert_eq!(bits(&tracked)?, bits(&want)?, "LayerNorm of {shape:?}, tracked");
+    }
+    // A narrowed view (the last block's last sub-goal, in training): the
+    // primitives' own value, summed in the strided order.
+    let x = rand(&[8, 5, 49, 128], 50)?.narrow(1, 4, 1)?;
+    assert!(!x.is_contiguous());
+    let (w, b) = (rand(&[128], 51)?, rand(&[128], 52)?);
+    let want = fused::layer_norm_value(&x, &w, &b, 1e-6)?;
+    assert_eq!(bits(&fused::layer_norm(&x, &w, &b, 1e-6)?)?, bits(&want)?, "LayerNorm of a view");
+    let xv = Var::from_tensor(&rand(&[8, 5, 49, 128], 50)?)?;
+    let view = xv.as_tensor().narrow(1, 4, 1)?;
+    assert_eq!(bits(&fused::layer_norm(&view, &w, &b, 1e-6)?)?, bits(&want)?, "LayerNorm of a view, tracked");
+    for (k, shape) in [vec![40, 8, 49, 49], vec![392, 8, 5, 5], vec![392, 8, 1, 5], vec![6, 196], vec![3, 1]]
+        .into_iter()
+        .enumerate()
+    {
+        let x = (rand(&shape, 40 + k as u64)? * 9.0)?;
+        let want = candle_nn::ops::softmax(&x, D::Minus1)?;
+        assert_eq!(bits(&fused::softmax_last_dim(&x)?)?, bits(&want)?, "softmax of {shape:?}");
+        let xv = Var::from_tensor(&x)?;
+        assert_eq!(bits(&fused::softmax_last_dim(xv.as_tensor())?)?, bits(&want)?, "softmax of {shape:?}, tracked");
+    }
+    Ok(())
+}
