@@ -249,3 +249,66 @@ impl CustomOp1 for SoftmaxOp {
         Ok(Some(Tensor::from_vec(dx, res.shape(), res.device())?))
     }
 }
+
+/// Exact (erf) GELU with one op forward and one backward. Both repeat
+/// candle's arithmetic element for element, so the value and the gradient
+/// are bit for bit those of `Tensor::gelu_erf` and its autograd:
+/// forward `(erf(v / sqrt 2) + 1) * 0.5 * v` (candle's `GeluErf`), backward
+/// candle's chain of eleven ops, `0.5 + 0.398942 exp(-v^2 / 2) v + 0.5
+/// erf(v / sqrt 2)` times the incoming gradient, each step rounded as its
+/// op rounds (an affine op is `v * mul + add`).
+pub fn gelu_erf(x: &Tensor) -> candle_core::Result<Tensor> {
+    if !f32_on_cpu(&[x]) || !x.is_contiguous() || x.elem_count() == 0 {
+        return x.gelu_erf();
+    }
+    x.apply_op1(GeluOp)
+}
+
+/// Runs `f` on matching chunks of `out` and `xs` (and `gs`), shared among
+/// the rayon pool's threads.
+fn for_chunks(out: &mut [f32], xs: &[f32], gs: &[f32], f: impl Fn(&mut [f32], &[f32], &[f32]) + Sync) {
+    use rayon::prelude::*;
+    const CHUNK: usize = 1 << 14;
+    out.par_chunks_mut(CHUNK).enumerate().for_each(|(k, o)| {
+        let range = k * CHUNK..k * CHUNK + o.len();
+        f(o, &xs[range.clone()], if gs.is_empty() { &[] } else { &gs[range] })
+    });
+}
+
+struct GeluOp;
+
+impl CustomOp1 for GeluOp {
+    fn name(&self) -> &'static str {
+        "foldsformer-gelu-erf"
+    }
+
+    fn cpu_fwd(&self, xs: &CpuStorage, xl: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+        use candle_core::cpu::erf::erf_f32;
+        let x = slice_of(xs, xl)?;
+        let mut out = vec![0f32; x.len()];
+        for_chunks(&mut out, x, &[], |o, x, _| {
+            for (o, &v) in o.iter_mut().zip(x) {
+                *o = (erf_f32(v * std::f32::consts::FRAC_1_SQRT_2) + 1.) * 0.5 * v;
+            }
+        });
+        Ok((CpuStorage::F32(out), xl.shape().clone()))
+    }
+
+    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<Option<Tensor>> {
+        use candle_core::cpu::erf::erf_f32;
+        let (xv, gv) = (values(arg)?, values(grad)?);
+        // The constants as candle's affine ops turn them into f32.
+        let (half, coef, inv_sqrt2) = (0.5f64 as f32, 0.398942f64 as f32, (1f64 / 2f64.sqrt()) as f32);
+        let mut dx = vec![0f32; xv.len()];
+        for_chunks(&mut dx, &xv, &gv, |o, x, g| {
+            for ((o, &a), &g) in o.iter_mut().zip(x).zip(g) {
+                let neg_half_square = -(a * a) * half + 0.0;
+                let scaled_exp_arg = (neg_half_square.exp() * coef + 0.0) * a;
+                let erf_scaled_sqrt = erf_f32(a * inv_sqrt2 + 0.0) * half + 0.0;
+                let gelu_grad = (scaled_exp_arg * 1.0 + half) + erf_scaled_sqrt;
+                *o = g * gelu_grad;
+            }
+        });
+        Ok(Some(Tensor::from_vec(dx, arg.shape(), arg.device())?))
+    }
+}

@@ -189,7 +189,7 @@ impl Mlp {
 
     /// Applies the MLP to the last dimension.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor, PolicyError> {
-        let h = self.fc1.forward(x)?.gelu_erf().ctx("gelu")?;
+        let h = crate::fused::gelu_erf(&self.fc1.forward(x)?).ctx("gelu")?;
         self.fc2.forward(&h)
     }
 }

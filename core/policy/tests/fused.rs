@@ -154,3 +154,36 @@ fn fused_forwards_are_the_primitives_bit_for_bit() -> candle_core::Result<()> {
     }
     Ok(())
 }
+
+/// GELU's op repeats candle's arithmetic forward and backward: the value
+/// and the gradient equal `gelu_erf` and its autograd exactly (an exact
+/// zero's sign aside), on the MLP's hidden shapes and odd sizes.
+#[test]
+fn gelu_is_candles_forward_and_backward_exactly() -> candle_core::Result<()> {
+    for (k, shape) in [vec![1960, 512], vec![245, 1024], vec![3, 7], vec![1]].into_iter().enumerate() {
+        let x = Var::from_tensor(&(rand(&shape, 60 + k as u64)? * 4.0)?)?;
+        let weights = rand(&shape, 70 + k as u64)?;
+        let ours = fused::gelu_erf(x.as_tensor())?;
+        let theirs = x.as_tensor().gelu_erf()?;
+        assert_eq!(bits(&ours)?, bits(&theirs)?, "GELU of {shape:?}");
+        let g_ours = loss(&ours, &weights)?.backward()?;
+        let g_theirs = loss(&theirs, &weights)?.backward()?;
+        let (a, b) = (g_ours.get(x.as_tensor()).unwrap(), g_theirs.get(x.as_tensor()).unwrap());
+        assert_eq!(a.flatten_all()?.to_vec1::<f32>()?, b.flatten_all()?.to_vec1::<f32>()?, "d GELU of {shape:?}");
+        // And finite differences of GELU itself, in f64.
+        let (xs, ws, gs) = (
+            x.as_tensor().flatten_all()?.to_vec1::<f32>()?,
+            weights.flatten_all()?.to_vec1::<f32>()?,
+            a.flatten_all()?.to_vec1::<f32>()?,
+        );
+        for i in [0, xs.len() / 2, xs.len() - 1] {
+            let gelu = |v: f64| -> candle_core::Result<f64> {
+                Tensor::new(&[v], &Device::Cpu)?.gelu_erf()?.to_vec1::<f64>().map(|y| y[0])
+            };
+            let (v, h) = (xs[i] as f64, 1e-4);
+            let fd = (gelu(v + h)? - gelu(v - h)?) / (2.0 * h) * ws[i] as f64;
+            assert!((fd - gs[i] as f64).abs() < 1e-3 * fd.abs().max(1.0), "d GELU at {v}: {fd} against {}", gs[i]);
+        }
+    }
+    Ok(())
+}
