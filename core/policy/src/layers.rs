@@ -3,8 +3,9 @@
 //! code's names: `blocks.3.temporal_attn.qkv.weight`, ...).
 //!
 //! LayerNorm and attention are written from primitives: candle 0.11's own
-//! `LayerNorm`, `softmax_last_dim` and `sdpa` pass no gradient. Their
-//! backward passes are one op each (`fused`).
+//! `LayerNorm`, `softmax_last_dim` and `sdpa` pass no gradient. LayerNorm,
+//! softmax and GELU then run as one op each, forward and backward
+//! (`fused`), their values bit for bit the primitives'.
 
 use candle_core::{D, Tensor};
 use candle_nn::VarBuilder;
