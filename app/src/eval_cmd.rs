@@ -52,8 +52,9 @@ pub struct EvalArgs {
     /// Which views of the observation a network reads, their heatmaps
     /// averaged: `one` (the paper's: the image as it is); ours: `tta` (nine,
     /// turned and shifted as in training), `wide` (nine, shifted 8 px at
-    /// 224), `patch` (sixteen, shifted by quarters of a patch). See
-    /// docs/RESULTS.md#limit-views.
+    /// 224), `patch` (sixteen, shifted by quarters of a patch), `quarter`
+    /// (one, a rectangle standing outside the network's window turned a
+    /// quarter into it). See docs/RESULTS.md#limit-views and #generalisation.
     #[arg(long, default_value = "one")]
     views: Views,
     #[command(flatten)]

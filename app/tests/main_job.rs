@@ -146,31 +146,34 @@ fn subset_mean(dir: &Path, configs: &Path, task: &str, policy: &str, decode: &[&
 /// Double Triangle on squares of 44 at 105 deg, 64 at 90, 60 at 315 and 52
 /// at 240 (19.27, 14.78, 10.91, 45.16 mm); Double Straight on rectangles
 /// of 44 x 39 at 120 deg, 64 x 55 at 180, 56 x 49 at 285 and 48 x 42 at 210
-/// (173.29, 20.27, 242.79, 8.81: rectangles standing near upright fail).
+/// (173.29, 20.27, 242.79, 8.81: rectangles standing near upright fail);
+/// read with `--views quarter` the two near upright are turned into the
+/// network's window and fold (10.59 and 13.07 mm), the other two are not
+/// turned and score the same.
 #[test]
 fn the_shipped_model_off_the_papers_grid_scores_its_recorded_figures() {
     let dir = tmp("guard-pose");
-    for (task, cases, recorded) in [
+    let rectangles = r#"[{"cloth": {"kind": "rect", "nx": 44, "ny": 39}, "rotate_deg": 120},
+                {"cloth": {"kind": "rect", "nx": 64, "ny": 55}, "rotate_deg": 180},
+                {"cloth": {"kind": "rect", "nx": 56, "ny": 49}, "rotate_deg": 285},
+                {"cloth": {"kind": "rect", "nx": 48, "ny": 42}, "rotate_deg": 210}]"#;
+    let cases: [(&str, &str, &[&str], f64); 3] = [
         (
             "double-triangle",
             r#"[{"cloth": {"kind": "square", "n": 44}, "rotate_deg": 105},
                 {"cloth": {"kind": "square", "n": 64}, "rotate_deg": 90},
                 {"cloth": {"kind": "square", "n": 60}, "rotate_deg": 315},
                 {"cloth": {"kind": "square", "n": 52}, "rotate_deg": 240}]"#,
+            &[],
             22.53,
         ),
-        (
-            "double-straight",
-            r#"[{"cloth": {"kind": "rect", "nx": 44, "ny": 39}, "rotate_deg": 120},
-                {"cloth": {"kind": "rect", "nx": 64, "ny": 55}, "rotate_deg": 180},
-                {"cloth": {"kind": "rect", "nx": 56, "ny": 49}, "rotate_deg": 285},
-                {"cloth": {"kind": "rect", "nx": 48, "ny": 42}, "rotate_deg": 210}]"#,
-            111.29,
-        ),
-    ] {
+        ("double-straight", rectangles, &[], 111.29),
+        ("double-straight", rectangles, &["--views", "quarter"], 13.19),
+    ];
+    for (task, cases, decode, recorded) in cases {
         let configs = dir.join(format!("{task}.json"));
         std::fs::write(&configs, cases).unwrap();
-        let mean = subset_mean(&dir, &configs, task, "demos/model", &[]);
-        assert!((mean - recorded).abs() <= 0.1 * recorded, "{task}: {mean} mm against {recorded} mm");
+        let mean = subset_mean(&dir, &configs, task, "demos/model", decode);
+        assert!((mean - recorded).abs() <= 0.1 * recorded, "{task} {decode:?}: {mean} mm against {recorded} mm");
     }
 }

@@ -4,7 +4,11 @@
 //! depend on the thread count.
 
 use foldsformer_lab::policies::{Oracle, RandomCorner, Replay};
-use foldsformer_lab::{Demonstration, EvalCase, Policy, Setup, evaluate, paper_cases, pose_cases, validation_cases};
+use foldsformer_lab::reading::quarter_turn;
+use foldsformer_lab::{
+    Demonstration, EvalCase, Policy, Scene, Setup, evaluate, paper_cases, pose_cases, pose_validation_cases,
+    validation_cases,
+};
 use foldsformer_sim::{ClothShape, Task};
 
 fn demo(task: Task, setup: &Setup) -> Demonstration {
@@ -60,6 +64,33 @@ fn oracle_scores_zero_on_the_pose_set() {
             assert_eq!(c.iou, 1.0, "{task} {:?}", c.case);
         }
     }
+}
+
+/// `--views quarter` on the first observation of every configuration of
+/// the four folding tasks (paper, pose, pose-validation): squares are never
+/// turned; a rectangle is turned exactly where its rotation, in the
+/// pose-canonical demonstrator's window [-67.5, 112.5), lies outside the
+/// network's [-22.5, 67.5): back a quarter above it, on a quarter below.
+#[test]
+fn quarter_turns_only_rectangles_outside_the_window() {
+    let setup = Setup::default();
+    let mut turned = 0;
+    for task in [Task::DoubleTriangle, Task::DoubleStraight, Task::AllCornersInward, Task::CornersEdgesInward] {
+        for case in [paper_cases(task), pose_cases(task), pose_validation_cases(task)].concat() {
+            let scene = Scene::new(&setup.sim, &case.spec(), setup.camera).unwrap();
+            let frame = scene.frame();
+            let deg = quarter_turn(&frame.mask, frame.width_px as usize).deg;
+            let canonical = (case.rotate_deg as f64 + 67.5).rem_euclid(180.0) - 67.5;
+            let expected = match case.cloth {
+                ClothShape::Rect { .. } if canonical >= 67.5 => -90.0,
+                ClothShape::Rect { .. } if canonical < -22.5 => 90.0,
+                _ => 0.0,
+            };
+            assert_eq!(deg, expected, "{task} {case:?}");
+            turned += usize::from(deg != 0.0);
+        }
+    }
+    assert!(turned > 100, "{turned} rectangles turned");
 }
 
 #[test]

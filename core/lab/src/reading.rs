@@ -40,6 +40,9 @@ pub enum Views {
     Wide,
     /// Sixteen views shifted by quarters of a patch (ours).
     Patch,
+    /// One view, turned a quarter where the cloth's long side lies outside
+    /// the canonical window (ours; `quarter_turn`, docs/RESULTS.md#generalisation).
+    Quarter,
 }
 
 /// A network's reading: its place rule and its views.
@@ -99,13 +102,19 @@ impl Place {
 
 impl Views {
     /// Every set of views, by its command-line name.
-    pub const ALL: [(Views, &'static str); 4] =
-        [(Views::One, "one"), (Views::Tta, "tta"), (Views::Wide, "wide"), (Views::Patch, "patch")];
+    pub const ALL: [(Views, &'static str); 5] = [
+        (Views::One, "one"),
+        (Views::Tta, "tta"),
+        (Views::Wide, "wide"),
+        (Views::Patch, "patch"),
+        (Views::Quarter, "quarter"),
+    ];
 
-    /// The motions of the observation these views are, for the network of `cfg`.
+    /// The motions of the observation these views are, for the network of
+    /// `cfg` (`Quarter`'s turn is chosen per episode: the identity here).
     pub fn motions(self, cfg: &FoldsformerConfig) -> Vec<Motion> {
         match self {
-            Views::One => vec![Motion::IDENTITY],
+            Views::One | Views::Quarter => vec![Motion::IDENTITY],
             Views::Tta => tta_views(cfg.img_px),
             Views::Wide => wide_views(cfg.img_px),
             Views::Patch => patch_views(cfg.patch_px),
@@ -121,6 +130,7 @@ impl Views {
             Views::Patch => {
                 ", sixteen views of the observation, shifted by quarters of a patch, averaged (--views patch)"
             }
+            Views::Quarter => ", the observation turned a quarter where a long side lies outside the window (--views quarter)",
         }
     }
 
@@ -131,8 +141,68 @@ impl Views {
             Views::Tta => "+views-tta",
             Views::Wide => "+views-wide",
             Views::Patch => "+views-patch",
+            Views::Quarter => "+views-quarter",
         }
     }
+}
+
+/// Second moments' axes closer than this ratio (the larger over the
+/// smaller) read as no long side: a square's are 1, the paper's rectangles'
+/// at least 1.27 (sides 0.88 to 1 of each other, squared).
+pub const LONG_SIDE_RATIO: f64 = 1.1;
+
+/// `--views quarter`'s turn for a flat cloth seen as `mask` (`width_px`
+/// square, the camera's): the motion of the observation that brings its long
+/// side into the canonical window the network was trained in, or the
+/// identity where it already lies there, or where the cloth has no long
+/// side (a square; its picture is the same a quarter turn on).
+///
+/// The long side's angle is that of the mask's major axis (second moments;
+/// degrees from the image's columns towards its rows, as `Motion` and the
+/// cloth's rotation turn: a rectangle at rotation r has its long side, along
+/// x, at r modulo 180). The network's window is the squares' canonical one,
+/// [-22.5, 67.5) deg (`foldsformer_sim::pose`), which holds the paper's 0 to
+/// 60 deg: on the paper's configurations nothing turns. The pose-canonical
+/// demonstrator reads a rectangle in [-67.5, 112.5) by its labels there;
+/// one in [67.5, 112.5) of that is turned back a quarter (-90 deg), one in
+/// [-67.5, -22.5) on a quarter (+90), each into the network's window with
+/// the demonstrator's labels, so the turned picture's action, turned back,
+/// is the demonstrator's. (The two turns give the same picture; their
+/// actions are half a turn apart, the fold one way or the other.)
+pub fn quarter_turn(mask: &[bool], width_px: usize) -> Motion {
+    let (mut n, mut su, mut sv) = (0f64, 0f64, 0f64);
+    for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+        n += 1.0;
+        su += (i % width_px) as f64;
+        sv += (i / width_px) as f64;
+    }
+    if n < 3.0 {
+        return Motion::IDENTITY;
+    }
+    let (cu, cv) = (su / n, sv / n);
+    let (mut uu, mut vv, mut uv) = (0f64, 0f64, 0f64);
+    for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+        let (du, dv) = ((i % width_px) as f64 - cu, (i / width_px) as f64 - cv);
+        uu += du * du;
+        vv += dv * dv;
+        uv += du * dv;
+    }
+    let mean = (uu + vv) / 2.0;
+    let spread = (((uu - vv) / 2.0).powi(2) + uv * uv).sqrt();
+    if mean - spread <= 0.0 || (mean + spread) / (mean - spread) < LONG_SIDE_RATIO {
+        return Motion::IDENTITY;
+    }
+    let major_deg = 0.5 * (2.0 * uv).atan2(uu - vv).to_degrees();
+    // The rotation in the demonstrator's window for rectangles, [-67.5, 112.5).
+    let canonical_deg = (major_deg + 67.5).rem_euclid(180.0) - 67.5;
+    let deg = if canonical_deg >= 67.5 {
+        -90.0
+    } else if canonical_deg < -22.5 {
+        90.0
+    } else {
+        return Motion::IDENTITY;
+    };
+    Motion { deg, shift: [0.0, 0.0] }
 }
 
 impl Reading {
@@ -202,9 +272,55 @@ mod tests {
             assert_eq!((n.parse::<Views>(), v.to_string()), (Ok(v), n.to_string()));
         }
         let err = "sideways".parse::<Views>().unwrap_err();
-        assert!(err.contains("one, tta, wide, patch"), "{err}");
+        assert!(err.contains("one, tta, wide, patch, quarter"), "{err}");
         assert!(Reading::default().is_paper() && Reading::default().suffix().is_empty());
         let r = Reading { place: Place::OnCloth, views: Views::Wide };
         assert_eq!(r.suffix(), "+place-on-cloth+views-wide");
+    }
+
+    /// A filled rectangle `a` x `b` px turned by `deg`, centred in a `w` px image.
+    fn rect_mask(w: usize, a: f64, b: f64, deg: f64) -> Vec<bool> {
+        let (s, c) = deg.to_radians().sin_cos();
+        let m = (w as f64 - 1.0) / 2.0;
+        (0..w * w)
+            .map(|i| {
+                let (x, y) = ((i % w) as f64 - m, (i / w) as f64 - m);
+                let (along, across) = (c * x + s * y, -s * x + c * y);
+                along.abs() <= a / 2.0 && across.abs() <= b / 2.0
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_long_side_outside_the_window_is_turned_back_a_quarter() {
+        let turn = |a, b, deg| quarter_turn(&rect_mask(224, a, b, deg), 224).deg;
+        // The paper's rectangles (0 to 60 deg) and the window's inside: not turned.
+        for deg in [-15.0, 0.0, 30.0, 45.0, 60.0, 180.0, 225.0] {
+            assert_eq!(turn(120.0, 105.0, deg), 0.0, "{deg} deg");
+        }
+        // Upright: turned back a quarter; past the demonstrator's window
+        // edge (112.5 deg, its labels half a turn on) turned on a quarter.
+        for deg in [75.0, 90.0, 105.0, -90.0, 270.0] {
+            assert_eq!(turn(120.0, 105.0, deg), -90.0, "{deg} deg");
+        }
+        for deg in [120.0, 135.0, 150.0, -30.0, 330.0] {
+            assert_eq!(turn(120.0, 105.0, deg), 90.0, "{deg} deg");
+        }
+        // A square has no long side; an empty mask no cloth.
+        for deg in [0.0, 30.0, 90.0, 110.0] {
+            assert_eq!(turn(110.0, 110.0, deg), 0.0, "square at {deg} deg");
+        }
+        assert_eq!(quarter_turn(&vec![false; 64 * 64], 64), Motion::IDENTITY);
+        // Turned, the rectangle's long side is back in the window.
+        let mask = rect_mask(224, 120.0, 105.0, 110.0);
+        let turned: Vec<f32> = turn_mask(&mask, 224);
+        let back: Vec<bool> = turned.iter().map(|v| *v > 0.5).collect();
+        assert_eq!(quarter_turn(&back, 224), Motion::IDENTITY);
+        assert_eq!(back.iter().filter(|b| **b).count(), mask.iter().filter(|b| **b).count());
+    }
+
+    fn turn_mask(mask: &[bool], w: usize) -> Vec<f32> {
+        let frame: Vec<f32> = mask.iter().map(|b| f32::from(u8::from(*b))).collect();
+        quarter_turn(mask, w).warp(&frame, w)
     }
 }

@@ -14,7 +14,7 @@ use crate::attention::{AttentionWeights, BlockWeights, Head};
 use crate::demonstration::Demonstration;
 use crate::error::LabError;
 use crate::policy::{Decision, Diagnostics, NamedMap, Observation, Policy, StepContext};
-use crate::reading::Reading;
+use crate::reading::{Reading, Views, quarter_turn};
 
 /// Where a learned policy's place may go.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -48,6 +48,12 @@ pub struct Learned {
     /// The demonstration's encoding, kept between steps and episodes (it
     /// does not change; the output is the same as without it).
     cache: GoalCache,
+    /// `--views quarter`'s turn, chosen on the episode's first observation
+    /// (the flat cloth) and kept to its end; `None` until then.
+    turn: Option<Motion>,
+    /// The episode's task (garments are never turned: they have no
+    /// symmetry that makes a quarter turn's picture one the network knows).
+    task: Option<Task>,
 }
 
 impl Learned {
@@ -62,6 +68,8 @@ impl Learned {
             subpixel_place: false,
             views: vec![Motion::IDENTITY],
             cache: GoalCache::new(),
+            turn: None,
+            task: None,
         }
     }
 
@@ -89,7 +97,10 @@ impl Policy for Learned {
         self.name.clone()
     }
 
-    fn begin_episode(&mut self, _task: Task, _seed: u64) {}
+    fn begin_episode(&mut self, task: Task, _seed: u64) {
+        self.turn = None;
+        self.task = Some(task);
+    }
 
     fn reading(&self) -> Option<Reading> {
         Some(self.reading)
@@ -129,6 +140,13 @@ impl Learned {
         let goals: Vec<&[f32]> = frames.iter().map(|&k| demo.frames_m[k].as_slice()).collect();
         let src = observation.width_px as usize;
         let obs = observation;
+        if self.reading.views == Views::Quarter {
+            if step == 0 || self.turn.is_none() {
+                let garment = matches!(self.task.map(|t| t.cloth_kind()), Some(foldsformer_sim::ClothKind::Garment(_)));
+                self.turn = Some(if garment { Motion::IDENTITY } else { quarter_turn(obs.mask, src) });
+            }
+            self.views = self.turn.into_iter().collect();
+        }
         let out = infer_views(
             &self.model,
             &mut self.cache,
