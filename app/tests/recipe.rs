@@ -261,6 +261,8 @@ fn the_shipped_recipes_parse_and_plan() {
         "demos/ablations/goal-conditioned/recipe.toml",
         "demos/ablations/no-time-attn/recipe.toml",
         "demos/table1.toml",
+        "demos/any-pose/recipe.toml",
+        "demos/any-pose/quarter.toml",
     ] {
         let path = repo().join(file);
         let out = tmp("plan").join("run");
