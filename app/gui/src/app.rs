@@ -82,6 +82,8 @@ pub struct Workbench {
     demo_tex: Vec<TextureHandle>,
     // Policy.
     checkpoint: String,
+    /// `--views quarter` for the policy (ours; docs/EVALUATION.md).
+    quarter: bool,
     policy: Option<String>,
     steps: Vec<PolicyStep>,
     step_tex: Vec<TextureHandle>,
@@ -136,6 +138,7 @@ impl Workbench {
             rerun_target: "off",
             session,
             checkpoint: paths.model.display().to_string(),
+            quarter: false,
             paths,
             camera: Camera::default(),
             kind: Kind::Square,
@@ -607,6 +610,11 @@ impl Workbench {
                 self.session.cancel();
             }
         });
+        let turn = egui::Checkbox::new(&mut self.quarter, "quarter turns (--views quarter)");
+        if ui.add_enabled(!busy, turn).changed() {
+            let views = if self.quarter { foldsformer_lab::Views::Quarter } else { foldsformer_lab::Views::One };
+            self.submit(Job::SetViews(views));
+        }
         ui.separator();
         ui.heading("Recording");
         #[cfg(not(target_arch = "wasm32"))]

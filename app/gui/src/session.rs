@@ -13,7 +13,7 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::thread::JoinHandle;
 
 use foldsformer_lab::policies::Learned;
-use foldsformer_lab::{Act, Demonstration, Diagnostics, Policy, Scene, Setup, expert_states};
+use foldsformer_lab::{Act, Demonstration, Diagnostics, Policy, Reading, Scene, Setup, Views, expert_states};
 use foldsformer_record::Authored;
 use foldsformer_sim::{ClothSpec, Frame, PickPlace, Renderer, Task};
 use nalgebra::Vector3;
@@ -50,6 +50,9 @@ pub enum Job {
     PolicyStep,
     /// The policy's remaining actions of the task (cancellable).
     PolicyRun,
+    /// Which views of the observation the policy reads (`eval --views`):
+    /// the workbench offers `One` and `Quarter`.
+    SetViews(Views),
     /// Change where recordings go; a new episode starts from this state.
     SetRecording(RecordingSettings),
     /// Continue an archived episode from one of its steps: its cloth, in the
@@ -369,6 +372,8 @@ struct Worker {
     strip: Vec<Vec<f32>>,
     demo: Option<Demonstration>,
     policy: Option<Learned>,
+    /// The reading's views, kept across checkpoints.
+    views: Views,
     expert: Option<(Task, Vec<Vec<Vector3<f32>>>)>,
     recorder: Recorder,
     /// The archive and step the current episode continues, if it does.
@@ -395,6 +400,7 @@ impl Worker {
             strip,
             demo: None,
             policy: None,
+            views: Views::One,
             expert: None,
             recorder,
             branch: None,
@@ -544,6 +550,7 @@ impl Worker {
                 let name = format!("{}@{}", path.display(), files.state.weights_digest);
                 let mut p = Learned::new(Arc::new(model), name.clone());
                 p.capture_attention = true;
+                p.set_reading(Reading { views: self.views, ..Reading::default() });
                 self.policy = Some(p);
                 send(Event::PolicyLoaded(name.clone()));
                 Ok(format!("loaded {name}"))
@@ -582,6 +589,18 @@ impl Worker {
                 ))
             }
             Job::PolicyStep => self.policy_step(send).map(|s| format!("policy step {}", s + 1)),
+            Job::SetViews(views) => {
+                self.views = views;
+                if let Some(p) = self.policy.as_mut() {
+                    p.set_reading(Reading { views, ..Reading::default() });
+                }
+                Ok(match views {
+                    Views::Quarter => "quarter turns on: a rectangle standing outside the network's window is turned a \
+                                       quarter into it, chosen on the next step's view (attention is shown only unturned)"
+                        .into(),
+                    other => format!("the policy reads the view as it is ({other})"),
+                })
+            }
             Job::SetRecording(settings) => {
                 self.recorder.set(settings)?;
                 self.begin_recording(send);

@@ -79,6 +79,8 @@ impl Learned {
         self.place = reading.place.rule();
         self.subpixel_place = reading.place.subpixel();
         self.views = reading.views.motions(self.model.config());
+        // `Quarter`'s turn is chosen again on the next observation.
+        self.turn = None;
     }
 }
 
