@@ -7,6 +7,8 @@ use std::fmt;
 use std::str::FromStr;
 
 use foldsformer_policy::{FoldsformerConfig, Motion, patch_views, tta_views, wide_views};
+use foldsformer_sim::ClothShape;
+use foldsformer_sim::pose::{CanonicalPose, window_deg};
 use serde::{Deserialize, Serialize};
 
 use crate::policies::PlaceRule;
@@ -130,7 +132,9 @@ impl Views {
             Views::Patch => {
                 ", sixteen views of the observation, shifted by quarters of a patch, averaged (--views patch)"
             }
-            Views::Quarter => ", the observation turned a quarter where a long side lies outside the window (--views quarter)",
+            Views::Quarter => {
+                ", the observation turned a quarter where a long side lies outside the window (--views quarter)"
+            }
         }
     }
 
@@ -192,12 +196,14 @@ pub fn quarter_turn(mask: &[bool], width_px: usize) -> Motion {
     if mean - spread <= 0.0 || (mean + spread) / (mean - spread) < LONG_SIDE_RATIO {
         return Motion::IDENTITY;
     }
-    let major_deg = 0.5 * (2.0 * uv).atan2(uu - vv).to_degrees();
-    // The rotation in the demonstrator's window for rectangles, [-67.5, 112.5).
-    let canonical_deg = (major_deg + 67.5).rem_euclid(180.0) - 67.5;
-    let deg = if canonical_deg >= 67.5 {
+    let major_deg = (0.5 * (2.0 * uv).atan2(uu - vv).to_degrees()) as f32;
+    // Where the demonstrator reads a rectangle at that rotation (any
+    // rectangle's window), against the network's (a square's).
+    let canonical_deg = CanonicalPose::of(&ClothShape::Rect { nx: 2, ny: 1 }, major_deg).canonical_deg;
+    let [lo, hi] = window_deg(&ClothShape::Square { n: 2 });
+    let deg = if canonical_deg >= hi {
         -90.0
-    } else if canonical_deg < -22.5 {
+    } else if canonical_deg < lo {
         90.0
     } else {
         return Motion::IDENTITY;

@@ -112,16 +112,9 @@ fn bits(t: &Tensor) -> candle_core::Result<Vec<u32>> {
 /// odd widths, with and without a gradient being tracked.
 #[test]
 fn fused_forwards_are_the_primitives_bit_for_bit() -> candle_core::Result<()> {
-    for (k, shape) in [
-        vec![1960, 128],
-        vec![8, 49, 128],
-        vec![4, 5, 49, 256],
-        vec![3, 1, 7],
-        vec![5, 33],
-        vec![2, 1],
-    ]
-    .into_iter()
-    .enumerate()
+    for (k, shape) in [vec![1960, 128], vec![8, 49, 128], vec![4, 5, 49, 256], vec![3, 1, 7], vec![5, 33], vec![2, 1]]
+        .into_iter()
+        .enumerate()
     {
         let d = shape[shape.len() - 1];
         let x = (rand(&shape, 10 + k as u64)? * 3.0)?;
@@ -142,9 +135,8 @@ fn fused_forwards_are_the_primitives_bit_for_bit() -> candle_core::Result<()> {
     let xv = Var::from_tensor(&rand(&[8, 5, 49, 128], 50)?)?;
     let view = xv.as_tensor().narrow(1, 4, 1)?;
     assert_eq!(bits(&fused::layer_norm(&view, &w, &b, 1e-6)?)?, bits(&want)?, "LayerNorm of a view, tracked");
-    for (k, shape) in [vec![40, 8, 49, 49], vec![392, 8, 5, 5], vec![392, 8, 1, 5], vec![6, 196], vec![3, 1]]
-        .into_iter()
-        .enumerate()
+    for (k, shape) in
+        [vec![40, 8, 49, 49], vec![392, 8, 5, 5], vec![392, 8, 1, 5], vec![6, 196], vec![3, 1]].into_iter().enumerate()
     {
         let x = (rand(&shape, 40 + k as u64)? * 9.0)?;
         let want = candle_nn::ops::softmax(&x, D::Minus1)?;

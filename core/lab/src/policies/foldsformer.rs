@@ -142,13 +142,20 @@ impl Learned {
         let goals: Vec<&[f32]> = frames.iter().map(|&k| demo.frames_m[k].as_slice()).collect();
         let src = observation.width_px as usize;
         let obs = observation;
-        if self.reading.views == Views::Quarter {
-            if step == 0 || self.turn.is_none() {
-                let garment = matches!(self.task.map(|t| t.cloth_kind()), Some(foldsformer_sim::ClothKind::Garment(_)));
-                self.turn = Some(if garment { Motion::IDENTITY } else { quarter_turn(obs.mask, src) });
-            }
-            self.views = self.turn.into_iter().collect();
-        }
+        let turned: [Motion; 1];
+        let views: &[Motion] = if self.reading.views == Views::Quarter {
+            let garment = matches!(self.task.map(|t| t.cloth_kind()), Some(foldsformer_sim::ClothKind::Garment(_)));
+            let turn = match self.turn {
+                Some(turn) if step > 0 => turn,
+                _ if garment => Motion::IDENTITY,
+                _ => quarter_turn(obs.mask, src),
+            };
+            self.turn = Some(turn);
+            turned = [turn];
+            &turned
+        } else {
+            &self.views
+        };
         let out = infer_views(
             &self.model,
             &mut self.cache,
@@ -157,7 +164,7 @@ impl Learned {
             obs.mask,
             src,
             self.capture_attention,
-            &self.views,
+            views,
         )
         .map_err(|e| fail(e.to_string()))?;
         let n = out.heatmap_px;
