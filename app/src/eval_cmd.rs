@@ -54,7 +54,9 @@ pub struct EvalArgs {
     /// turned and shifted as in training), `wide` (nine, shifted 8 px at
     /// 224), `patch` (sixteen, shifted by quarters of a patch), `quarter`
     /// (one, a rectangle standing outside the network's window turned a
-    /// quarter into it). See docs/RESULTS.md#limit-views and #generalisation.
+    /// quarter into it), `canonical` (one, the cloth turned and zoomed into
+    /// the paper's 0 to 60 deg and 50 to 59 particles). See
+    /// docs/RESULTS.md#limit-views and #generalisation.
     #[arg(long, default_value = "one")]
     views: Views,
     #[command(flatten)]

@@ -149,7 +149,10 @@ fn subset_mean(dir: &Path, configs: &Path, task: &str, policy: &str, decode: &[&
 /// (173.29, 20.27, 242.79, 8.81: rectangles standing near upright fail);
 /// read with `--views quarter` the two near upright are turned into the
 /// network's window and fold (10.59 and 13.07 mm), the other two are not
-/// turned and score the same.
+/// turned and score the same. Read with `--views canonical` (turned and
+/// zoomed into the paper's poses, about the cloth's centroid): Double
+/// Triangle 7.24, 6.78, 10.91, 45.16 (the two past 90 deg and off the
+/// paper's sizes fold); Double Straight 7.56, 24.31, 32.60, 14.61.
 #[test]
 fn the_shipped_model_off_the_papers_grid_scores_its_recorded_figures() {
     let dir = tmp("guard-pose");
@@ -157,18 +160,16 @@ fn the_shipped_model_off_the_papers_grid_scores_its_recorded_figures() {
                 {"cloth": {"kind": "rect", "nx": 64, "ny": 55}, "rotate_deg": 180},
                 {"cloth": {"kind": "rect", "nx": 56, "ny": 49}, "rotate_deg": 285},
                 {"cloth": {"kind": "rect", "nx": 48, "ny": 42}, "rotate_deg": 210}]"#;
-    let cases: [(&str, &str, &[&str], f64); 3] = [
-        (
-            "double-triangle",
-            r#"[{"cloth": {"kind": "square", "n": 44}, "rotate_deg": 105},
+    let squares = r#"[{"cloth": {"kind": "square", "n": 44}, "rotate_deg": 105},
                 {"cloth": {"kind": "square", "n": 64}, "rotate_deg": 90},
                 {"cloth": {"kind": "square", "n": 60}, "rotate_deg": 315},
-                {"cloth": {"kind": "square", "n": 52}, "rotate_deg": 240}]"#,
-            &[],
-            22.53,
-        ),
+                {"cloth": {"kind": "square", "n": 52}, "rotate_deg": 240}]"#;
+    let cases: [(&str, &str, &[&str], f64); 5] = [
+        ("double-triangle", squares, &[], 22.53),
+        ("double-triangle", squares, &["--views", "canonical"], 17.52),
         ("double-straight", rectangles, &[], 111.29),
         ("double-straight", rectangles, &["--views", "quarter"], 13.19),
+        ("double-straight", rectangles, &["--views", "canonical"], 19.77),
     ];
     for (task, cases, decode, recorded) in cases {
         let configs = dir.join(format!("{task}.json"));

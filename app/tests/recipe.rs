@@ -263,6 +263,7 @@ fn the_shipped_recipes_parse_and_plan() {
         "demos/table1.toml",
         "demos/any-pose/recipe.toml",
         "demos/any-pose/quarter.toml",
+        "demos/any-pose/canonical.toml",
     ] {
         let path = repo().join(file);
         let out = tmp("plan").join("run");

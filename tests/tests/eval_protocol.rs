@@ -4,11 +4,12 @@
 //! depend on the thread count.
 
 use foldsformer_lab::policies::{Oracle, RandomCorner, Replay};
-use foldsformer_lab::reading::quarter_turn;
+use foldsformer_lab::reading::{PAPER_ROTATIONS_DEG, PAPER_SIDES, canonical_motion, measured_side, quarter_turn};
 use foldsformer_lab::{
     Demonstration, EvalCase, Policy, Scene, Setup, evaluate, paper_cases, pose_cases, pose_validation_cases,
     validation_cases,
 };
+use foldsformer_sim::pose::CanonicalPose;
 use foldsformer_sim::{ClothShape, Task};
 
 fn demo(task: Task, setup: &Setup) -> Demonstration {
@@ -91,6 +92,71 @@ fn quarter_turns_only_rectangles_outside_the_window() {
         }
     }
     assert!(turned > 100, "{turned} rectangles turned");
+}
+
+/// `--views canonical` on the first view of every configuration of the
+/// four folding tasks (paper, pose, pose-validation): the mask measures the
+/// cloth's side to within half a particle; the paper's configurations are
+/// not moved; elsewhere the turn and zoom are those that the cloth's true
+/// rotation and size call for (its angle in the pose-canonical window,
+/// taken to the nearer end of the paper's 0 to 60 deg; its side to the
+/// nearer end of 50 to 59 particles), and the moved mask measures inside.
+#[test]
+fn canonical_views_bring_every_cloth_into_the_papers_poses() {
+    let setup = Setup::default();
+    let (mut turned, mut zoomed) = (0, 0);
+    for task in [Task::DoubleTriangle, Task::DoubleStraight, Task::AllCornersInward, Task::CornersEdgesInward] {
+        let paper = paper_cases(task);
+        for case in [paper.clone(), pose_cases(task), pose_validation_cases(task)].concat() {
+            let scene = Scene::new(&setup.sim, &case.spec(), setup.camera).unwrap();
+            let frame = scene.frame();
+            let w = frame.width_px as usize;
+            let (side, square) = match case.cloth {
+                ClothShape::Square { n } => (n, true),
+                ClothShape::Rect { nx, .. } => (nx, false),
+                ClothShape::Garment { .. } => unreachable!("folding tasks fold grids"),
+            };
+            let measured = measured_side(&frame.mask, w).unwrap();
+            assert!((measured - side as f64).abs() < 0.5, "{task} {case:?}: measured {measured:.2} particles");
+            let motion = canonical_motion(&frame.mask, w);
+            if paper.contains(&case) {
+                assert_eq!(motion, foldsformer_policy::Motion::IDENTITY, "{task} {case:?}");
+            }
+            // What the true pose calls for.
+            let angle = if square {
+                CanonicalPose::of(&case.cloth, case.rotate_deg).canonical_deg
+            } else {
+                let c = CanonicalPose::of(&case.cloth, case.rotate_deg).canonical_deg;
+                c + quarter_turn(&frame.mask, w).deg
+            };
+            let [lo, hi] = PAPER_ROTATIONS_DEG;
+            let turn = angle.clamp(lo, hi) - angle + quarter_turn(&frame.mask, w).deg;
+            assert!(
+                (motion.deg - turn).abs() < 1.5,
+                "{task} {case:?}: turned {} deg, its pose calls for {turn}",
+                motion.deg
+            );
+            let zoom = (side as f64).clamp(PAPER_SIDES[0], PAPER_SIDES[1]);
+            let zoom = ((zoom - 1.0) / (side as f64 - 1.0)) as f32;
+            assert!(
+                (motion.scale - zoom).abs() < 0.01,
+                "{task} {case:?}: zoomed {}, its size calls for {zoom}",
+                motion.scale
+            );
+            // Moved, the cloth measures inside the paper's sizes.
+            let moved: Vec<bool> = motion
+                .warp(&frame.mask.iter().map(|m| f32::from(u8::from(*m))).collect::<Vec<_>>(), w)
+                .iter()
+                .map(|v| *v > 0.5)
+                .collect();
+            let after = measured_side(&moved, w).unwrap();
+            assert!((PAPER_SIDES[0] - 0.5..PAPER_SIDES[1] + 0.5).contains(&after), "{task} {case:?}: {after:.2} moved");
+            turned += usize::from(motion.deg != 0.0);
+            zoomed += usize::from(motion.scale != 1.0);
+        }
+    }
+    eprintln!("{turned} turned, {zoomed} zoomed");
+    assert!(turned > 200 && zoomed > 200, "{turned} turned, {zoomed} zoomed");
 }
 
 #[test]

@@ -82,8 +82,9 @@ pub struct Workbench {
     demo_tex: Vec<TextureHandle>,
     // Policy.
     checkpoint: String,
-    /// `--views quarter` for the policy (ours; docs/EVALUATION.md).
-    quarter: bool,
+    /// How the policy reads the view: one (the paper's), or ours, quarter
+    /// turns or canonical (`--views`; docs/EVALUATION.md).
+    views: foldsformer_lab::Views,
     policy: Option<String>,
     steps: Vec<PolicyStep>,
     step_tex: Vec<TextureHandle>,
@@ -138,7 +139,7 @@ impl Workbench {
             rerun_target: "off",
             session,
             checkpoint: paths.model.display().to_string(),
-            quarter: false,
+            views: foldsformer_lab::Views::One,
             paths,
             camera: Camera::default(),
             kind: Kind::Square,
@@ -610,10 +611,27 @@ impl Workbench {
                 self.session.cancel();
             }
         });
-        let turn = egui::Checkbox::new(&mut self.quarter, "quarter turns (--views quarter)");
-        if ui.add_enabled(!busy, turn).changed() {
-            let views = if self.quarter { foldsformer_lab::Views::Quarter } else { foldsformer_lab::Views::One };
-            self.submit(Job::SetViews(views));
+        use foldsformer_lab::Views;
+        let choices = [(Views::One, "as seen"), (Views::Quarter, "quarter turns"), (Views::Canonical, "canonical")];
+        let before = self.views;
+        let shown = choices.iter().find(|(v, _)| *v == self.views).map_or("?", |(_, n)| *n);
+        ui.add_enabled_ui(!busy, |ui| {
+            egui::ComboBox::from_label("view (--views)")
+                .selected_text(shown)
+                .show_ui(ui, |ui| {
+                    for (v, name) in choices {
+                        ui.selectable_value(&mut self.views, v, name);
+                    }
+                })
+                .response
+                .on_hover_text(
+                    "as seen: the paper's reading. quarter turns: a rectangle standing outside the network's \
+                     window is turned a quarter into it. canonical: the cloth is turned and zoomed into the \
+                     paper's rotations and sizes. Chosen on an episode's first view.",
+                );
+        });
+        if self.views != before {
+            self.submit(Job::SetViews(self.views));
         }
         ui.separator();
         ui.heading("Recording");

@@ -7,8 +7,9 @@ use std::fmt;
 use std::str::FromStr;
 
 use foldsformer_policy::{FoldsformerConfig, Motion, patch_views, tta_views, wide_views};
-use foldsformer_sim::ClothShape;
+use foldsformer_sim::cloth::DEFAULT_SPACING_M;
 use foldsformer_sim::pose::{CanonicalPose, window_deg};
+use foldsformer_sim::{Camera, ClothShape, SimConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::policies::PlaceRule;
@@ -45,6 +46,10 @@ pub enum Views {
     /// One view, turned a quarter where the cloth's long side lies outside
     /// the canonical window (ours; `quarter_turn`, docs/RESULTS.md#generalisation).
     Quarter,
+    /// One view, turned and zoomed into the paper's rotations and sizes
+    /// where the cloth lies outside them (ours; `canonical_motion`,
+    /// docs/RESULTS.md#generalisation).
+    Canonical,
 }
 
 /// A network's reading: its place rule and its views.
@@ -104,19 +109,21 @@ impl Place {
 
 impl Views {
     /// Every set of views, by its command-line name.
-    pub const ALL: [(Views, &'static str); 5] = [
+    pub const ALL: [(Views, &'static str); 6] = [
         (Views::One, "one"),
         (Views::Tta, "tta"),
         (Views::Wide, "wide"),
         (Views::Patch, "patch"),
         (Views::Quarter, "quarter"),
+        (Views::Canonical, "canonical"),
     ];
 
     /// The motions of the observation these views are, for the network of
-    /// `cfg` (`Quarter`'s turn is chosen per episode: the identity here).
+    /// `cfg` (`Quarter`'s and `Canonical`'s are chosen per episode: the
+    /// identity here, `episode_motion` there).
     pub fn motions(self, cfg: &FoldsformerConfig) -> Vec<Motion> {
         match self {
-            Views::One | Views::Quarter => vec![Motion::IDENTITY],
+            Views::One | Views::Quarter | Views::Canonical => vec![Motion::IDENTITY],
             Views::Tta => tta_views(cfg.img_px),
             Views::Wide => wide_views(cfg.img_px),
             Views::Patch => patch_views(cfg.patch_px),
@@ -135,6 +142,21 @@ impl Views {
             Views::Quarter => {
                 ", the observation turned a quarter where a long side lies outside the window (--views quarter)"
             }
+            Views::Canonical => {
+                ", the observation turned and zoomed into the paper's rotations and sizes (--views canonical)"
+            }
+        }
+    }
+
+    /// The motion of the observation that this reading keeps for a whole
+    /// episode, chosen on its first view (`mask`, `width_px` square, the
+    /// flat cloth; at the camera's pixels): `None` for the readings whose
+    /// views do not depend on the cloth.
+    pub fn episode_motion(self, mask: &[bool], width_px: usize) -> Option<Motion> {
+        match self {
+            Views::Quarter => Some(quarter_turn(mask, width_px)),
+            Views::Canonical => Some(canonical_motion(mask, width_px)),
+            Views::One | Views::Tta | Views::Wide | Views::Patch => None,
         }
     }
 
@@ -146,6 +168,7 @@ impl Views {
             Views::Wide => "+views-wide",
             Views::Patch => "+views-patch",
             Views::Quarter => "+views-quarter",
+            Views::Canonical => "+views-canonical",
         }
     }
 }
@@ -208,7 +231,150 @@ pub fn quarter_turn(mask: &[bool], width_px: usize) -> Motion {
     } else {
         return Motion::IDENTITY;
     };
-    Motion { deg, shift: [0.0, 0.0] }
+    Motion::turn(deg)
+}
+
+/// A flat cloth's mask, measured: its pixel count, centroid and second
+/// moments (px, columns then rows, about the centroid, summed).
+struct MaskMoments {
+    n: f64,
+    centre: [f64; 2],
+    uu: f64,
+    vv: f64,
+    uv: f64,
+    /// The sum of (du + i dv)^4: a square's corners show in its phase.
+    fourth: [f64; 2],
+}
+
+impl MaskMoments {
+    /// `None` for fewer than 3 cloth pixels.
+    fn of(mask: &[bool], width_px: usize) -> Option<Self> {
+        let (mut n, mut su, mut sv) = (0f64, 0f64, 0f64);
+        for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+            n += 1.0;
+            su += (i % width_px) as f64;
+            sv += (i / width_px) as f64;
+        }
+        if n < 3.0 {
+            return None;
+        }
+        let (cu, cv) = (su / n, sv / n);
+        let (mut uu, mut vv, mut uv) = (0f64, 0f64, 0f64);
+        let mut fourth = [0f64; 2];
+        for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+            let (du, dv) = ((i % width_px) as f64 - cu, (i / width_px) as f64 - cv);
+            uu += du * du;
+            vv += dv * dv;
+            uv += du * dv;
+            // (du + i dv)^2 squared.
+            let (re2, im2) = (du * du - dv * dv, 2.0 * du * dv);
+            fourth[0] += re2 * re2 - im2 * im2;
+            fourth[1] += 2.0 * re2 * im2;
+        }
+        Some(Self { n, centre: [cu, cv], uu, vv, uv, fourth })
+    }
+
+    /// The larger and smaller second moment about the principal axes.
+    fn principal(&self) -> [f64; 2] {
+        let mean = (self.uu + self.vv) / 2.0;
+        let spread = (((self.uu - self.vv) / 2.0).powi(2) + self.uv * self.uv).sqrt();
+        [mean + spread, mean - spread]
+    }
+
+    /// Whether the axes are `LONG_SIDE_RATIO` or more apart (a rectangle).
+    fn has_long_side(&self) -> bool {
+        let [major, minor] = self.principal();
+        minor > 0.0 && major / minor >= LONG_SIDE_RATIO
+    }
+
+    /// The major axis' angle (deg, modulo 180; as `quarter_turn` reads it).
+    fn major_deg(&self) -> f32 {
+        (0.5 * (2.0 * self.uv).atan2(self.uu - self.vv).to_degrees()) as f32
+    }
+
+    /// A square's rotation (deg, modulo 90): the phase of its fourth
+    /// moment, whose peaks are its corners, 45 deg from its sides.
+    fn square_deg(&self) -> f32 {
+        let phase = self.fourth[1].atan2(self.fourth[0]) - std::f64::consts::PI;
+        (phase / 4.0).to_degrees() as f32
+    }
+
+    /// The long side (px) of the filled rectangle with these moments
+    /// (a side a's second moment is a^2 / 12 per pixel).
+    fn long_side_px(&self) -> f64 {
+        (12.0 * self.principal()[0] / self.n).sqrt()
+    }
+}
+
+/// The rotations (deg) that `--views canonical` brings a cloth into: the
+/// paper's configurations', the range its models are measured on.
+pub const PAPER_ROTATIONS_DEG: [f32; 2] = [0.0, 60.0];
+
+/// The sides (particles, a rectangle's long one) that `--views canonical`
+/// zooms a cloth into: the paper's configurations' and training's, 50 to
+/// 59, half a particle either way (a mask measures to about that).
+pub const PAPER_SIDES: [f64; 2] = [49.5, 59.5];
+
+/// Turns smaller than this (deg) are not made: a flat mask's rotation
+/// measures to about half of it, and the paper's 0 and 60 stay unturned.
+pub const TURN_TOLERANCE_DEG: f32 = 1.5;
+
+/// A cloth's side in particles as `mask` (`width_px` square) shows it to
+/// the reference camera at that width, flat on the table: its long side
+/// (px, second moments) over one particle spacing's pixels, plus one
+/// (tested to half a particle on every configuration set's cloths).
+/// `None` for an empty mask.
+pub fn measured_side(mask: &[bool], width_px: usize) -> Option<f64> {
+    let m = MaskMoments::of(mask, width_px)?;
+    Some(m.long_side_px() / particle_px(width_px) + 1.0)
+}
+
+/// One particle spacing of a cloth flat on the table (its particles at
+/// their rest height), in the reference camera's pixels at `width_px`.
+fn particle_px(width_px: usize) -> f64 {
+    let camera = Camera { width_px: width_px as u32, ..Camera::default() };
+    let distance_m = camera.height_m - SimConfig::default().rest_height_m;
+    (DEFAULT_SPACING_M * camera.focal_px() / distance_m) as f64
+}
+
+/// `--views canonical`'s motion for a flat cloth seen as `mask` (`width_px`
+/// square, the reference camera's): a turn and a zoom about the cloth's
+/// centroid that bring it into the paper's rotations and sizes, keeping the
+/// pose-canonical demonstrator's labels; the identity where it lies there
+/// already (on the paper's configurations, so Table I does not move).
+///
+/// * Rotation: a rectangle's long side (as `quarter_turn`, whose quarter
+///   turn this includes) or a square's corners (the fourth moment, modulo
+///   90) give its angle in the network's window [-22.5, 67.5); outside
+///   `PAPER_ROTATIONS_DEG` it is turned to the nearer end, by at least
+///   `TURN_TOLERANCE_DEG`. Inside one symmetry's window the demonstrator's
+///   labels turn with the cloth, so the turned picture's action, turned
+///   back, is its action.
+/// * Size: the long side (`measured_side`) outside `PAPER_SIDES` is zoomed
+///   to the nearer end.
+pub fn canonical_motion(mask: &[bool], width_px: usize) -> Motion {
+    let Some(m) = MaskMoments::of(mask, width_px) else {
+        return Motion::IDENTITY;
+    };
+    let (quarter, angle) = if m.has_long_side() {
+        let q = quarter_turn(mask, width_px).deg;
+        let c = CanonicalPose::of(&ClothShape::Rect { nx: 2, ny: 1 }, m.major_deg()).canonical_deg;
+        (q, c + q)
+    } else {
+        (0.0, CanonicalPose::of(&ClothShape::Square { n: 2 }, m.square_deg()).canonical_deg)
+    };
+    let [lo, hi] = PAPER_ROTATIONS_DEG;
+    let fine = angle.clamp(lo, hi) - angle;
+    let fine = if fine.abs() < TURN_TOLERANCE_DEG { 0.0 } else { fine };
+    let side = m.long_side_px() / particle_px(width_px) + 1.0;
+    let [small, large] = PAPER_SIDES;
+    let scale = ((side.clamp(small, large) - 1.0) / (side - 1.0)) as f32;
+    let deg = quarter + fine;
+    if deg == 0.0 && scale == 1.0 {
+        return Motion::IDENTITY;
+    }
+    let pivot = m.centre.map(|c| c as f32);
+    Motion::about(pivot, deg, scale, width_px)
 }
 
 impl Reading {
@@ -278,7 +444,7 @@ mod tests {
             assert_eq!((n.parse::<Views>(), v.to_string()), (Ok(v), n.to_string()));
         }
         let err = "sideways".parse::<Views>().unwrap_err();
-        assert!(err.contains("one, tta, wide, patch, quarter"), "{err}");
+        assert!(err.contains("one, tta, wide, patch, quarter, canonical"), "{err}");
         assert!(Reading::default().is_paper() && Reading::default().suffix().is_empty());
         let r = Reading { place: Place::OnCloth, views: Views::Wide };
         assert_eq!(r.suffix(), "+place-on-cloth+views-wide");
@@ -323,6 +489,35 @@ mod tests {
         let back: Vec<bool> = turned.iter().map(|v| *v > 0.5).collect();
         assert_eq!(quarter_turn(&back, 224), Motion::IDENTITY);
         assert_eq!(back.iter().filter(|b| **b).count(), mask.iter().filter(|b| **b).count());
+    }
+
+    #[test]
+    fn canonical_motion_turns_and_zooms_into_the_papers_poses() {
+        let px = particle_px(224);
+        let square = |n: f64, deg| rect_mask(224, (n - 1.0) * px, (n - 1.0) * px, deg);
+        let motion = |mask: Vec<bool>| canonical_motion(&mask, 224);
+        // Inside the paper's rotations and sizes: not moved.
+        for deg in [0.0, 30.0, 45.0, 60.0, 90.0, 120.0] {
+            assert_eq!(motion(square(55.0, deg)), Motion::IDENTITY, "{deg} deg");
+        }
+        // Outside 0 to 60 (in the square's window [-22.5, 67.5)): to the nearer end.
+        for (deg, turn) in [(75.0, 15.0), (65.0, -5.0), (-10.0, 10.0), (160.0, 20.0)] {
+            let m = motion(square(55.0, deg));
+            assert!((m.deg - turn).abs() < 1.0 && m.scale == 1.0, "{deg} deg: {m:?}, not {turn}");
+        }
+        // Outside 50 to 59 particles: zoomed to the nearer end, about the centroid.
+        for (n, zoom) in [(44.0, 48.5 / 43.0), (64.0, 58.5 / 63.0)] {
+            let m = motion(square(n, 30.0));
+            assert!(m.deg == 0.0 && (m.scale - zoom as f32).abs() < 0.01, "{n}: {m:?}, not {zoom}");
+            let c = m.apply([111.5, 111.5], 224);
+            assert!((c[0] - 111.5).abs() < 0.1 && (c[1] - 111.5).abs() < 0.1, "{c:?}");
+        }
+        // A rectangle standing upright: its quarter turn.
+        let upright = rect_mask(224, 56.0 * px, 48.0 * px, 90.0);
+        assert!((canonical_motion(&upright, 224).deg + 90.0).abs() < 1.0);
+        assert_eq!(canonical_motion(&vec![false; 64 * 64], 64), Motion::IDENTITY);
+        let measured = measured_side(&square(52.0, 20.0), 224).unwrap();
+        assert!((measured - 52.0).abs() < 0.3, "{measured}");
     }
 
     fn turn_mask(mask: &[bool], w: usize) -> Vec<f32> {

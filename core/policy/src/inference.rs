@@ -173,8 +173,8 @@ pub fn infer_cached(
 /// each axis. Nine views.
 pub fn tta_views(n: usize) -> Vec<Motion> {
     let s = whole_px(4.0, n);
-    let turn = |deg: f32| Motion { deg, shift: [0.0, 0.0] };
-    let shift = |x: f32, y: f32| Motion { deg: 0.0, shift: [x, y] };
+    let turn = Motion::turn;
+    let shift = |x: f32, y: f32| Motion::shifted([x, y]);
     vec![
         Motion::IDENTITY,
         turn(-4.0),
@@ -196,7 +196,7 @@ pub fn wide_views(n: usize) -> Vec<Motion> {
     let mut views = vec![Motion::IDENTITY];
     for (x, y) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0)]
     {
-        views.push(Motion { deg: 0.0, shift: [x * s, y * s] });
+        views.push(Motion::shifted([x * s, y * s]));
     }
     views
 }
@@ -212,7 +212,7 @@ pub fn patch_views(patch_px: usize) -> Vec<Motion> {
     for y in [0.0, -1.0, 1.0, 2.0] {
         for x in [0.0, -1.0, 1.0, 2.0] {
             if x != 0.0 || y != 0.0 {
-                views.push(Motion { deg: 0.0, shift: [x * q, y * q] });
+                views.push(Motion::shifted([x * q, y * q]));
             }
         }
     }

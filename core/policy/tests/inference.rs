@@ -144,7 +144,7 @@ fn views_of_the_observation_are_averaged() {
     let (u, v) = (nine.pick_px[0] as usize, nine.pick_px[1] as usize);
     assert!(mask[v * 224 + u], "the pick {:?} lies on the cloth", nine.pick_px);
     assert!(nine.attention.is_some(), "the identity view's attention is kept");
-    let moved = [Motion { deg: 0.0, shift: [4.0, 0.0] }];
+    let moved = [Motion::shifted([4.0, 0.0])];
     let none = infer_views(&m, &mut cache, &depth, &goals, &mask, 224, true, &moved).unwrap();
     assert!(none.attention.is_none(), "no identity view, no attention that would not line up");
     assert!(infer_views(&m, &mut cache, &depth, &goals, &mask, 224, false, &[]).is_err(), "no views, an error");

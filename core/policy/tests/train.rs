@@ -202,8 +202,10 @@ fn the_split_is_by_trajectory() {
 
 #[test]
 fn augmentation_moves_the_labels_with_the_image() {
-    for (deg, shift) in [(5.0, [3.0, -2.0]), (-4.0, [-5.0, 5.0]), (0.0, [2.0, 0.0])] {
-        let m = Motion { deg, shift };
+    for (deg, shift, scale) in
+        [(5.0, [3.0, -2.0], 1.0), (-4.0, [-5.0, 5.0], 1.0), (0.0, [2.0, 0.0], 1.0), (20.0, [1.0, 0.0], 1.2)]
+    {
+        let m = Motion { deg, shift, scale };
         let p = [12.0, 21.0];
         let mut frame = vec![0.0; N * N];
         frame[21 * N + 12] = 1.0;
@@ -216,12 +218,33 @@ fn augmentation_moves_the_labels_with_the_image() {
     assert!((g[25 * N + 10] - 1.0).abs() < 1e-6);
 }
 
+/// A motion `about` a pixel leaves that pixel where it is, at any
+/// resolution it is `resized` to.
+#[test]
+fn a_turn_and_zoom_about_a_pixel_keeps_it() {
+    let m = Motion::about([10.0, 22.0], 75.0, 1.3, N);
+    let kept = m.apply([10.0, 22.0], N);
+    assert!((kept[0] - 10.0).abs() < 1e-4 && (kept[1] - 22.0).abs() < 1e-4, "{kept:?}");
+    let other = m.apply([12.0, 22.0], N);
+    assert!(((other[0] - 10.0).hypot(other[1] - 22.0) - 2.6).abs() < 1e-4, "lengths grow by the zoom: {other:?}");
+    // The same pivot at twice the pixels (its centre at 2 p + 0.5).
+    let big = m.resized(N, 2 * N).apply([20.5, 44.5], 2 * N);
+    assert!((big[0] - 20.5).abs() < 1e-3 && (big[1] - 44.5).abs() < 1e-3, "{big:?}");
+}
+
 /// `pull_back` brings a map of the moved frame back where the frame was:
 /// a blob warped and pulled back peaks where it started.
 #[test]
 fn pulling_back_undoes_the_motion() {
     let blob = gaussian([14.0, 19.0], 2.0, N);
-    for m in [Motion { deg: 4.0, shift: [2.0, 0.0] }, Motion { deg: -2.0, shift: [0.0, -2.0] }, Motion::IDENTITY] {
+    let zooms =
+        [Motion { deg: 30.0, shift: [1.0, 0.0], scale: 1.2 }, Motion { deg: -70.0, shift: [0.0, 2.0], scale: 0.85 }];
+    let rigid = [
+        Motion { deg: 4.0, shift: [2.0, 0.0], scale: 1.0 },
+        Motion { deg: -2.0, shift: [0.0, -2.0], scale: 1.0 },
+        Motion::IDENTITY,
+    ];
+    for m in rigid.into_iter().chain(zooms) {
         let moved = m.warp(&blob, N);
         if m != Motion::IDENTITY {
             assert_ne!(argmax(&moved), [14.0, 19.0], "{m:?} moves the blob");

@@ -14,7 +14,7 @@ use crate::attention::{AttentionWeights, BlockWeights, Head};
 use crate::demonstration::Demonstration;
 use crate::error::LabError;
 use crate::policy::{Decision, Diagnostics, NamedMap, Observation, Policy, StepContext};
-use crate::reading::{Reading, Views, quarter_turn};
+use crate::reading::Reading;
 
 /// Where a learned policy's place may go.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -48,11 +48,12 @@ pub struct Learned {
     /// The demonstration's encoding, kept between steps and episodes (it
     /// does not change; the output is the same as without it).
     cache: GoalCache,
-    /// `--views quarter`'s turn, chosen on the episode's first observation
-    /// (the flat cloth) and kept to its end; `None` until then.
+    /// `--views quarter`'s or `canonical`'s motion (`Views::episode_motion`),
+    /// chosen on the episode's first observation (the flat cloth) and kept
+    /// to its end, at the camera's pixels; `None` until then.
     turn: Option<Motion>,
-    /// The episode's task (garments are never turned: they have no
-    /// symmetry that makes a quarter turn's picture one the network knows).
+    /// The episode's task (garments are never moved: they have no
+    /// symmetry that makes a turned picture one the network knows).
     task: Option<Task>,
 }
 
@@ -79,7 +80,7 @@ impl Learned {
         self.place = reading.place.rule();
         self.subpixel_place = reading.place.subpixel();
         self.views = reading.views.motions(self.model.config());
-        // `Quarter`'s turn is chosen again on the next observation.
+        // `Quarter`'s and `Canonical`'s motion is chosen again on the next observation.
         self.turn = None;
     }
 }
@@ -142,19 +143,20 @@ impl Learned {
         let goals: Vec<&[f32]> = frames.iter().map(|&k| demo.frames_m[k].as_slice()).collect();
         let src = observation.width_px as usize;
         let obs = observation;
+        let garment = matches!(self.task.map(|t| t.cloth_kind()), Some(foldsformer_sim::ClothKind::Garment(_)));
+        let motion = match self.turn {
+            Some(kept) if step > 0 => Some(kept),
+            _ => self.reading.views.episode_motion(obs.mask, src).map(|m| if garment { Motion::IDENTITY } else { m }),
+        };
+        self.turn = motion;
         let turned: [Motion; 1];
-        let views: &[Motion] = if self.reading.views == Views::Quarter {
-            let garment = matches!(self.task.map(|t| t.cloth_kind()), Some(foldsformer_sim::ClothKind::Garment(_)));
-            let turn = match self.turn {
-                Some(turn) if step > 0 => turn,
-                _ if garment => Motion::IDENTITY,
-                _ => quarter_turn(obs.mask, src),
-            };
-            self.turn = Some(turn);
-            turned = [turn];
-            &turned
-        } else {
-            &self.views
+        let views: &[Motion] = match motion {
+            // The network reads the observation at its own pixels.
+            Some(motion) => {
+                turned = [motion.resized(src, self.model.config().img_px)];
+                &turned
+            }
+            None => &self.views,
         };
         let out = infer_views(
             &self.model,

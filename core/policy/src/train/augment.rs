@@ -1,23 +1,52 @@
 //! Augmentation of the observation frame (SPEC section 8): a rotation by
 //! a whole number of degrees about the image centre and a shift by whole
-//! pixels, with the labels moved alike; and the Gaussian targets.
+//! pixels, with the labels moved alike; and the Gaussian targets. (Readings
+//! of ours also zoom: `Motion::scale`, 1 in training.)
 
 use rand::Rng;
 
 use crate::train::samples::Label;
 
-/// A rigid image motion: rotate by `deg` about the centre, then shift.
+/// An image motion: rotate by `deg` and zoom by `scale` about the centre,
+/// then shift. Training's are rigid (`scale` 1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Motion {
     /// Rotation (degrees, counter-clockwise as seen in the image with rows going down).
     pub deg: f32,
     /// Shift (px, columns then rows).
     pub shift: [f32; 2],
+    /// Zoom (lengths in the result over lengths in the source; 1: none).
+    pub scale: f32,
 }
 
 impl Motion {
     /// No motion.
-    pub const IDENTITY: Motion = Motion { deg: 0.0, shift: [0.0, 0.0] };
+    pub const IDENTITY: Motion = Motion { deg: 0.0, shift: [0.0, 0.0], scale: 1.0 };
+
+    /// A turn by `deg` about the centre.
+    pub const fn turn(deg: f32) -> Self {
+        Self { deg, shift: [0.0, 0.0], scale: 1.0 }
+    }
+
+    /// A shift by `shift` px.
+    pub const fn shifted(shift: [f32; 2]) -> Self {
+        Self { deg: 0.0, shift, scale: 1.0 }
+    }
+
+    /// A turn by `deg` and a zoom by `scale` about `pivot` (px, columns
+    /// then rows) of an `n` px image: `pivot` stays where it is.
+    pub fn about(pivot: [f32; 2], deg: f32, scale: f32, n: usize) -> Self {
+        let spin = Self { deg, shift: [0.0, 0.0], scale };
+        let moved = spin.apply(pivot, n);
+        Self { shift: [pivot[0] - moved[0], pivot[1] - moved[1]], ..spin }
+    }
+
+    /// The same motion of the same picture at `to` px instead of `from`
+    /// (the shift scaled; turns and zooms are about the centre).
+    pub fn resized(self, from: usize, to: usize) -> Self {
+        let k = to as f32 / from as f32;
+        Self { shift: self.shift.map(|s| s * k), ..self }
+    }
 
     /// A draw: integer degrees in [-max_deg, max_deg], integer shifts in
     /// [-max_shift, max_shift].
@@ -26,6 +55,7 @@ impl Motion {
         Self {
             deg: rng.random_range(-d..=d) as f32,
             shift: [rng.random_range(-s..=s) as f32, rng.random_range(-s..=s) as f32],
+            scale: 1.0,
         }
     }
 
@@ -34,7 +64,8 @@ impl Motion {
         let c = (n as f32 - 1.0) / 2.0;
         let (s, co) = self.deg.to_radians().sin_cos();
         let (x, y) = (p[0] - c, p[1] - c);
-        [co * x - s * y + c + self.shift[0], s * x + co * y + c + self.shift[1]]
+        let k = self.scale;
+        [k * (co * x - s * y) + c + self.shift[0], k * (s * x + co * y) + c + self.shift[1]]
     }
 
     /// Where pixel `q` of the result came from.
@@ -42,7 +73,8 @@ impl Motion {
         let c = (n as f32 - 1.0) / 2.0;
         let (s, co) = self.deg.to_radians().sin_cos();
         let (x, y) = (q[0] - self.shift[0] - c, q[1] - self.shift[1] - c);
-        [co * x + s * y + c, -s * x + co * y + c]
+        let k = self.scale;
+        [(co * x + s * y) / k + c, (-s * x + co * y) / k + c]
     }
 
     /// The frame (`n` square, row-major) moved: bilinear sampling, the
