@@ -47,8 +47,9 @@ pub struct RunArgs {
     #[arg(long, default_value = "anywhere")]
     place: foldsformer_lab::Place,
     /// Which views of the observation the network reads, their heatmaps
-    /// averaged: `one` (the paper's), or ours: `tta`, `wide` or `patch`
-    /// (as `eval --views`; docs/RESULTS.md#limit-views).
+    /// averaged: `one` (the paper's), or ours: `tta`, `wide`, `patch`,
+    /// `quarter` or `canonical` (as `eval --views`; docs/RESULTS.md#limit-views
+    /// and #generalisation).
     #[arg(long, default_value = "one")]
     views: foldsformer_lab::Views,
     #[command(flatten)]

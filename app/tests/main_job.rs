@@ -152,7 +152,9 @@ fn subset_mean(dir: &Path, configs: &Path, task: &str, policy: &str, decode: &[&
 /// turned and score the same. Read with `--views canonical` (turned and
 /// zoomed into the paper's poses, about the cloth's centroid): Double
 /// Triangle 7.24, 6.78, 10.91, 45.16 (the two past 90 deg and off the
-/// paper's sizes fold); Double Straight 7.56, 24.31, 32.60, 14.61.
+/// paper's sizes fold); Double Straight 7.56, 24.31, 32.60, 14.61. The
+/// goal-conditioned model read so on All Corners Inward, the squares:
+/// 3.04, 2.45, 2.78, 10.48.
 #[test]
 fn the_shipped_model_off_the_papers_grid_scores_its_recorded_figures() {
     let dir = tmp("guard-pose");
@@ -164,17 +166,22 @@ fn the_shipped_model_off_the_papers_grid_scores_its_recorded_figures() {
                 {"cloth": {"kind": "square", "n": 64}, "rotate_deg": 90},
                 {"cloth": {"kind": "square", "n": 60}, "rotate_deg": 315},
                 {"cloth": {"kind": "square", "n": 52}, "rotate_deg": 240}]"#;
-    let cases: [(&str, &str, &[&str], f64); 5] = [
-        ("double-triangle", squares, &[], 22.53),
-        ("double-triangle", squares, &["--views", "canonical"], 17.52),
-        ("double-straight", rectangles, &[], 111.29),
-        ("double-straight", rectangles, &["--views", "quarter"], 13.19),
-        ("double-straight", rectangles, &["--views", "canonical"], 19.77),
+    let (full, goal) = ("demos/model", "demos/ablations/goal-conditioned");
+    let cases: [(&str, &str, &str, &[&str], f64); 6] = [
+        ("double-triangle", full, squares, &[], 22.53),
+        ("double-triangle", full, squares, &["--views", "canonical"], 17.52),
+        ("all-corners-inward", goal, squares, &["--views", "canonical"], 4.69),
+        ("double-straight", full, rectangles, &[], 111.29),
+        ("double-straight", full, rectangles, &["--views", "quarter"], 13.19),
+        ("double-straight", full, rectangles, &["--views", "canonical"], 19.77),
     ];
-    for (task, cases, decode, recorded) in cases {
+    for (task, policy, cases, decode, recorded) in cases {
         let configs = dir.join(format!("{task}.json"));
         std::fs::write(&configs, cases).unwrap();
-        let mean = subset_mean(&dir, &configs, task, "demos/model", decode);
-        assert!((mean - recorded).abs() <= 0.1 * recorded, "{task} {decode:?}: {mean} mm against {recorded} mm");
+        let mean = subset_mean(&dir, &configs, task, policy, decode);
+        assert!(
+            (mean - recorded).abs() <= 0.1 * recorded,
+            "{task} {policy} {decode:?}: {mean} mm against {recorded} mm"
+        );
     }
 }
