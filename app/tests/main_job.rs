@@ -184,4 +184,10 @@ fn the_shipped_model_off_the_papers_grid_scores_its_recorded_figures() {
             "{task} {policy} {decode:?}: {mean} mm against {recorded} mm"
         );
     }
+    // A garment is never moved: a T-shirt turned by 90 deg folds the same either way.
+    let configs = dir.join("tshirt.json");
+    std::fs::write(&configs, r#"[{"cloth": {"kind": "garment", "garment": "tshirt"}, "rotate_deg": 90}]"#).unwrap();
+    let one = subset_mean(&dir, &configs, "tshirt-fold", full, &[]);
+    let canonical = subset_mean(&dir, &configs, "tshirt-fold", full, &["--views", "canonical"]);
+    assert_eq!(one.to_bits(), canonical.to_bits(), "{one} and {canonical} mm");
 }

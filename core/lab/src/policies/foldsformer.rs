@@ -52,9 +52,6 @@ pub struct Learned {
     /// chosen on the episode's first observation (the flat cloth) and kept
     /// to its end, at the camera's pixels; `None` until then.
     turn: Option<Motion>,
-    /// The episode's task (garments are never moved: they have no
-    /// symmetry that makes a turned picture one the network knows).
-    task: Option<Task>,
 }
 
 impl Learned {
@@ -70,7 +67,6 @@ impl Learned {
             views: vec![Motion::IDENTITY],
             cache: GoalCache::new(),
             turn: None,
-            task: None,
         }
     }
 
@@ -100,9 +96,8 @@ impl Policy for Learned {
         self.name.clone()
     }
 
-    fn begin_episode(&mut self, task: Task, _seed: u64) {
+    fn begin_episode(&mut self, _task: Task, _seed: u64) {
         self.turn = None;
-        self.task = Some(task);
     }
 
     fn reading(&self) -> Option<Reading> {
@@ -143,7 +138,10 @@ impl Learned {
         let goals: Vec<&[f32]> = frames.iter().map(|&k| demo.frames_m[k].as_slice()).collect();
         let src = observation.width_px as usize;
         let obs = observation;
-        let garment = matches!(self.task.map(|t| t.cloth_kind()), Some(foldsformer_sim::ClothKind::Garment(_)));
+        // Garments are never moved: they have no symmetry that makes a
+        // turned picture one the network knows (the demonstration's task
+        // is the episode's, whoever calls).
+        let garment = matches!(demo.task.cloth_kind(), foldsformer_sim::ClothKind::Garment(_));
         let motion = match self.turn {
             Some(kept) if step > 0 => Some(kept),
             _ => self.reading.views.episode_motion(obs.mask, src).map(|m| if garment { Motion::IDENTITY } else { m }),
