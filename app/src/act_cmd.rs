@@ -237,6 +237,11 @@ pub struct ActArgs {
     /// The step of the task, counted from 1.
     #[arg(long, default_value_t = 1)]
     step: usize,
+    /// Which views of the capture's network view the network reads (as `eval --views`): `one`
+    /// (the paper's) or ours. `quarter` and `canonical` choose their motion on step 1's view
+    /// and keep it, so `act`, one step a call, takes them at step 1 only (`serve` keeps them).
+    #[arg(long, default_value = "one")]
+    views: foldsformer_lab::Views,
     /// Print the answer as one JSON object (what `serve` answers).
     #[arg(long)]
     json: bool,
@@ -258,10 +263,19 @@ pub fn base_from_camera(cal: Option<&Calibration>) -> Result<Option<Isometry3<f6
 }
 
 pub fn run(args: ActArgs) -> Result<()> {
+    if args.step > 1 && args.views.keeps_a_motion() {
+        bail!(
+            "--views {}: its motion is chosen on step 1's view and kept, and act makes one step a call: \
+             give --step 1, use `serve` (it keeps a client's motion), or leave --views out",
+            args.views
+        );
+    }
     let shot = args.capture.read()?;
     let (model, name) = args.policy.load_model()?;
     let (demo, demo_dir) = args.policy.demo(None)?;
-    let mut policy = CapturePolicy::new(Learned::new(model, name.clone()), demo);
+    let mut learned = Learned::new(model, name.clone());
+    learned.set_reading(foldsformer_lab::Reading { views: args.views, ..foldsformer_lab::Reading::default() });
+    let mut policy = CapturePolicy::new(learned, demo);
     let capture = Capture { intrinsics: shot.intrinsics, depth_m: &shot.depth.depth_m, mask: &shot.mask };
     let plane: Option<TablePlane> = shot.calibration.as_ref().and_then(|c| c.table_plane);
     let base = base_from_camera(shot.calibration.as_ref())?;

@@ -51,6 +51,11 @@ pub struct ServeArgs {
     /// Clients whose state is kept; the least recently seen is forgotten past this.
     #[arg(long, default_value_t = 64)]
     max_clients: usize,
+    /// Which views of the network view the network reads (as `eval --views`): `one` (the
+    /// paper's) or ours. `quarter` and `canonical` choose their motion on a client's step 1 and
+    /// keep it for its later steps (with `keep_frame` the cloth stays where it was chosen).
+    #[arg(long, default_value = "one")]
+    views: foldsformer_lab::Views,
 }
 
 /// A client's name and the task it folds.
@@ -73,6 +78,7 @@ struct Server {
     max_body: usize,
     max_per_minute: usize,
     max_clients: usize,
+    reading: foldsformer_lab::Reading,
     sessions: Mutex<Sessions>,
     demo_cache: Mutex<BTreeMap<&'static str, foldsformer_lab::Demonstration>>,
     recent: Mutex<BTreeMap<IpAddr, VecDeque<Instant>>>,
@@ -270,7 +276,9 @@ impl Server {
             *seen = Instant::now();
             return Ok(s.clone());
         }
-        let policy = CapturePolicy::new(Learned::new(self.model.clone(), self.name.clone()), self.demo(task)?);
+        let mut learned = Learned::new(self.model.clone(), self.name.clone());
+        learned.set_reading(self.reading);
+        let policy = CapturePolicy::new(learned, self.demo(task)?);
         let fresh = Arc::new(Mutex::new(Session { policy, frame: None }));
         let mut sessions = self.sessions.lock().unwrap_or_else(|p| p.into_inner());
         if !sessions.contains_key(&key)
@@ -330,6 +338,16 @@ impl Server {
         } else {
             None
         };
+        if step > 1 && self.reading.views.keeps_a_motion() && s.policy.policy.kept_motion().is_none() {
+            return Err(refuse(
+                409,
+                format!(
+                    "--views {}: no motion is kept for client {client} and {task} (its step 1 was not seen since \
+                     the server started, or the client was forgotten): send step 1 first",
+                    self.reading.views
+                ),
+            ));
+        }
         let (answer, view, _) =
             s.policy.act(&capture, step, plane, frame.as_ref(), base.as_ref()).map_err(|e| match e {
                 LabError::Capture { .. } => refuse(422, e.to_string()),
@@ -446,6 +464,7 @@ pub fn run(args: ServeArgs) -> Result<()> {
         max_body: (args.max_request_mb * 1e6) as usize,
         max_per_minute: args.max_per_minute,
         max_clients: args.max_clients,
+        reading: foldsformer_lab::Reading { views: args.views, ..foldsformer_lab::Reading::default() },
         sessions: Mutex::new(BTreeMap::new()),
         demo_cache: Mutex::new(BTreeMap::new()),
         recent: Mutex::new(BTreeMap::new()),

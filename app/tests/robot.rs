@@ -526,3 +526,58 @@ fn serve_off_loopback_needs_a_token_and_limits_the_rate() {
     assert_eq!(status, 429, "{v}");
     assert!(v["error"].as_str().unwrap().contains("requests a minute"));
 }
+
+/// A real cloth at any pose and size: a 44-particle square turned by 75
+/// deg, outside the paper's 50 to 59 particles and 0 to 60 deg. Read as
+/// seen, the full model grasps the wrong corner; with `--views canonical`
+/// (docs/RESULTS.md#generalisation) `act` grasps the expert's, and `serve`
+/// gives the same answer, keeps the client's motion for its step 2, and
+/// refuses a step 2 whose step 1 it never saw.
+#[test]
+fn canonical_views_grasp_a_turned_small_cloth_where_the_expert_would() {
+    let dir = tmp("canonical");
+    stdout(&foldsformer(&[
+        "sim",
+        "capture",
+        "--task",
+        "double-triangle",
+        "--cloth",
+        "square:44",
+        "--rotate-deg",
+        "75",
+        "--out",
+        dir.to_str().unwrap(),
+    ]));
+    let truth: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("truth.json")).unwrap()).unwrap();
+    let cal = path(&dir, "calibration.json");
+    let grasp = |views: &str| {
+        let a = act_json(&dir, &path(&dir, "depth.png"), &["--calibration", &cal, "--views", views]);
+        let pick = dist_mm(xy(&a["pick_base_m"]), xy(&truth["expert_pick_m"]));
+        (pick, dist_mm(xy(&a["place_base_m"]), xy(&truth["expert_place_m"])), a)
+    };
+    let (seen, _, _) = grasp("one");
+    let (pick, place, _) = grasp("canonical");
+    assert!(seen > 100.0, "read as seen the pick is {seen:.1} mm from the expert's: the other corner");
+    assert!(pick < 10.0 && place < 20.0, "canonical: pick {pick:.1} mm, place {place:.1} mm from the expert's");
+    // act makes one step a call: a later step cannot have step 1's motion.
+    let mut args = vec!["act", "--depth"];
+    let (depth, mask) = (path(&dir, "depth.png"), path(&dir, "mask.png"));
+    args.extend_from_slice(&[&depth, "--mask", &mask, "--task", "double-triangle", "--step", "2"]);
+    args.extend_from_slice(&["--views", "canonical", "--archive", "off"]);
+    let err = refused(&foldsformer(&args));
+    assert!(err.contains("--views canonical") && err.contains("--step 1"), "{err}");
+
+    let want = act_json(&dir, &depth, &["--intrinsics", "615,615,319.5,239.5", "--views", "canonical"]);
+    let server = serve(&["--bind", "127.0.0.1:0", "--views", "canonical"]);
+    let mut body = act_request(&dir, "robot");
+    let (status, answer) = http(&server.addr, "POST", "/v1/act", &body.to_string(), None);
+    assert_eq!(status, 200, "{answer}");
+    assert_eq!((&answer["pick"], &answer["place"]), (&want["pick"], &want["place"]), "serve answers as act does");
+    body["step"] = 2.into();
+    let (status, _) = http(&server.addr, "POST", "/v1/act", &body.to_string(), None);
+    assert_eq!(status, 200, "step 2 with step 1's motion kept");
+    body["client"] = "another".into();
+    let (status, refusal) = http(&server.addr, "POST", "/v1/act", &body.to_string(), None);
+    assert_eq!(status, 409, "{refusal}");
+    assert!(refusal["error"].as_str().unwrap_or_default().contains("send step 1 first"), "{refusal}");
+}

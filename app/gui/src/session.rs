@@ -596,10 +596,10 @@ impl Worker {
                 }
                 Ok(match views {
                     Views::Quarter => "quarter turns on: a rectangle standing outside the network's window is turned a \
-                                       quarter into it, chosen on the next step's view (attention is shown only unturned)"
+                                       quarter into it, chosen on the next episode's first view (attention is shown only unturned)"
                         .into(),
                     Views::Canonical => "canonical views on: the cloth is turned and zoomed into the paper's rotations \
-                                         (0 to 60 deg) and sizes (50 to 59 particles), chosen on the next step's view \
+                                         (0 to 60 deg) and sizes (50 to 59 particles), chosen on the next episode's first view \
                                          (attention is shown only unmoved)"
                         .into(),
                     other => format!("the policy reads the view as it is ({other})"),

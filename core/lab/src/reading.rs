@@ -148,6 +148,12 @@ impl Views {
         }
     }
 
+    /// Whether this reading chooses a motion on an episode's first view and
+    /// keeps it to its end (`episode_motion`): `quarter` and `canonical`.
+    pub fn keeps_a_motion(self) -> bool {
+        matches!(self, Views::Quarter | Views::Canonical)
+    }
+
     /// The motion of the observation that this reading keeps for a whole
     /// episode, chosen on its first view (`mask`, `width_px` square, the
     /// flat cloth; at the camera's pixels): `None` for the readings whose

@@ -70,6 +70,13 @@ impl Learned {
         }
     }
 
+    /// The motion `--views quarter` or `canonical` chose on this episode's
+    /// first view and keeps to its end; `None` before that, and for the
+    /// readings that keep none.
+    pub fn kept_motion(&self) -> Option<Motion> {
+        self.turn
+    }
+
     /// Reads the heatmaps as `reading` says from now on.
     pub fn set_reading(&mut self, reading: Reading) {
         self.reading = reading;
@@ -142,9 +149,15 @@ impl Learned {
         // turned picture one the network knows (the demonstration's task
         // is the episode's, whoever calls).
         let garment = matches!(demo.task.cloth_kind(), foldsformer_sim::ClothKind::Garment(_));
+        // Chosen on the flat cloth of step 1 only: a reading switched on
+        // mid-episode (the workbench's menu) reads the view as seen until
+        // the next episode, never measuring a folded cloth.
+        let views = self.reading.views;
         let motion = match self.turn {
+            _ if !views.keeps_a_motion() => None,
             Some(kept) if step > 0 => Some(kept),
-            _ => self.reading.views.episode_motion(obs.mask, src).map(|m| if garment { Motion::IDENTITY } else { m }),
+            _ if step > 0 || garment => Some(Motion::IDENTITY),
+            _ => views.episode_motion(obs.mask, src),
         };
         self.turn = motion;
         let turned: [Motion; 1];
