@@ -203,41 +203,10 @@ pub const LONG_SIDE_RATIO: f64 = 1.1;
 /// is the demonstrator's. (The two turns give the same picture; their
 /// actions are half a turn apart, the fold one way or the other.)
 pub fn quarter_turn(mask: &[bool], width_px: usize) -> Motion {
-    let (mut n, mut su, mut sv) = (0f64, 0f64, 0f64);
-    for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
-        n += 1.0;
-        su += (i % width_px) as f64;
-        sv += (i / width_px) as f64;
+    match MaskMoments::of(mask, width_px).and_then(|m| m.quarter()) {
+        Some((deg, _)) if deg != 0.0 => Motion::turn(deg),
+        _ => Motion::IDENTITY,
     }
-    if n < 3.0 {
-        return Motion::IDENTITY;
-    }
-    let (cu, cv) = (su / n, sv / n);
-    let (mut uu, mut vv, mut uv) = (0f64, 0f64, 0f64);
-    for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
-        let (du, dv) = ((i % width_px) as f64 - cu, (i / width_px) as f64 - cv);
-        uu += du * du;
-        vv += dv * dv;
-        uv += du * dv;
-    }
-    let mean = (uu + vv) / 2.0;
-    let spread = (((uu - vv) / 2.0).powi(2) + uv * uv).sqrt();
-    if mean - spread <= 0.0 || (mean + spread) / (mean - spread) < LONG_SIDE_RATIO {
-        return Motion::IDENTITY;
-    }
-    let major_deg = (0.5 * (2.0 * uv).atan2(uu - vv).to_degrees()) as f32;
-    // Where the demonstrator reads a rectangle at that rotation (any
-    // rectangle's window), against the network's (a square's).
-    let canonical_deg = CanonicalPose::of(&ClothShape::Rect { nx: 2, ny: 1 }, major_deg).canonical_deg;
-    let [lo, hi] = window_deg(&ClothShape::Square { n: 2 });
-    let deg = if canonical_deg >= hi {
-        -90.0
-    } else if canonical_deg < lo {
-        90.0
-    } else {
-        return Motion::IDENTITY;
-    };
-    Motion::turn(deg)
 }
 
 /// A flat cloth's mask, measured: its pixel count, centroid and second
@@ -298,6 +267,27 @@ impl MaskMoments {
         (0.5 * (2.0 * self.uv).atan2(self.uu - self.vv).to_degrees()) as f32
     }
 
+    /// For a cloth with a long side (`None` without one): `quarter_turn`'s
+    /// turn (deg: -90, 0 or 90) and the long side's angle after it, in the
+    /// network's window. The angle is where the demonstrator reads a
+    /// rectangle at that rotation (any rectangle's window), against the
+    /// network's window (a square's).
+    fn quarter(&self) -> Option<(f32, f32)> {
+        if !self.has_long_side() {
+            return None;
+        }
+        let canonical_deg = CanonicalPose::of(&ClothShape::Rect { nx: 2, ny: 1 }, self.major_deg()).canonical_deg;
+        let [lo, hi] = window_deg(&ClothShape::Square { n: 2 });
+        let turn = if canonical_deg >= hi {
+            -90.0
+        } else if canonical_deg < lo {
+            90.0
+        } else {
+            0.0
+        };
+        Some((turn, canonical_deg + turn))
+    }
+
     /// A square's rotation (deg, modulo 90): the phase of its fourth
     /// moment, whose peaks are its corners, 45 deg from its sides.
     fn square_deg(&self) -> f32 {
@@ -305,10 +295,12 @@ impl MaskMoments {
         (phase / 4.0).to_degrees() as f32
     }
 
-    /// The long side (px) of the filled rectangle with these moments
-    /// (a side a's second moment is a^2 / 12 per pixel).
-    fn long_side_px(&self) -> f64 {
-        (12.0 * self.principal()[0] / self.n).sqrt()
+    /// The long side in particles of the flat cloth with these moments as
+    /// the reference camera at `width_px` sees it: the filled rectangle's
+    /// long side (px; a side a's second moment is a^2 / 12 per pixel) over
+    /// one particle spacing's pixels, plus one.
+    fn side_particles(&self, width_px: usize) -> f64 {
+        (12.0 * self.principal()[0] / self.n).sqrt() / particle_px(width_px) + 1.0
     }
 }
 
@@ -331,8 +323,7 @@ pub const TURN_TOLERANCE_DEG: f32 = 1.5;
 /// (tested to half a particle on every configuration set's cloths).
 /// `None` for an empty mask.
 pub fn measured_side(mask: &[bool], width_px: usize) -> Option<f64> {
-    let m = MaskMoments::of(mask, width_px)?;
-    Some(m.long_side_px() / particle_px(width_px) + 1.0)
+    MaskMoments::of(mask, width_px).map(|m| m.side_particles(width_px))
 }
 
 /// One particle spacing of a cloth flat on the table (its particles at
@@ -362,17 +353,13 @@ pub fn canonical_motion(mask: &[bool], width_px: usize) -> Motion {
     let Some(m) = MaskMoments::of(mask, width_px) else {
         return Motion::IDENTITY;
     };
-    let (quarter, angle) = if m.has_long_side() {
-        let q = quarter_turn(mask, width_px).deg;
-        let c = CanonicalPose::of(&ClothShape::Rect { nx: 2, ny: 1 }, m.major_deg()).canonical_deg;
-        (q, c + q)
-    } else {
-        (0.0, CanonicalPose::of(&ClothShape::Square { n: 2 }, m.square_deg()).canonical_deg)
-    };
+    let (quarter, angle) = m
+        .quarter()
+        .unwrap_or_else(|| (0.0, CanonicalPose::of(&ClothShape::Square { n: 2 }, m.square_deg()).canonical_deg));
     let [lo, hi] = PAPER_ROTATIONS_DEG;
     let fine = angle.clamp(lo, hi) - angle;
     let fine = if fine.abs() < TURN_TOLERANCE_DEG { 0.0 } else { fine };
-    let side = m.long_side_px() / particle_px(width_px) + 1.0;
+    let side = m.side_particles(width_px);
     let [small, large] = PAPER_SIDES;
     let scale = ((side.clamp(small, large) - 1.0) / (side - 1.0)) as f32;
     let deg = quarter + fine;

@@ -152,12 +152,12 @@ impl Learned {
         // Chosen on the flat cloth of step 1 only: a reading switched on
         // mid-episode (the workbench's menu) reads the view as seen until
         // the next episode, never measuring a folded cloth.
-        let views = self.reading.views;
+        let reading = self.reading.views;
         let motion = match self.turn {
-            _ if !views.keeps_a_motion() => None,
+            _ if !reading.keeps_a_motion() => None,
             Some(kept) if step > 0 => Some(kept),
             _ if step > 0 || garment => Some(Motion::IDENTITY),
-            _ => views.episode_motion(obs.mask, src),
+            _ => reading.episode_motion(obs.mask, src),
         };
         self.turn = motion;
         let turned: [Motion; 1];
