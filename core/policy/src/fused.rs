@@ -52,14 +52,28 @@ fn candle_max(xs: &[f32]) -> f32 {
     max
 }
 
+/// Runs `f(k, chunk k)` over `out`'s chunks of `len` values, shared among
+/// candle's own threads: the pool its element-wise ops and matrix products
+/// run on. (On rayon's pool, its workers ran beside candle's, whose worker
+/// spins between ops: three threads on two cores.) Each chunk's arithmetic
+/// is the same on any thread; each lock is taken once, by one thread.
+fn share_chunks(out: &mut [f32], len: usize, f: impl Fn(usize, &mut [f32]) + Sync) {
+    use std::sync::Mutex;
+    let chunks: Vec<Mutex<&mut [f32]>> = out.chunks_mut(len.max(1)).map(Mutex::new).collect();
+    candle_core::utils::barrier_pool().execute_chunked(chunks.len(), |range| {
+        for k in range {
+            let mut chunk = chunks[k].lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+            f(k, &mut chunk);
+        }
+    });
+}
+
 /// Runs `row(r, out's row r, scratch of d values)` over all rows, shared
-/// among the threads of the rayon pool it is called from (each row's
-/// arithmetic is the same on any thread).
+/// among candle's threads (`share_chunks`).
 fn for_rows(out: &mut [f32], d: usize, row: impl Fn(usize, &mut [f32], &mut [f32]) + Sync) {
-    use rayon::prelude::*;
     // About 16k values a task: small enough to share, large enough to pay.
     let rows_per_task = ((1 << 14) / d).max(1);
-    out.par_chunks_mut(rows_per_task * d).enumerate().for_each(|(task, chunk)| {
+    share_chunks(out, rows_per_task * d, |task, chunk| {
         let mut scratch = vec![0f32; d];
         for (k, y) in chunk.chunks_exact_mut(d).enumerate() {
             row(task * rows_per_task + k, y, &mut scratch);
@@ -265,11 +279,10 @@ pub fn gelu_erf(x: &Tensor) -> candle_core::Result<Tensor> {
 }
 
 /// Runs `f` on matching chunks of `out` and `xs` (and `gs`), shared among
-/// the rayon pool's threads.
+/// candle's threads (`share_chunks`).
 fn for_chunks(out: &mut [f32], xs: &[f32], gs: &[f32], f: impl Fn(&mut [f32], &[f32], &[f32]) + Sync) {
-    use rayon::prelude::*;
     const CHUNK: usize = 1 << 14;
-    out.par_chunks_mut(CHUNK).enumerate().for_each(|(k, o)| {
+    share_chunks(out, CHUNK, |k, o| {
         let range = k * CHUNK..k * CHUNK + o.len();
         f(o, &xs[range.clone()], if gs.is_empty() { &[] } else { &gs[range] })
     });
