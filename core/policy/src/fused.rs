@@ -56,9 +56,18 @@ fn candle_max(xs: &[f32]) -> f32 {
 /// candle's own threads: the pool its element-wise ops and matrix products
 /// run on. (On rayon's pool, its workers ran beside candle's, whose worker
 /// spins between ops: three threads on two cores.) Each chunk's arithmetic
-/// is the same on any thread; each lock is taken once, by one thread.
+/// is the same on any thread; each lock is taken once, by one thread. One
+/// thread where the calling rayon pool has one (a run's `threads = 1`).
 fn share_chunks(out: &mut [f32], len: usize, f: impl Fn(usize, &mut [f32]) + Sync) {
     use std::sync::Mutex;
+    // At most the threads of the rayon pool this is called from (a
+    // training run's `threads`), as the matrix products (vendor/README.md).
+    if rayon::current_num_threads() < 2 {
+        for (k, chunk) in out.chunks_mut(len.max(1)).enumerate() {
+            f(k, chunk);
+        }
+        return;
+    }
     let chunks: Vec<Mutex<&mut [f32]>> = out.chunks_mut(len.max(1)).map(Mutex::new).collect();
     candle_core::utils::barrier_pool().execute_chunked(chunks.len(), |range| {
         for k in range {
