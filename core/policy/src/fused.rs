@@ -32,6 +32,36 @@ fn values(t: &Tensor) -> candle_core::Result<Vec<f32>> {
     t.flatten_all()?.to_vec1::<f32>()
 }
 
+/// A tensor's f32 values, read in place where it is contiguous on the CPU
+/// (a backward op's inputs: no copy, no fresh buffer), a contiguous copy
+/// otherwise.
+enum Values<'a> {
+    Shared(candle_core::StorageRef<'a>, usize, usize),
+    Owned(Vec<f32>),
+}
+
+impl Values<'_> {
+    fn of(t: &Tensor) -> candle_core::Result<Values<'_>> {
+        if t.dtype() == DType::F32 && t.device().is_cpu() {
+            let (storage, layout) = t.storage_and_layout();
+            if let Some((start, end)) = layout.contiguous_offsets() {
+                return Ok(Values::Shared(storage, start, end));
+            }
+        }
+        Ok(Values::Owned(values(t)?))
+    }
+
+    fn slice(&self) -> candle_core::Result<&[f32]> {
+        match self {
+            Values::Shared(storage, start, end) => match &**storage {
+                candle_core::Storage::Cpu(cpu) => Ok(&cpu.as_slice::<f32>()?[*start..*end]),
+                _ => Err(candle_core::Error::Msg("fused op: values read on the CPU only".into())),
+            },
+            Values::Owned(v) => Ok(v),
+        }
+    }
+}
+
 /// The contiguous f32 values behind a custom op's input.
 fn slice_of<'a>(storage: &'a CpuStorage, layout: &Layout) -> candle_core::Result<&'a [f32]> {
     let (start, end) = layout
@@ -187,7 +217,8 @@ impl CustomOp3 for LayerNormOp {
         grad: &Tensor,
     ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let d = x.dim(D::Minus1)?;
-        let (xv, wv, gv) = (values(x)?, values(w)?, values(grad)?);
+        let (xv, wv, gv) = (Values::of(x)?, Values::of(w)?, Values::of(grad)?);
+        let (xv, wv, gv) = (xv.slice()?, wv.slice()?, gv.slice()?);
         let rows = xv.len() / d.max(1);
         let mut dx = vec![0f32; xv.len()];
         let mut dw = vec![0f32; d];
@@ -261,7 +292,8 @@ impl CustomOp1 for SoftmaxOp {
 
     fn bwd(&self, _arg: &Tensor, res: &Tensor, grad: &Tensor) -> candle_core::Result<Option<Tensor>> {
         let d = res.dim(D::Minus1)?;
-        let (yv, gv) = (values(res)?, values(grad)?);
+        let (yv, gv) = (Values::of(res)?, Values::of(grad)?);
+        let (yv, gv) = (yv.slice()?, gv.slice()?);
         let mut dx = vec![0f32; yv.len()];
         for ((dxr, yr), gr) in dx.chunks_exact_mut(d).zip(yv.chunks_exact(d)).zip(gv.chunks_exact(d)) {
             let dot: f32 = yr.iter().zip(gr).map(|(y, g)| y * g).sum();
@@ -318,7 +350,8 @@ impl CustomOp1 for GeluOp {
 
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<Option<Tensor>> {
         use candle_core::cpu::erf::erf_f32;
-        let (xv, gv) = (values(arg)?, values(grad)?);
+        let (xv, gv) = (Values::of(arg)?, Values::of(grad)?);
+        let (xv, gv) = (xv.slice()?, gv.slice()?);
         // The constants as candle's affine ops turn them into f32.
         let (half, coef, inv_sqrt2) = (0.5f64 as f32, 0.398942f64 as f32, (1f64 / 2f64.sqrt()) as f32);
         let mut dx = vec![0f32; xv.len()];
