@@ -90,8 +90,8 @@ fn candle_max(xs: &[f32]) -> f32 {
 /// thread where the calling rayon pool has one (a run's `threads = 1`).
 fn share_chunks(out: &mut [f32], len: usize, f: impl Fn(usize, &mut [f32]) + Sync) {
     use std::sync::Mutex;
-    // At most the threads of the rayon pool this is called from (a
-    // training run's `threads`), as the matrix products (vendor/README.md).
+    // A rayon pool of one thread (a training run's `threads = 1`) keeps
+    // the work on the calling thread, as the matrix products do.
     if rayon::current_num_threads() < 2 {
         for (k, chunk) in out.chunks_mut(len.max(1)).enumerate() {
             f(k, chunk);
