@@ -355,7 +355,7 @@ impl CustomOp1 for GeluOp {
         // The constants as candle's affine ops turn them into f32.
         let (half, coef, inv_sqrt2) = (0.5f64 as f32, 0.398942f64 as f32, (1f64 / 2f64.sqrt()) as f32);
         let mut dx = vec![0f32; xv.len()];
-        for_chunks(&mut dx, &xv, &gv, |o, x, g| {
+        for_chunks(&mut dx, xv, gv, |o, x, g| {
             for ((o, &a), &g) in o.iter_mut().zip(x).zip(g) {
                 let neg_half_square = -(a * a) * half + 0.0;
                 let scaled_exp_arg = (neg_half_square.exp() * coef + 0.0) * a;
