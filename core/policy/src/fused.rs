@@ -36,7 +36,7 @@ fn values(t: &Tensor) -> candle_core::Result<Vec<f32>> {
 /// (a backward op's inputs: no copy, no fresh buffer), a contiguous copy
 /// otherwise.
 enum Values<'a> {
-    Shared(candle_core::StorageRef<'a>, usize, usize),
+    Shared(candle_core::StorageRef<'a>, &'a Layout),
     Owned(Vec<f32>),
 }
 
@@ -44,8 +44,8 @@ impl Values<'_> {
     fn of(t: &Tensor) -> candle_core::Result<Values<'_>> {
         if t.dtype() == DType::F32 && t.device().is_cpu() {
             let (storage, layout) = t.storage_and_layout();
-            if let Some((start, end)) = layout.contiguous_offsets() {
-                return Ok(Values::Shared(storage, start, end));
+            if layout.is_contiguous() {
+                return Ok(Values::Shared(storage, layout));
             }
         }
         Ok(Values::Owned(values(t)?))
@@ -53,8 +53,8 @@ impl Values<'_> {
 
     fn slice(&self) -> candle_core::Result<&[f32]> {
         match self {
-            Values::Shared(storage, start, end) => match &**storage {
-                candle_core::Storage::Cpu(cpu) => Ok(&cpu.as_slice::<f32>()?[*start..*end]),
+            Values::Shared(storage, layout) => match &**storage {
+                candle_core::Storage::Cpu(cpu) => slice_of(cpu, layout),
                 _ => Err(candle_core::Error::Msg("fused op: values read on the CPU only".into())),
             },
             Values::Owned(v) => Ok(v),
@@ -90,9 +90,8 @@ fn candle_max(xs: &[f32]) -> f32 {
 /// thread where the calling rayon pool has one (a run's `threads = 1`).
 fn share_chunks(out: &mut [f32], len: usize, f: impl Fn(usize, &mut [f32]) + Sync) {
     use std::sync::Mutex;
-    // A rayon pool of one thread (a training run's `threads = 1`) keeps
-    // the work on the calling thread, as the matrix products do.
-    if rayon::current_num_threads() < 2 {
+    // One thread where the matrix products take one (`shared_threads`).
+    if candle_core::utils::shared_threads() < 2 {
         for (k, chunk) in out.chunks_mut(len.max(1)).enumerate() {
             f(k, chunk);
         }

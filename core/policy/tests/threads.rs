@@ -53,21 +53,31 @@ fn outputs() -> candle_core::Result<Vec<(String, Vec<f32>)>> {
     Ok(out)
 }
 
+/// Whether this is the child run of test `name` with candle on two
+/// threads. The parent (every plain run) starts that child, checks that it
+/// passed, and returns false.
+fn in_two_thread_child(name: &str) -> bool {
+    if std::env::var_os(CHILD).is_some() {
+        assert_eq!(candle_core::utils::get_num_threads(), 2);
+        return true;
+    }
+    let exe = std::env::current_exe().expect("the test binary's path");
+    let status = std::process::Command::new(exe)
+        .args(["--exact", name, "--nocapture"])
+        .env(CHILD, "1")
+        .env("RAYON_NUM_THREADS", "2")
+        .env("CANDLE_NUM_THREADS", "2")
+        .status()
+        .expect("the test binary runs again");
+    assert!(status.success(), "the two-thread check of {name} failed (its output is above)");
+    false
+}
+
 #[test]
 fn work_shared_among_threads_gives_one_threads_values_bit_for_bit() {
-    if std::env::var_os(CHILD).is_none() {
-        let exe = std::env::current_exe().expect("the test binary's path");
-        let status = std::process::Command::new(exe)
-            .args(["--exact", "work_shared_among_threads_gives_one_threads_values_bit_for_bit", "--nocapture"])
-            .env(CHILD, "1")
-            .env("RAYON_NUM_THREADS", "2")
-            .env("CANDLE_NUM_THREADS", "2")
-            .status()
-            .expect("the test binary runs again");
-        assert!(status.success(), "the two-thread check failed (its output is above)");
+    if !in_two_thread_child("work_shared_among_threads_gives_one_threads_values_bit_for_bit") {
         return;
     }
-    assert_eq!(candle_core::utils::get_num_threads(), 2);
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a one-thread pool");
     let alone = one.install(outputs).expect("one thread's outputs");
     let shared = outputs().expect("two threads' outputs");
@@ -81,19 +91,9 @@ fn work_shared_among_threads_gives_one_threads_values_bit_for_bit() {
 
 #[test]
 fn the_shared_affine_op_and_strided_copies_give_each_value_as_written_out() {
-    if std::env::var_os(CHILD).is_none() {
-        let exe = std::env::current_exe().expect("the test binary's path");
-        let status = std::process::Command::new(exe)
-            .args(["--exact", "the_shared_affine_op_and_strided_copies_give_each_value_as_written_out", "--nocapture"])
-            .env(CHILD, "1")
-            .env("RAYON_NUM_THREADS", "2")
-            .env("CANDLE_NUM_THREADS", "2")
-            .status()
-            .expect("the test binary runs again");
-        assert!(status.success(), "the two-thread check failed (its output is above)");
+    if !in_two_thread_child("the_shared_affine_op_and_strided_copies_give_each_value_as_written_out") {
         return;
     }
-    assert_eq!(candle_core::utils::get_num_threads(), 2);
     // Attention's scaling of its logits: v * mul + add, mul and add in f32.
     let x = pattern(&[6, 8, 196, 196], 6).expect("a pattern");
     let scaled = values(&(&x * 0.17).expect("affine")).expect("values");
