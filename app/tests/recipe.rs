@@ -254,18 +254,35 @@ fn bad_recipes_get_one_clear_error() {
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("cannot read the recipe"));
 }
 
+/// Every recipe under `demos/` (a TOML file with stages), found by walking
+/// the folder, so that a new recipe is checked without being listed here.
+fn shipped_recipes() -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    let mut dirs = vec![repo().join("demos")];
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                dirs.push(path);
+            } else if path.extension().is_some_and(|e| e == "toml")
+                && std::fs::read_to_string(&path).unwrap().contains("[[stage]]")
+            {
+                found.push(path);
+            }
+        }
+    }
+    found.sort();
+    found
+}
+
 #[test]
 fn the_shipped_recipes_parse_and_plan() {
-    for file in [
-        "demos/model/recipe.toml",
-        "demos/ablations/goal-conditioned/recipe.toml",
-        "demos/ablations/no-time-attn/recipe.toml",
-        "demos/table1.toml",
-        "demos/any-pose/recipe.toml",
-        "demos/any-pose/quarter.toml",
-        "demos/any-pose/canonical.toml",
-    ] {
-        let path = repo().join(file);
+    let recipes = shipped_recipes();
+    for file in ["demos/model/recipe.toml", "demos/table1.toml", "demos/any-pose/ablations.toml"] {
+        assert!(recipes.contains(&repo().join(file)), "{file} not found among {recipes:?}");
+    }
+    for path in &recipes {
+        let file = path.display();
         let out = tmp("plan").join("run");
         let o = foldsformer(&["recipe", "plan", path.to_str().unwrap(), "--out", out.to_str().unwrap()]);
         let text = String::from_utf8_lossy(&o.stdout);
