@@ -149,12 +149,12 @@ fn subset_mean(dir: &Path, configs: &Path, task: &str, policy: &str, decode: &[&
 /// (173.29, 20.27, 242.79, 8.81: rectangles standing near upright fail);
 /// read with `--views quarter` the two near upright are turned into the
 /// network's window and fold (10.59 and 13.07 mm), the other two are not
-/// turned and score the same. Read with `--views canonical` (turned and
-/// zoomed into the paper's poses, about the cloth's centroid): Double
-/// Triangle 7.24, 6.78, 10.91, 45.16 (the two past 90 deg and off the
-/// paper's sizes fold); Double Straight 7.56, 24.31, 32.60, 14.61. The
-/// goal-conditioned model read so on All Corners Inward, the squares:
-/// 3.04, 2.45, 2.78, 10.48.
+/// turned and score the same. Read with `--views canonical` (turned into
+/// the paper's rotations and, off its sizes, zoomed to their middle, about
+/// the cloth's centroid): Double Triangle 12.04, 6.60, 24.81, 45.16 (the
+/// two past 90 deg and off the paper's sizes fold); Double Straight 15.66,
+/// 12.02, 32.60, 10.85. The goal-conditioned model read so on All Corners
+/// Inward, the squares: 6.76, 2.62, 2.28, 10.48.
 #[test]
 fn the_shipped_model_off_the_papers_grid_scores_its_recorded_figures() {
     let dir = tmp("guard-pose");
@@ -169,11 +169,11 @@ fn the_shipped_model_off_the_papers_grid_scores_its_recorded_figures() {
     let (full, goal) = ("demos/model", "demos/ablations/goal-conditioned");
     let cases: [(&str, &str, &str, &[&str], f64); 6] = [
         ("double-triangle", full, squares, &[], 22.53),
-        ("double-triangle", full, squares, &["--views", "canonical"], 17.52),
-        ("all-corners-inward", goal, squares, &["--views", "canonical"], 4.69),
+        ("double-triangle", full, squares, &["--views", "canonical"], 22.15),
+        ("all-corners-inward", goal, squares, &["--views", "canonical"], 5.53),
         ("double-straight", full, rectangles, &[], 111.29),
         ("double-straight", full, rectangles, &["--views", "quarter"], 13.19),
-        ("double-straight", full, rectangles, &["--views", "canonical"], 19.77),
+        ("double-straight", full, rectangles, &["--views", "canonical"], 17.78),
     ];
     for (task, policy, cases, decode, recorded) in cases {
         let configs = dir.join(format!("{task}.json"));

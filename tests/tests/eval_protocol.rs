@@ -99,8 +99,8 @@ fn quarter_turns_only_rectangles_outside_the_window() {
 /// cloth's side to within half a particle; the paper's configurations are
 /// not moved; elsewhere the turn and zoom are those that the cloth's true
 /// rotation and size call for (its angle in the pose-canonical window,
-/// taken to the nearer end of the paper's 0 to 60 deg; its side to the
-/// nearer end of 50 to 59 particles), and the moved mask measures inside.
+/// taken to the nearer end of the paper's 0 to 60 deg; a side outside 50 to
+/// 59 particles to their middle, 54.5), and the moved mask measures inside.
 #[test]
 fn canonical_views_bring_every_cloth_into_the_papers_poses() {
     let setup = Setup::default();
@@ -136,7 +136,7 @@ fn canonical_views_bring_every_cloth_into_the_papers_poses() {
                 "{task} {case:?}: turned {} deg, its pose calls for {turn}",
                 motion.deg
             );
-            let zoom = (side as f64).clamp(PAPER_SIDES[0], PAPER_SIDES[1]);
+            let zoom = if (50..=59).contains(&side) { side as f64 } else { 54.5 };
             let zoom = ((zoom - 1.0) / (side as f64 - 1.0)) as f32;
             assert!(
                 (motion.scale - zoom).abs() < 0.01,

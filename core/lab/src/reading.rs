@@ -334,6 +334,16 @@ fn particle_px(width_px: usize) -> f64 {
     (DEFAULT_SPACING_M * camera.focal_px() / distance_m) as f64
 }
 
+/// The side (particles) that `--views canonical` zooms a cloth of `side`
+/// to: itself inside `PAPER_SIDES`, their middle (54.5) outside. The middle
+/// was chosen over the nearer end on `pose-validation` (mean fraction 0.996,
+/// docs/HISTORY.md "canonical-middle"): the models fold the paper's middle
+/// sizes best, and a cloth measured outside is as likely far outside.
+pub fn canonical_side(side: f64) -> f64 {
+    let [small, large] = PAPER_SIDES;
+    if (small..=large).contains(&side) { side } else { (small + large) / 2.0 }
+}
+
 /// `--views canonical`'s motion for a flat cloth seen as `mask` (`width_px`
 /// square, the reference camera's): a turn and a zoom about the cloth's
 /// centroid that bring it into the paper's rotations and sizes, keeping the
@@ -348,7 +358,7 @@ fn particle_px(width_px: usize) -> f64 {
 ///   labels turn with the cloth, so the turned picture's action, turned
 ///   back, is its action.
 /// * Size: the long side (`measured_side`) outside `PAPER_SIDES` is zoomed
-///   to the nearer end.
+///   to their middle (`canonical_side`).
 pub fn canonical_motion(mask: &[bool], width_px: usize) -> Motion {
     let Some(m) = MaskMoments::of(mask, width_px) else {
         return Motion::IDENTITY;
@@ -360,8 +370,7 @@ pub fn canonical_motion(mask: &[bool], width_px: usize) -> Motion {
     let fine = angle.clamp(lo, hi) - angle;
     let fine = if fine.abs() < TURN_TOLERANCE_DEG { 0.0 } else { fine };
     let side = m.side_particles(width_px);
-    let [small, large] = PAPER_SIDES;
-    let scale = ((side.clamp(small, large) - 1.0) / (side - 1.0)) as f32;
+    let scale = ((canonical_side(side) - 1.0) / (side - 1.0)) as f32;
     let deg = quarter + fine;
     if deg == 0.0 && scale == 1.0 {
         return Motion::IDENTITY;
@@ -498,8 +507,8 @@ mod tests {
             let m = motion(square(55.0, deg));
             assert!((m.deg - turn).abs() < 1.0 && m.scale == 1.0, "{deg} deg: {m:?}, not {turn}");
         }
-        // Outside 50 to 59 particles: zoomed to the nearer end, about the centroid.
-        for (n, zoom) in [(44.0, 48.5 / 43.0), (64.0, 58.5 / 63.0)] {
+        // Outside 50 to 59 particles: zoomed to their middle, about the centroid.
+        for (n, zoom) in [(44.0, 53.5 / 43.0), (64.0, 53.5 / 63.0)] {
             let m = motion(square(n, 30.0));
             assert!(m.deg == 0.0 && (m.scale - zoom as f32).abs() < 0.01, "{n}: {m:?}, not {zoom}");
             let c = m.apply([111.5, 111.5], 224);
