@@ -337,8 +337,8 @@ fn particle_px(width_px: usize) -> f64 {
 /// The side (particles) that `--views canonical` zooms a cloth of `side`
 /// to: itself inside `PAPER_SIDES`, their middle (54.5) outside. The middle
 /// was chosen over the nearer end on `pose-validation` (mean fraction 0.996,
-/// docs/HISTORY.md "canonical-middle"): the models fold the paper's middle
-/// sizes best, and a cloth measured outside is as likely far outside.
+/// docs/HISTORY.md "canonical-middle"); at the small end All Corners
+/// Inward's picks land inside the corners (docs/HISTORY.md "aci-small").
 pub fn canonical_side(side: f64) -> f64 {
     let [small, large] = PAPER_SIDES;
     if (small..=large).contains(&side) { side } else { (small + large) / 2.0 }
