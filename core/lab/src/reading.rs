@@ -339,7 +339,7 @@ fn particle_px(width_px: usize) -> f64 {
 /// was chosen over the nearer end on `pose-validation` (mean fraction 0.996,
 /// docs/HISTORY.md "canonical-middle"); at the small end All Corners
 /// Inward's picks land inside the corners (docs/HISTORY.md "aci-small").
-pub fn canonical_side(side: f64) -> f64 {
+fn canonical_side(side: f64) -> f64 {
     let [small, large] = PAPER_SIDES;
     if (small..=large).contains(&side) { side } else { (small + large) / 2.0 }
 }
