@@ -35,6 +35,14 @@ use clap::{Parser, Subcommand};
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+/// How long freed memory is kept for reuse before it goes back to the
+/// system, in ms (mimalloc's default is 1,000). Longer than a training
+/// step (4 to 6 s on the paper preset here), so that each step reuses the
+/// last one's buffers instead of faulting in fresh zeroed pages; idle
+/// memory still goes back. `MIMALLOC_PURGE_DELAY` in the environment
+/// overrides it.
+const KEEP_FREED_MEMORY_MS: i64 = 10_000;
+
 /// Foldsformer workbench: cloth simulation, demonstrations, training and evaluation.
 #[derive(Debug, Parser)]
 #[command(name = "foldsformer", version, about)]
@@ -169,6 +177,9 @@ pub(crate) fn execute(command: Command) -> anyhow::Result<()> {
 }
 
 fn main() {
+    if std::env::var_os("MIMALLOC_PURGE_DELAY").is_none() {
+        mimalloc::set_purge_delay_ms(KEEP_FREED_MEMORY_MS);
+    }
     let args = Args::parse();
     match execute(args.command) {
         Err(err) if is_broken_pipe(&err) => {}

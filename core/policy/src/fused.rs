@@ -23,8 +23,14 @@
 //! and against autograd). Only contiguous f32 tensors on the CPU take this
 //! path; others (CUDA, the f64 of the whole network's finite-difference
 //! test) keep the primitives and their autograd.
+//!
+//! The exact GELU is fused too, forward and backward, bit for bit candle's
+//! values and gradient. Softmax and GELU take their `exp` and `erf` eight
+//! values at a time (`candle_core::cpu::vmath`), which gives the scalar
+//! functions' values bit for bit (`tests/vmath.rs`).
 
 use candle_core::cpu::kernels::sum_f32 as candle_sum;
+use candle_core::cpu::vmath;
 use candle_core::{CpuStorage, CustomOp1, CustomOp3, D, DType, Layout, Shape, Tensor};
 
 /// The f32 values of a tensor, contiguous (copied only when it is not).
@@ -279,8 +285,9 @@ impl CustomOp1 for SoftmaxOp {
             let xr = &x[r * d..(r + 1) * d];
             let max = candle_max(xr);
             for j in 0..d {
-                y[j] = (xr[j] - max).exp();
+                y[j] = xr[j] - max;
             }
+            vmath::exp_f32(y);
             let den = candle_sum(y);
             for v in y.iter_mut() {
                 *v /= den;
@@ -294,12 +301,13 @@ impl CustomOp1 for SoftmaxOp {
         let (yv, gv) = (Values::of(res)?, Values::of(grad)?);
         let (yv, gv) = (yv.slice()?, gv.slice()?);
         let mut dx = vec![0f32; yv.len()];
-        for ((dxr, yr), gr) in dx.chunks_exact_mut(d).zip(yv.chunks_exact(d)).zip(gv.chunks_exact(d)) {
+        for_rows(&mut dx, d, |r, dxr, _| {
+            let (yr, gr) = (&yv[r * d..(r + 1) * d], &gv[r * d..(r + 1) * d]);
             let dot: f32 = yr.iter().zip(gr).map(|(y, g)| y * g).sum();
             for ((o, y), g) in dxr.iter_mut().zip(yr).zip(gr) {
                 *o = y * (g - dot);
             }
-        }
+        });
         Ok(Some(Tensor::from_vec(dx, res.shape(), res.device())?))
     }
 }
@@ -336,31 +344,44 @@ impl CustomOp1 for GeluOp {
     }
 
     fn cpu_fwd(&self, xs: &CpuStorage, xl: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        use candle_core::cpu::erf::erf_f32;
         let x = slice_of(xs, xl)?;
         let mut out = vec![0f32; x.len()];
         for_chunks(&mut out, x, &[], |o, x, _| {
             for (o, &v) in o.iter_mut().zip(x) {
-                *o = (erf_f32(v * std::f32::consts::FRAC_1_SQRT_2) + 1.) * 0.5 * v;
+                *o = v * std::f32::consts::FRAC_1_SQRT_2;
+            }
+            vmath::erf_f32(o);
+            for (o, &v) in o.iter_mut().zip(x) {
+                *o = (*o + 1.) * 0.5 * v;
             }
         });
         Ok((CpuStorage::F32(out), xl.shape().clone()))
     }
 
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<Option<Tensor>> {
-        use candle_core::cpu::erf::erf_f32;
         let (xv, gv) = (Values::of(arg)?, Values::of(grad)?);
         let (xv, gv) = (xv.slice()?, gv.slice()?);
         // The constants as candle's affine ops turn them into f32.
         let (half, coef, inv_sqrt2) = (0.5f64 as f32, 0.398942f64 as f32, (1f64 / 2f64.sqrt()) as f32);
         let mut dx = vec![0f32; xv.len()];
         for_chunks(&mut dx, xv, gv, |o, x, g| {
-            for ((o, &a), &g) in o.iter_mut().zip(x).zip(g) {
-                let neg_half_square = -(a * a) * half + 0.0;
-                let scaled_exp_arg = (neg_half_square.exp() * coef + 0.0) * a;
-                let erf_scaled_sqrt = erf_f32(a * inv_sqrt2 + 0.0) * half + 0.0;
-                let gelu_grad = (scaled_exp_arg * 1.0 + half) + erf_scaled_sqrt;
-                *o = g * gelu_grad;
+            // exp and erf a block at a time, eight values at once (vmath).
+            const BLOCK: usize = 256;
+            let (mut exp_of, mut erf_of) = ([0f32; BLOCK], [0f32; BLOCK]);
+            for ((o, x), g) in o.chunks_mut(BLOCK).zip(x.chunks(BLOCK)).zip(g.chunks(BLOCK)) {
+                let (e, f) = (&mut exp_of[..o.len()], &mut erf_of[..o.len()]);
+                for ((e, f), &a) in e.iter_mut().zip(f.iter_mut()).zip(x) {
+                    *e = -(a * a) * half + 0.0; // neg_half_square
+                    *f = a * inv_sqrt2 + 0.0;
+                }
+                vmath::exp_f32(e);
+                vmath::erf_f32(f);
+                for ((((o, &a), &g), &e), &f) in o.iter_mut().zip(x).zip(g).zip(e.iter()).zip(f.iter()) {
+                    let scaled_exp_arg = (e * coef + 0.0) * a;
+                    let erf_scaled_sqrt = f * half + 0.0;
+                    let gelu_grad = (scaled_exp_arg * 1.0 + half) + erf_scaled_sqrt;
+                    *o = g * gelu_grad;
+                }
             }
         });
         Ok(Some(Tensor::from_vec(dx, arg.shape(), arg.device())?))
