@@ -310,8 +310,9 @@ fn side_by_side(
     }
     let threads = candle_core::utils::get_num_threads();
     say!(
-        "{preset} preset, {} parameters, {threads} threads; forward at batch 1, training step at batch {batch}; medians of {runs} runs a round",
-        param_count(&cfg)
+        "{preset} preset, {} parameters, {threads} threads, {} matrix products; forward at batch 1, training step at batch {batch}; medians of {runs} runs a round",
+        param_count(&cfg),
+        foldsformer_policy::device::cpu_matmul_kernels()
     );
     let mut ours = (Vec::new(), Vec::new());
     let mut theirs = (Vec::new(), Vec::new());

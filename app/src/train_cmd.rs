@@ -169,7 +169,10 @@ fn train(
         net.variant,
         net.img_px,
         foldsformer_policy::init::param_count(&net),
-        foldsformer_policy::device_name(&device),
+        match foldsformer_policy::device_name(&device).as_str() {
+            "cpu" => format!("cpu ({} matrix products)", foldsformer_policy::device::cpu_matmul_kernels()),
+            other => other.to_string(),
+        },
         set.trajectories.len(),
         train.len(),
         val.len(),

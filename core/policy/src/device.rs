@@ -38,6 +38,29 @@ fn cuda(_ordinal: usize, spec: &str) -> Result<Device, PolicyError> {
     )))
 }
 
+/// The matrix-product kernels the CPU runs in this build on this machine:
+/// gemm's AVX-512 ones where the opt-in `avx512` feature is on and the CPU
+/// has AVX-512F, else its AVX2 and FMA ones where the CPU has those, else
+/// its portable ones. Builds or machines on different kernels add some
+/// products up in another order: only runs on the same kernels give the
+/// same values bit for bit.
+pub fn cpu_matmul_kernels() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if cfg!(feature = "avx512") && std::arch::is_x86_feature_detected!("avx512f") {
+            "AVX-512"
+        } else if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            "AVX2+FMA"
+        } else {
+            "scalar"
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        "portable"
+    }
+}
+
 /// The device as `parse_device` spells it.
 pub fn device_name(dev: &Device) -> String {
     match dev.location() {
