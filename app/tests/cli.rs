@@ -397,6 +397,11 @@ fn bench_model_against_torch_prints_the_ratios() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{out}{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.contains("cpu preset, 1548930 parameters"), "{out}");
+    // The header names the CPU's matrix-product kernels (their sums differ).
+    assert!(
+        ["AVX2+FMA", "AVX-512", "scalar", "portable"].iter().any(|k| out.contains(&format!("{k} matrix products;"))),
+        "{out}"
+    );
     for row in ["| cpu forward, batch 1 |", "| cpu training step, batch 2 |"] {
         let line = out.lines().find(|l| l.starts_with(row)).unwrap_or_else(|| panic!("no row {row}: {out}"));
         let ratio: f64 = line.trim_end_matches(" |").rsplit("| ").next().unwrap().parse().unwrap();
