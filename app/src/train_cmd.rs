@@ -169,9 +169,10 @@ fn train(
         net.variant,
         net.img_px,
         foldsformer_policy::init::param_count(&net),
-        match foldsformer_policy::device_name(&device).as_str() {
-            "cpu" => format!("cpu ({} matrix products)", foldsformer_policy::device::cpu_matmul_kernels()),
-            other => other.to_string(),
+        if device.is_cpu() {
+            format!("cpu ({} matrix products)", foldsformer_policy::device::cpu_matmul_kernels())
+        } else {
+            foldsformer_policy::device_name(&device)
         },
         set.trajectories.len(),
         train.len(),

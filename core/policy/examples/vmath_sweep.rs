@@ -78,14 +78,14 @@ fn sweep(scalar: Scalar, slice: Slice) -> (u64, f64, f64) {
                             *w = scalar(*g);
                         }
                         t_scalar += t.elapsed().as_secs_f64();
-                        let inputs = got.clone();
                         let t = Instant::now();
                         slice(&mut got);
                         t_slice += t.elapsed().as_secs_f64();
-                        for ((w, g), x) in want.iter().zip(&got).zip(&inputs) {
+                        for (i, (w, g)) in want.iter().zip(&got).enumerate() {
                             // NaN in, NaN out: a NaN's payload is not compared.
                             if w.to_bits() != g.to_bits() && !(w.is_nan() && g.is_nan()) {
                                 if bad < 10 {
+                                    let x = f32::from_bits((block * BLOCK + i as u64) as u32);
                                     println!("  x = {x:e} ({:#010x}): scalar {w:e}, eight-wide {g:e}", x.to_bits());
                                 }
                                 bad += 1;
